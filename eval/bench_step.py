@@ -1,0 +1,120 @@
+"""Per-physics-step cost of SoftJet-v0 against two baselines, measured in one process.
+
+(a) SoftJet-v0 ``env.step`` (through ``gymnasium.make``, with its default wrappers), divided by
+    its frame_skip;
+(b) a bare Python loop of ``mujoco.mj_step`` with one ``qfrc_applied`` write per step, on the same
+    hull model;
+(c) Gymnasium's Swimmer-v5 ``env.step``, divided by its frame_skip.
+
+Targets (issue 3): (a) <= 1.5 x (b) and (a) < (c), per physics step. Prints the table and ratios
+and writes JSON (``--json FILE``). Timings are the best of ``--repeats`` runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import softjet_env
+from softjet_env.io import atomic_write_json
+from softjet_env.mujoco_model import hull_only_model
+
+
+def time_softjet(control_steps: int, prototype: str) -> tuple[float, int]:
+    env = gym.make("SoftJet-v0", prototype=prototype)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, size=(control_steps, 1)).astype(np.float32)
+    frame_skip = env.unwrapped.frame_skip
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    dt = time.perf_counter() - t0
+    env.close()
+    return dt / (control_steps * frame_skip), frame_skip
+
+
+def time_bare_mujoco(physics_steps: int, prototype: str) -> float:
+    model, data = hull_only_model(softjet_env.load_prototype(prototype))
+    qf = data.qfrc_applied
+    forces = np.random.default_rng(0).uniform(-0.2, 0.3, size=physics_steps).tolist()
+    step = mujoco.mj_step
+    t0 = time.perf_counter()
+    for f in forces:
+        qf[0] = f
+        step(model, data)
+    return (time.perf_counter() - t0) / physics_steps
+
+
+def time_swimmer(control_steps: int) -> tuple[float, int]:
+    env = gym.make("Swimmer-v5")
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(control_steps)]
+    frame_skip = env.unwrapped.frame_skip
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    dt = time.perf_counter() - t0
+    env.close()
+    return dt / (control_steps * frame_skip), frame_skip
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--control-steps", type=int, default=2000)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--prototype", default="prototype3")
+    ap.add_argument("--json", help="also write the results to this JSON file")
+    args = ap.parse_args(argv)
+
+    a_runs, b_runs, c_runs = [], [], []
+    frame_skip = swim_skip = 0
+    for _ in range(args.repeats):  # interleaved, so drifts in machine load hit all three alike
+        a, frame_skip = time_softjet(args.control_steps, args.prototype)
+        b = time_bare_mujoco(args.control_steps * frame_skip, args.prototype)
+        c, swim_skip = time_swimmer(args.control_steps)
+        a_runs.append(a)
+        b_runs.append(b)
+        c_runs.append(c)
+    a, b, c = min(a_runs), min(b_runs), min(c_runs)
+    result = {
+        "machine": platform.processor() or platform.machine(),
+        "python": platform.python_version(),
+        "mujoco": mujoco.__version__,
+        "softjet_env": softjet_env.__version__,
+        "prototype": args.prototype,
+        "softjet_us_per_physics_step": a * 1e6,
+        "bare_mj_step_us_per_physics_step": b * 1e6,
+        "swimmer_v5_us_per_physics_step": c * 1e6,
+        "softjet_frame_skip": frame_skip,
+        "swimmer_frame_skip": swim_skip,
+        "ratio_softjet_to_bare": a / b,
+        "ratio_softjet_to_swimmer": a / c,
+        "target_ratio_to_bare_max": 1.5,
+        "meets_bare_target": a / b <= 1.5,
+        "meets_swimmer_target": a < c,
+    }
+    print(f"{'case':<36}{'us / physics step':>18}")
+    print(f"{'(a) SoftJet-v0 env.step':<36}{a * 1e6:>18.3f}")
+    print(f"{'(b) bare mj_step + qfrc_applied':<36}{b * 1e6:>18.3f}")
+    print(f"{'(c) Swimmer-v5 env.step':<36}{c * 1e6:>18.3f}")
+    print(f"ratio (a)/(b) = {a / b:.3f}  (target <= 1.5)")
+    print(f"ratio (a)/(c) = {a / c:.3f}  (target < 1)")
+    if args.json:
+        atomic_write_json(args.json, result)
+    return result
+
+
+if __name__ == "__main__":
+    json.dumps(main())

@@ -1,0 +1,138 @@
+"""Physics steps per second for N vehicles, four ways, measured in one process (issue 4).
+
+(a) the batched simulator (``BatchedSoftJet.step``: shell model + mujoco.batch + observations and
+    rewards), random actions;
+(b) raw ``mujoco.batch`` stepping the same hull with a constant ``qfrc_applied`` and no Python model,
+    ``frame_skip`` substeps per call: the ceiling of this machine;
+(c) N SoftJet-v0 environments stepped in a Python loop;
+(d) stable-baselines3's SubprocVecEnv of SoftJet-v0 with 2 worker processes (one environment per
+    worker, as SubprocVecEnv runs them), whose throughput does not depend on N.
+
+Targets: (a) >= 85% of (b) at N = 1024, and (a) >= 20 x (d). Prints the table and the ratios and
+writes JSON (default eval/results/throughput.json).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import os
+import platform
+import time
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from mujoco.batch import Batch
+
+import softjet_env
+from softjet_env.io import atomic_write_json
+from softjet_env.mujoco_model import hull_only_model
+from softjet_env.vector_env import BatchedSoftJet
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def _budget(n: int, physics_steps: int) -> int:
+    """Control steps so that a case runs about physics_steps vehicle-steps (at least 2)."""
+    return max(2, physics_steps // (50 * n))
+
+
+def bench_batched(n: int, budget: int, prototype: str) -> float:
+    core = BatchedSoftJet(n, prototype=prototype)
+    core.seed(0)
+    core.reset()
+    steps = _budget(n, budget)
+    acts = np.random.default_rng(0).uniform(-1, 1, size=(steps, n, 1))
+    core.step(acts[0])  # warm-up
+    t0 = time.perf_counter()
+    for a in acts:
+        _, _, term, trunc = core.step(a)
+        if trunc.any():
+            core.reset(np.nonzero(trunc)[0])
+    return steps * core.frame_skip * n / (time.perf_counter() - t0)
+
+
+def bench_raw_batch(n: int, budget: int, prototype: str, frame_skip: int = 50) -> float:
+    model, _ = hull_only_model(softjet_env.load_prototype(prototype))
+    b = Batch(model, n, nthread=os.cpu_count() or 1)
+    b.bind("qfrc_applied")[:, 0] = 0.05
+    steps = _budget(n, budget)
+    b.step(nstep=frame_skip)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        b.step(nstep=frame_skip)
+    return steps * frame_skip * n / (time.perf_counter() - t0)
+
+
+def bench_python_loop(n: int, budget: int, prototype: str) -> float:
+    envs = [gym.make("SoftJet-v0", prototype=prototype) for _ in range(n)]
+    for i, e in enumerate(envs):
+        e.reset(seed=i)
+    steps = _budget(n, budget)
+    acts = np.random.default_rng(0).uniform(-1, 1, size=(steps, n, 1)).astype(np.float32)
+    t0 = time.perf_counter()
+    for a in acts:
+        for e, ai in zip(envs, a, strict=False):
+            e.step(ai)
+    return steps * 50 * n / (time.perf_counter() - t0)
+
+
+def bench_subproc(budget: int, prototype: str) -> float:
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    factory = functools.partial(gym.make, "softjet_env:SoftJet-v0", prototype=prototype)
+    venv = SubprocVecEnv([factory, factory])
+    venv.seed(0)
+    venv.reset()
+    steps = _budget(2, budget)
+    acts = np.random.default_rng(0).uniform(-1, 1, size=(steps, 2, 1)).astype(np.float32)
+    venv.step(acts[0])
+    t0 = time.perf_counter()
+    for a in acts:
+        venv.step(a)
+    rate = steps * 50 * 2 / (time.perf_counter() - t0)
+    venv.close()
+    return rate
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", default="1,64,256,1024")
+    ap.add_argument("--budget", type=int, default=2_000_000, help="vehicle physics steps per case")
+    ap.add_argument("--loop-budget", type=int, default=300_000, help="for the slow cases (c), (d)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--prototype", default="prototype3")
+    ap.add_argument("--json", default=os.path.join(HERE, "results", "throughput.json"))
+    args = ap.parse_args(argv)
+    sizes = [int(s) for s in args.sizes.split(",")]
+
+    d_rate = max(bench_subproc(args.loop_budget, args.prototype) for _ in range(args.repeats))
+    rows = []
+    for n in sizes:
+        a = b = c = 0.0
+        for _ in range(args.repeats):  # interleaved repeats, best of each
+            a = max(a, bench_batched(n, args.budget, args.prototype))
+            b = max(b, bench_raw_batch(n, args.budget, args.prototype))
+            c = max(c, bench_python_loop(n, min(args.loop_budget, 50 * n * 40), args.prototype))
+        rows.append({"N": n, "batched": a, "raw_batch": b, "python_loop": c, "subproc_2_workers": d_rate,
+                     "batched_over_raw": a / b, "batched_over_subproc": a / d_rate,
+                     "batched_over_python_loop": a / c})
+    print(f"{'N':>6} {'(a) batched':>14} {'(b) raw batch':>14} {'(c) py loop':>13} {'(d) subproc':>13}"
+          f" {'a/b':>7} {'a/d':>7} {'a/c':>7}   physics steps/s")
+    for r in rows:
+        print(f"{r['N']:>6} {r['batched']:>14.4g} {r['raw_batch']:>14.4g} {r['python_loop']:>13.4g}"
+              f" {r['subproc_2_workers']:>13.4g} {r['batched_over_raw']:>7.3f}"
+              f" {r['batched_over_subproc']:>7.1f} {r['batched_over_python_loop']:>7.1f}")
+    big = rows[-1]
+    print(f"targets at N={big['N']}: (a)/(b) = {big['batched_over_raw']:.3f} (>= 0.85),"
+          f" (a)/(d) = {big['batched_over_subproc']:.1f} (>= 20)")
+    result = {"machine": platform.machine(), "cpus": os.cpu_count(), "mujoco": mujoco.__version__,
+              "softjet_env": softjet_env.__version__, "prototype": args.prototype, "rows": rows}
+    if args.json:
+        atomic_write_json(args.json, result)
+    return result
+
+
+if __name__ == "__main__":
+    main()

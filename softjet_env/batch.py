@@ -1,0 +1,129 @@
+"""N vehicles of one prototype on ``mujoco.batch``: the batched physics layer.
+
+The shell actuator is numpy-vectorized over vehicles (:class:`~softjet_env.actuator.Actuator`);
+MuJoCo 4's :class:`mujoco.batch.Batch` steps the N hulls on a thread pool. Per physics step the
+per-vehicle mass (``dof_M0``, expanded per simulation, see docs/MODEL.md section 5) and thrust
+(``qfrc_applied``) are written for all N at once and the batch takes one step. Per-vehicle drag
+coefficient and added mass are expanded model fields too. For equal parameters and inputs vehicle
+i follows exactly the arithmetic of a single :class:`~softjet_env.mujoco_model.SoftJetPhysics`.
+"""
+
+from __future__ import annotations
+
+import os
+
+import mujoco
+import numpy as np
+
+from .actuator import Actuator, IntervalResult
+from .errors import ParameterError
+from .mujoco_model import _FLUID_BLUNT, build_mjcf
+from .prototypes import RHO_WATER, Prototype
+from .vehicle import Hull
+
+try:  # MuJoCo >= 4
+    from mujoco.batch import Batch
+except ImportError:  # pragma: no cover
+    Batch = None
+
+
+def default_threads() -> int:
+    return max(1, os.cpu_count() or 1)
+
+
+class BatchPhysics:
+    """N hulls plus their shell actuators, stepped a control interval at a time (SI units)."""
+
+    def __init__(self, prototype: Prototype, n: int, *, physics_dt: float = 1e-3,
+                 motor_time_constant=0.05, nthread: int | None = None):
+        if Batch is None:  # pragma: no cover
+            raise ImportError("the batched simulator needs mujoco >= 4 (mujoco.batch)")
+        if int(n) < 1:
+            raise ParameterError("num_envs", f"must be >= 1, got {n!r}")
+        self.prototype = prototype
+        self.n = int(n)
+        self.physics_dt = float(physics_dt)
+        self.model = mujoco.MjModel.from_xml_string(build_mjcf(prototype, physics_dt))
+        self.batch = Batch(self.model, self.n, nthread=default_threads() if nthread is None else nthread)
+        self.hull_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "hull")
+        self.hull_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "hull")
+        b = self.batch
+        self.qpos = b.bind("qpos")
+        self.qvel = b.bind("qvel")
+        self.qfrc = b.bind("qfrc_applied")
+        self.time = b.bind("time")
+        self._m0 = b.expand("dof_M0")
+        self._body_mass = b.expand("body_mass")
+        self._armature = b.expand("dof_armature")
+        self._fluid = b.expand("geom_fluid")
+        self.actuator = Actuator(prototype, self.n, motor_time_constant=motor_time_constant)
+        self.hull = Hull.from_prototype(prototype)
+        self.c_d = np.full(self.n, prototype.c_d)
+        self.added_mass = np.full(self.n, prototype.added_mass)
+
+    def set_coefficients(self, *, index=None, c_s=None, v_e=None, c_tau=None, c_d=None,
+                         added_mass=None, motor_time_constant=None) -> None:
+        """Per-vehicle coefficients (SI units) for all vehicles or those in ``index``."""
+        sel = slice(None) if index is None else np.asarray(index)
+        self.actuator.set_coefficients(c_s=c_s, v_e=v_e, c_tau=c_tau,
+                                       motor_time_constant=motor_time_constant, index=index)
+        count = self.n if index is None else np.arange(self.n)[sel].size
+        if c_d is not None:
+            c_d = np.broadcast_to(np.asarray(c_d, float), (count,))
+            if not np.all(np.isfinite(c_d) & (c_d > 0)):
+                raise ParameterError("c_d", "drag coefficients must be finite and > 0")
+            self.c_d[sel] = c_d
+            self._fluid[sel, self.hull_geom, _FLUID_BLUNT] = 0.5 * c_d
+        if added_mass is not None:
+            x = np.broadcast_to(np.asarray(added_mass, float), (count,))
+            if not np.all(np.isfinite(x) & (x >= 0)):
+                raise ParameterError("added_mass", "added masses must be finite and >= 0 kg")
+            self.added_mass[sel] = x
+            self._armature[sel, 0] = x
+
+    def set_mass(self, body_mass, index=None) -> None:
+        sel = slice(None) if index is None else np.asarray(index)
+        self._body_mass[sel, self.hull_body] = body_mass
+        self._m0[sel, 0] = np.asarray(body_mass) + self._armature[sel, 0]
+
+    def reset(self, index=None, *, alpha0=0.0, u0=0.0) -> None:
+        """Reset vehicles ``index`` (default all): hull at rest at x = 0 (or speed u0), shell unstrained."""
+        ids = None if index is None else np.asarray(index, dtype=np.int64)
+        if ids is not None and ids.size == 0:
+            return
+        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        sel = slice(None) if ids is None else ids
+        self.qvel[sel, 0] = u0
+        if ids is None:
+            self.actuator.reset(alpha=0.0)
+            if np.any(np.asarray(alpha0) != 0.0):
+                self.actuator.alpha[:] = np.asarray(alpha0) % np.pi
+        else:
+            self.actuator.reset(ids)
+            self.actuator.alpha[ids] = np.asarray(alpha0) % np.pi
+        self.set_mass(self.hull.mass + RHO_WATER * self.prototype.v_max, ids)
+        self.batch.forward(ids)
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.qpos[:, 0]
+
+    @property
+    def u(self) -> np.ndarray:
+        return self.qvel[:, 0]
+
+    def step(self, omega_command, n_steps: int) -> IntervalResult:
+        """Advance every vehicle ``n_steps`` physics steps at its commanded crank speed (rad/s)."""
+        res = self.actuator.advance(omega_command, self.physics_dt, n_steps)
+        body_mass = self.hull.mass + RHO_WATER * res.water_volume
+        m0_all = body_mass + self._armature[:, 0]
+        m0 = self._m0[:, 0]
+        qf = self.qfrc[:, 0]
+        step = self.batch.step
+        thrust = res.thrust
+        for j in range(n_steps):
+            m0[:] = m0_all[j]
+            qf[:] = thrust[j]
+            step()
+        self._body_mass[:, self.hull_body] = body_mass[-1]
+        return res

@@ -1,0 +1,147 @@
+"""The batched simulator and its Gymnasium / SB3 vector environments (issue 4)."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import softjet_env  # noqa: F401
+from softjet_env.vector_env import BatchedSoftJet, SoftJetVectorEnv
+
+DR = {"c_s": (0.55, 0.65), "v_e": (0.08, 0.12), "c_d": (1.0, 1.4), "x_am": (0.08, 0.12),
+      "c_tau": (0.8, 0.9), "motor_time_constant": (0.02, 0.08)}
+
+
+def _actions(n_steps, n, seed=0):
+    return np.random.default_rng(seed).uniform(-1.2, 1.2, size=(n_steps, n, 1)).astype(np.float32)
+
+
+@pytest.mark.parametrize("task", ["cruise", "track"])
+def test_vehicle_i_matches_a_single_env_over_an_episode(task):
+    n, seed, steps = 5, 21, 500  # one whole 25 s episode
+    kw = dict(task=task, domain_randomization=DR, reset_noise_scale=0.5)
+    core = BatchedSoftJet(n, **kw)
+    core.seed(seed)
+    core.reset()
+    acts = _actions(steps, n)
+    speeds = np.empty((steps, n))
+    rewards = np.empty((steps, n))
+    for k in range(steps):
+        _, rewards[k], _, _ = core.step(acts[k])
+        speeds[k] = core.physics.u
+    for i in [0, 3]:
+        env = gym.make("SoftJet-v0", **kw)
+        env.reset(seed=seed + i)
+        for name, value in core.coefficients.items():
+            assert env.unwrapped.coefficients[name] == pytest.approx(value[i], rel=1e-15)
+        u = np.empty(steps)
+        r = np.empty(steps)
+        for k in range(steps):
+            _, r[k], _, _, info = env.step(acts[k, i])
+            u[k] = info["x_velocity"]
+        scale = np.abs(u).max()
+        assert np.max(np.abs(u - speeds[:, i])) <= 1e-9 * scale
+        np.testing.assert_allclose(r, rewards[:, i], rtol=1e-9, atol=1e-12)
+
+
+def test_make_vec_returns_the_batched_env():
+    venv = gym.make_vec("SoftJet-v0", num_envs=3, vectorization_mode="vector_entry_point")
+    assert isinstance(venv, SoftJetVectorEnv)
+    obs, info = venv.reset(seed=0)
+    assert obs.shape == (3, 7) and obs.dtype == np.float32
+    assert venv.action_space.shape == (3, 1)
+    assert info["x_position"].shape == (3,) and info["_x_position"].all()
+
+
+def test_gymnasium_next_step_autoreset():
+    venv = SoftJetVectorEnv(num_envs=2, episode_seconds=0.2)  # 4 control steps
+    venv.reset(seed=1)
+    a = np.zeros((2, 1), np.float32)
+    first_reward = None
+    for _ in range(3):
+        _, rew, term, trunc, info = venv.step(a)
+        first_reward = rew if first_reward is None else first_reward
+        assert not (term.any() or trunc.any())
+    obs, rew, term, trunc, info = venv.step(a)
+    assert trunc.all() and not term.any()
+    assert np.all(info["x_position"] > 0)
+    # Next step: the vehicles restart from rest with zero reward and a fresh first observation.
+    obs, rew, term, trunc, info = venv.step(a)
+    assert np.all(rew == 0.0) and not (term.any() or trunc.any())
+    np.testing.assert_array_equal(info["x_position"], 0.0)
+    np.testing.assert_array_equal(obs[:, 0], 0.0)
+    # The new episode repeats the first one (no randomization, no noise).
+    obs, rew, *_ = venv.step(a)
+    np.testing.assert_array_equal(rew, first_reward)
+
+
+def test_sb3_vecenv_same_step_autoreset_and_seeding():
+    pytest.importorskip("stable_baselines3")
+    from softjet_env.sb3 import SoftJetVecEnv
+
+    def run(seed):
+        venv = SoftJetVecEnv(3, episode_seconds=0.25, domain_randomization=True, reset_noise_scale=0.3)
+        venv.seed(seed)
+        obs = venv.reset()
+        out, infos_at_end = [obs], None
+        for k in range(7):
+            obs, rew, done, infos = venv.step(np.full((3, 1), 0.3, np.float32))
+            out.append(obs)
+            if k == 4:
+                assert done.all()
+                infos_at_end = infos
+                for info in infos:
+                    assert info["TimeLimit.truncated"] is True
+                    assert np.isfinite(info["terminal_observation"]).all()
+                    # The returned observation is already the next episode's first one ...
+                np.testing.assert_array_equal(obs, venv.core.observations())
+                assert np.all(venv.core.steps == 0)
+                # ... while the terminal observation describes a moving vehicle.
+                assert all(info["terminal_observation"][0] != 0.0 for info in infos)
+            else:
+                assert not done.any()
+        return np.concatenate(out), infos_at_end
+
+    a, _ = run(4)
+    b, _ = run(4)
+    c, _ = run(5)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_sb3_vecenv_attr_plumbing_and_training_smoke():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from softjet_env.sb3 import SoftJetVecEnv
+
+    venv = SoftJetVecEnv(4, episode_seconds=1.0)
+    assert venv.get_attr("frame_skip") == [50] * 4
+    assert venv.env_is_wrapped(gym.Wrapper) == [False] * 4
+    model = PPO("MlpPolicy", VecNormalize(VecMonitor(venv)), n_steps=32, batch_size=64, seed=0)
+    model.learn(256)
+    assert model.num_timesteps == 256
+
+
+def test_nan_action_names_the_vehicle():
+    core = BatchedSoftJet(6)
+    core.seed(0)
+    core.reset()
+    a = np.zeros((6, 1))
+    a[4, 0] = np.nan
+    with pytest.raises(ValueError, match="vehicle 4"):
+        core.step(a)
+    a[4, 0] = 0.0
+    a[2, 0] = np.inf
+    with pytest.raises(ValueError, match="vehicle 2"):
+        core.step(a)
+    with pytest.raises(ValueError, match="expected 6 actions"):
+        core.step(np.zeros(5))
+
+
+def test_batched_clips_like_the_single_env():
+    core = BatchedSoftJet(2, motor_time_constant=0.0)
+    core.seed(0)
+    core.reset()
+    core.step(np.array([[3.0], [-7.0]]))
+    np.testing.assert_array_equal(core.command, [core.crank_speed_range[1], core.crank_speed_range[0]])
