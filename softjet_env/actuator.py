@@ -629,7 +629,9 @@ class Actuator:
         rel_t = -tsr
         pulses = self.pulses.item()
         idle = self.idle_time.item()
-        for _ in range(63):
+        # At most three mode events per crank revolution: bound the walk by the revolutions.
+        max_events = 8 + 3 * int(phi_end / (_TWO_PI * min(c_tau, 1.0)) + 2)
+        for _ in range(max_events):
             loaded = mode == LOADED
             kappa = c_tau if loaded else 1.0
             te = inf
@@ -665,8 +667,8 @@ class Actuator:
             else:
                 als, mode = als + (phi_e - phis), LOADED
             phis, ts = phi_e, te
-        else:  # pragma: no cover - more than 64 events in one interval means dt is absurd
-            raise RuntimeError("too many crank events in one control interval; reduce control_dt")
+        else:  # pragma: no cover - the bound above counts every event a revolution can have
+            raise ParameterError("n_steps", "more crank events in one interval than its revolutions allow")
         return self._finish(dt, n_steps, tq, t_end, np.full(1, w), alpha_q, mode_q, rel_t_q, rel_e_q,
                             kappa_q, wq, np.full(1, pulses, dtype=np.int64), np.full(1, idle), top, v_e)
 
@@ -688,7 +690,8 @@ class Actuator:
         pulses = self.pulses.copy()
         idle = self.idle_time.copy()
         active = np.ones(n, dtype=bool)
-        for _ in range(64):
+        max_events = 8 + 3 * int(np.max(phiq[-1]) / (_TWO_PI * np.min(c_tau)) + 2)
+        for _ in range(max_events):
             if not active.any():
                 break
             kappa = np.where(mode == LOADED, c_tau, 1.0)
@@ -730,8 +733,8 @@ class Actuator:
                 phis = np.where(ev, phi_e, phis)
                 ts = np.where(ev, te, ts)
             active = active & ~done
-        else:  # pragma: no cover - more than 64 events in one interval means dt is absurd
-            raise RuntimeError("too many crank events in one control interval; reduce control_dt")
+        else:  # pragma: no cover - the bound above counts every event a revolution can have
+            raise ParameterError("n_steps", "more crank events in one interval than its revolutions allow")
         return alpha_q, mode_q, rel_t_q, rel_e_q, pulses, idle
 
     def _tightening_time(self, sl, ts, phis, als, rel_t, rel_e, tq, phiq, phi_of, omega_of, t_end):

@@ -209,55 +209,63 @@ class SoftJetEnv(gym.Env):
         return lo + 0.5 * (a + 1.0) * (hi - lo)
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64)
-        if a.size != 1:
-            raise ValueError(f"action must hold one value (the crank command), got shape {a.shape}")
-        a = float(a.reshape(()))
+        if type(action) is np.ndarray and action.shape == (1,):
+            a = float(action[0])
+        else:
+            arr = np.asarray(action, dtype=np.float64)
+            if arr.size != 1:
+                raise ValueError(f"action must hold one value (the crank command), got shape {arr.shape}")
+            a = float(arr.reshape(()))
         if not math.isfinite(a):
-            raise ValueError(f"action is {a!r}: a NaN or infinite crank command is not allowed (finite values are clipped to [-1, 1])")
-        a = min(1.0, max(-1.0, a))
+            raise ValueError(
+                f"action is {a!r}: a NaN or infinite crank command is not allowed"
+                " (finite values are clipped to [-1, 1])"
+            )
+        a = 1.0 if a > 1.0 else (-1.0 if a < -1.0 else a)
         lo, hi = self.crank_speed_range
         omega = lo + 0.5 * (a + 1.0) * (hi - lo)
-        x0 = self.physics.x
-        res = self.physics.step(omega, self.frame_skip)
-        x1 = self.physics.x
+        physics = self.physics
+        x0 = physics.x
+        res = physics.step(omega, self.frame_skip)
+        x1 = physics.x
         self._steps += 1
         self._command = omega
         thrust = res.thrust[:, 0]
         self._last_thrust = float(thrust[-1])
         self._last_thrust_mean = float(thrust.sum()) / thrust.size
-        finite = math.isfinite(x1) and math.isfinite(self.physics.u)
+        finite = math.isfinite(x1) and math.isfinite(physics.u)
         if finite:
             reward, terms = self.task.reward(
                 StepSummary(x1 - x0, self.control_dt, a, self._prev_action, self._target))
         else:
             reward, terms = 0.0, {}
         self._prev_action = a
-        obs = self._observation()
-        terminated = not finite
+        state = self._crank_state()
+        obs = self._observation(state)
         truncated = self._steps >= self.max_episode_steps
         if self.render_mode == "human":
             self.render()
-        return obs, float(reward), terminated, truncated, self._info(terms)
+        return obs, float(reward), not finite, truncated, self._info(terms, state)
 
-    def _crank_state(self) -> tuple[float, float, float, bool]:
-        """(crank angle rad, contraction m, actual crank speed rad/s, cable taut) now."""
+    def _crank_state(self) -> tuple[float, float, float, bool, float]:
+        """(crank angle rad, contraction m, actual crank speed rad/s, cable taut, d eps/dt m/s)."""
         act = self.physics.actuator
-        alpha = float(act.alpha[0])
-        eps = float(act.eps[0])
-        w_m = float(act.motor_speed[0])
-        mode = int(act.mode[0])
+        alpha = act.alpha.item()
+        eps = act.eps.item()
+        w_m = act.motor_speed.item()
+        rate = act.eps_rate.item()
+        mode = act.mode.item()
         if mode == 1:  # loaded
-            return alpha, eps, w_m * float(act.c_tau[0]), True
+            return alpha, eps, w_m * act.c_tau.item(), True, rate
         taut = mode == 2 and self._eps_scale * math.sin(0.5 * alpha) >= eps - 1e-15
-        return alpha, eps, w_m, taut
+        return alpha, eps, w_m, taut, rate
 
-    def _observation(self) -> np.ndarray:
-        alpha, eps, crank_speed, taut = self._crank_state()
+    def _observation(self, state=None) -> np.ndarray:
+        alpha, eps, crank_speed, taut, rate = self._crank_state() if state is None else state
         obs = [
             self.physics.u / SPEED_SCALE,
             eps / self._eps_scale,
-            float(self.physics.actuator.eps_rate[0]) / (self._eps_scale * self._omega_scale),
+            rate / (self._eps_scale * self._omega_scale),
             math.sin(alpha),
             math.cos(alpha),
             crank_speed / self._omega_scale,
@@ -265,14 +273,13 @@ class SoftJetEnv(gym.Env):
         ]
         if self._target is not None:
             obs.append(self._target / SPEED_SCALE)
-        out = np.array(obs, dtype=np.float32)
-        if not np.isfinite(out).all():
-            out = np.nan_to_num(out, nan=0.0, posinf=0.0, neginf=0.0)
-        return out
+        if not all(map(math.isfinite, obs)):
+            obs = [v if math.isfinite(v) else 0.0 for v in obs]
+        return np.array(obs, dtype=np.float32)
 
-    def _info(self, terms: dict[str, float]) -> dict[str, Any]:
+    def _info(self, terms: dict[str, float], state=None) -> dict[str, Any]:
         act = self.physics.actuator
-        alpha, eps, crank_speed, taut = self._crank_state()
+        alpha, eps, crank_speed, taut, _ = self._crank_state() if state is None else state
         grid, values, _ = self.prototype.volume_lookup
         ejected = float(np.interp(eps, grid, values))
         info = {
@@ -287,8 +294,8 @@ class SoftJetEnv(gym.Env):
             "crank_command": self._command,
             "crank_angle": alpha,
             "cable_taut": taut,
-            "pulses": int(act.pulses[0]),
-            "idle_time": float(act.idle_time[0]),
+            "pulses": act.pulses.item(),
+            "idle_time": act.idle_time.item(),
             "time": self.physics.time,
         }
         if self._target is not None:

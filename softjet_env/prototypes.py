@@ -11,8 +11,9 @@ import dataclasses
 import math
 import sys
 from collections.abc import Mapping
-from functools import cached_property
+import functools
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -88,6 +89,7 @@ _SCHEMA: dict[str, dict[str, tuple[float, str]]] = {
         "validation_pulse_rate_pps": (1.0, "pos"),
     },
 }
+_TABLES = ("crank", "shell", "section", "jet", "hull", "paper")
 _OPTIONAL: dict[str, set[str]] = {
     "": {"description"},
     "crank": {"motor_range_pps"},
@@ -144,37 +146,31 @@ class Prototype:
 
     def __post_init__(self):
         _validate_prototype(self)
+        # Frozen all the way down: the paper's reference values cannot be edited in place.
+        object.__setattr__(self, "paper", MappingProxyType(dict(self.paper)))
+        _check_contraction(self)
 
-    # -- geometry (cached: the sections never change under replace() of scalar coefficients) ---
-    @cached_property
+    # -- geometry: solved once per distinct set of sections and shared by every copy ----------
+    @property
     def cross_sections(self) -> tuple[CrossSection, ...]:
-        return tuple(_cross_section(s) for s in self.sections)
+        return _geometry(self.sections).cross_sections
 
-    @cached_property
+    @property
     def geometric_limit(self) -> float:
         """Largest contraction every section allows (m)."""
-        return min(cs.max_contraction for cs in self.cross_sections)
+        return _geometry(self.sections).limit
 
-    @cached_property
+    @property
     def _volume_table(self) -> UniformCubic:
-        eps = np.linspace(0.0, self.geometric_limit, 4097)
-        return UniformCubic(0.0, self.geometric_limit, self._direct_ejected(eps))
+        return _geometry(self.sections).volume_table
 
-    @cached_property
+    @property
     def volume_lookup(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(eps grid, dV, d dV/deps) on a fine uniform grid for ``np.interp`` in hot loops.
 
         Linear interpolation on 16385 nodes stays within about 1e-8 relative of the cubic table.
         """
-        grid = np.linspace(0.0, self.geometric_limit, 16385)
-        values, slopes = self._volume_table.value_and_derivative(grid)
-        return grid, values, slopes
-
-    def _direct_ejected(self, eps):
-        total = np.zeros_like(np.asarray(eps, dtype=float))
-        for spec, cs in zip(self.sections, self.cross_sections, strict=False):
-            total = total + spec.axial_extent * (cs.area_unstrained - cs.area(eps))
-        return total
+        return _geometry(self.sections).lookup
 
     # -- derived quantities -------------------------------------------------------------------
     @property
@@ -227,15 +223,15 @@ class Prototype:
         """Volume ejected by one full crank pull, dV(C_s 2 l) (m^3)."""
         return float(self._volume_table(self.eps_max))
 
+    def __reduce__(self):
+        # mappingproxy does not pickle; rebuild from the fields (validated again on load).
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        fields["paper"] = dict(self.paper)
+        return (_rebuild_prototype, (fields,))
+
     def replace(self, **changes) -> Prototype:
-        """A validated copy with some fields changed (geometry is reused when sections are)."""
-        new = dataclasses.replace(self, **changes)
-        if new.sections == self.sections:
-            for cached in ("cross_sections", "geometric_limit", "_volume_table", "volume_lookup"):
-                if cached in self.__dict__:
-                    new.__dict__[cached] = self.__dict__[cached]
-        _check_contraction(new)
-        return new
+        """A validated copy with some fields changed (the geometry is shared when sections are)."""
+        return dataclasses.replace(self, **changes)
 
     def summary(self) -> dict[str, Any]:
         """The figures ``softjet info`` prints, in SI units and the paper's units."""
@@ -273,10 +269,40 @@ class Prototype:
         }
 
 
+def _rebuild_prototype(fields: dict[str, Any]) -> Prototype:
+    return Prototype(**fields)
+
+
+@functools.lru_cache(maxsize=256)
 def _cross_section(spec: SectionSpec) -> CrossSection:
     return CrossSection(
         spec.radius, spec.cable_angles_deg, spec.fixed_angles_deg, spec.pulley
     )
+
+
+@dataclasses.dataclass(frozen=True)
+class _Geometry:
+    cross_sections: tuple[CrossSection, ...]
+    limit: float
+    volume_table: UniformCubic
+    lookup: tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+@functools.lru_cache(maxsize=64)
+def _geometry(sections: tuple[SectionSpec, ...]) -> _Geometry:
+    """Eqs 1-5 solved and tabulated for a set of sections (cached: sections are immutable)."""
+    css = tuple(_cross_section(s) for s in sections)
+    limit = min(cs.max_contraction for cs in css)
+    eps = np.linspace(0.0, limit, 4097)
+    ejected = np.zeros_like(eps)
+    for spec, cs in zip(sections, css):
+        ejected = ejected + spec.axial_extent * (cs.area_unstrained - cs.area(eps))
+    table = UniformCubic(0.0, limit, ejected)
+    grid = np.linspace(0.0, limit, 16385)
+    values, slopes = table.value_and_derivative(grid)
+    for arr in (grid, values, slopes):
+        arr.flags.writeable = False
+    return _Geometry(css, float(limit), table, (grid, values, slopes))
 
 
 def _positive(key: str, value: float, *, allow_zero: bool = False):
@@ -379,6 +405,9 @@ def _read_table(table: Mapping[str, Any], group: str, prefix: str, out: dict[str
         dotted = f"{prefix}{key}"
         if group == "" and isinstance(value, (dict, list)):
             continue  # sub-tables are read on their own
+        if group == "" and key in _TABLES:
+            raise ParameterError(dotted, f"expected a table [{key}]" + ("" if key != "section" else
+                                 " (one or more [[section]] tables)") + f", got {value!r}")
         if key not in schema:
             allowed = ", ".join(sorted(schema))
             raise ParameterError(dotted, f"unknown key; allowed keys here: {allowed}")
@@ -466,7 +495,6 @@ def prototype_from_mapping(data: Mapping[str, Any], source: str = "") -> Prototy
         paper=paper,
         source=source,
     )
-    _check_contraction(proto)
     return proto
 
 

@@ -222,11 +222,6 @@ def test_prototype_is_immutable(p3):
     assert isinstance(q, Prototype) and q != p3
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: Prototype.paper is a plain dict, so a 'frozen' prototype can be changed through "
-    "it, and replace() shares the same dict between the copies",
-)
 def test_paper_mapping_is_read_only(p3):
     q = p3.replace(c_d=2.0)
     with pytest.raises(TypeError):
@@ -366,12 +361,6 @@ def test_unmodified_mapping_builds_prototype3(p3_data, p3):
     assert prototype_from_mapping(p3_data) == p3
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: prototypes.prototype_from_mapping reports a known table given as a scalar "
-    "(e.g. hull = 3) as 'hull: unknown key; allowed keys here: description, name' instead of "
-    "saying a table [hull] is expected",
-)
 def test_table_given_as_scalar_says_table_expected(p3_data):
     p3_data["hull"] = 3
     with pytest.raises(ParameterError) as exc:

@@ -1,0 +1,434 @@
+"""The performance profile of paper Fig 21: mean speed against pulsation frequency.
+
+The paper's protocol (section 4.3): a 25 s simulation from rest with an unstrained shell for every
+frequency from 0.125 to 3.125 pps in 0.075 pps steps (41 per prototype), the crank driven at the
+constant free speed that gives the frequency (``Prototype.omega_for_pulse_rate``, docs/MODEL.md
+section 8), and the speed averaged over the run, x(25 s) / 25 s.
+
+All the frequencies of one prototype run as the vehicles of ONE :class:`~softjet_env.batch.BatchPhysics`
+(MuJoCo's ``mujoco.batch``); several prototypes take one batch each, run in worker processes when
+more than one core is available (``workers``), because a single small batch is bound by the
+per-step Python and thread-pool overhead rather than by the cores.
+
+The analysis helpers say where the maximum is, whether a frequency range lies on the rising or the
+falling branch of the profile, and where the low-frequency minimum lies.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from collections.abc import Sequence
+
+import numpy as np
+
+from .errors import ParameterError
+from .prototypes import Prototype, load_prototype
+
+#: The paper's profile grid (Fig 21): 0.125 to 3.125 pps in steps of 0.075 pps.
+PAPER_START, PAPER_STOP, PAPER_STEP = 0.125, 3.125, 0.075
+#: The paper's run length (s).
+PAPER_SECONDS = 25.0
+#: Physics steps per control interval (the crank command is constant, this only sets how often
+#: the progress bar moves and the actuator's vectorized interval length).
+_CHUNK = 50
+
+
+def frequency_grid(start: float = PAPER_START, stop: float = PAPER_STOP, step: float = PAPER_STEP) -> np.ndarray:
+    """Frequencies start, start + step, ... up to and including ``stop`` (to rounding), pps."""
+    for key, v in (("start", start), ("stop", stop), ("step", step)):
+        if not math.isfinite(v):
+            raise ParameterError(f"freqs.{key}", f"must be finite, got {v!r}")
+    if not (start > 0.0):
+        raise ParameterError("freqs.start", f"must be > 0 pps, got {start!r}")
+    if not (step > 0.0):
+        raise ParameterError("freqs.step", f"must be > 0 pps, got {step!r}")
+    if stop < start:
+        raise ParameterError("freqs.stop", f"must be >= start = {start!r}, got {stop!r}")
+    n = int(math.floor((stop - start) / step + 1e-9)) + 1
+    return np.round(start + step * np.arange(n), 12)
+
+
+def paper_frequencies() -> np.ndarray:
+    """The 41 frequencies of the paper's Fig 21 (pps)."""
+    return frequency_grid()
+
+
+def parse_freqs(text: str) -> np.ndarray:
+    """Parse ``START:STOP:STEP`` (pps, STOP included) or a comma-separated list of frequencies."""
+    text = text.strip()
+    try:
+        if ":" in text:
+            parts = text.split(":")
+            if len(parts) != 3:
+                raise ValueError
+            return frequency_grid(*(float(x) for x in parts))
+        values = np.array([float(x) for x in text.split(",") if x.strip()])
+    except ValueError:
+        raise ParameterError("--freqs", f"expected START:STOP:STEP or f1,f2,... in pps, got {text!r}") from None
+    if values.size == 0 or not np.all(np.isfinite(values) & (values > 0)):
+        raise ParameterError("--freqs", f"frequencies must be finite and > 0 pps, got {text!r}")
+    return values
+
+
+# --------------------------------------------------------------------------------------------
+@dataclasses.dataclass
+class Profile:
+    """One prototype's profile: per frequency the crank speed, the mean speed and the pulse rate.
+
+    ``freqs`` (pps, the commanded pulsation frequencies), ``omegas`` (rad/s, the commanded free
+    crank speeds), ``mean_speed`` (m/s, x(T)/T), ``pulse_rate`` (pps, pulses counted over the run
+    divided by T: below the commanded frequency by the start-up), ``seconds`` T (s).
+    """
+
+    prototype: str
+    freqs: np.ndarray
+    omegas: np.ndarray
+    mean_speed: np.ndarray
+    pulse_rate: np.ndarray
+    seconds: float
+    physics_dt: float
+    f_sync: float
+    motor_range_pps: tuple[float, float] | None = None
+    wall_time: float = 0.0
+
+    # -- analysis -----------------------------------------------------------------------------
+    @property
+    def argmax_index(self) -> int:
+        return int(np.argmax(self.mean_speed))
+
+    @property
+    def argmax_frequency(self) -> float:
+        """Grid frequency of the largest mean speed (pps)."""
+        return float(self.freqs[self.argmax_index])
+
+    @property
+    def max_speed(self) -> float:
+        return float(self.mean_speed[self.argmax_index])
+
+    def peak_frequency(self) -> float:
+        """The maximum refined by the vertex of a parabola through the grid maximum and its
+        neighbours (pps); the grid maximum itself at the ends of the grid."""
+        return peak_frequency(self.freqs, self.mean_speed)
+
+    def branch(self, lo: float, hi: float) -> str:
+        """Where [lo, hi] lies on the profile: see :func:`classify_branch`."""
+        return classify_branch(self.freqs, self.mean_speed, lo, hi)
+
+    def low_frequency_minimum(self) -> tuple[float, float]:
+        """(frequency pps, mean speed m/s) of the minimum on the low-frequency side of the maximum."""
+        return low_frequency_minimum(self.freqs, self.mean_speed)
+
+    def to_dict(self) -> dict:
+        f_min, v_min = self.low_frequency_minimum()
+        out = {
+            "prototype": self.prototype,
+            "seconds": self.seconds,
+            "physics_dt": self.physics_dt,
+            "frequencies_pps": self.freqs.tolist(),
+            "crank_speed_rad_per_s": self.omegas.tolist(),
+            "mean_speed_m_per_s": self.mean_speed.tolist(),
+            "measured_pulse_rate_pps": self.pulse_rate.tolist(),
+            "argmax_frequency_pps": self.argmax_frequency,
+            "max_mean_speed_m_per_s": self.max_speed,
+            "peak_frequency_pps": self.peak_frequency(),
+            "f_sync_pps": self.f_sync,
+            "low_frequency_minimum": {"frequency_pps": f_min, "mean_speed_m_per_s": v_min},
+            "wall_time_s": self.wall_time,
+        }
+        if self.motor_range_pps:
+            lo, hi = self.motor_range_pps
+            out["motor_range_pps"] = [lo, hi]
+            out["motor_range_branch"] = self.branch(lo, hi)
+        return out
+
+    def to_csv(self) -> str:
+        lines = ["frequency_pps,crank_speed_rad_per_s,mean_speed_m_per_s,measured_pulse_rate_pps"]
+        for f, w, v, r in zip(self.freqs, self.omegas, self.mean_speed, self.pulse_rate, strict=True):
+            lines.append(f"{f:.6g},{w:.9g},{v:.9g},{r:.9g}")
+        return "\n".join(lines) + "\n"
+
+
+def peak_frequency(freqs, speeds) -> float:
+    f = np.asarray(freqs, float)
+    v = np.asarray(speeds, float)
+    i = int(np.argmax(v))
+    if i == 0 or i == f.size - 1:
+        return float(f[i])
+    x0, x1, x2 = f[i - 1: i + 2]
+    y0, y1, y2 = v[i - 1: i + 2]
+    denom = (x0 - x1) * (x0 - x2) * (x1 - x2)
+    a = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / denom
+    b = (x2 * x2 * (y0 - y1) + x1 * x1 * (y2 - y0) + x0 * x0 * (y1 - y2)) / denom
+    if a >= 0.0:
+        return float(f[i])
+    return float(np.clip(-b / (2.0 * a), x0, x2))
+
+
+def classify_branch(freqs, speeds, lo: float, hi: float, *, tol: float = 0.02) -> str:
+    """Classify the frequency range [lo, hi] on a profile.
+
+    Returns ``"rising"`` when the mean speed grows across the range (its largest value at the top
+    end, no drop larger than ``tol`` times the range's speed spread between neighbouring grid
+    points), ``"falling"`` in the mirror case, ``"peak inside"`` when the range's largest value is
+    interior (the maximum lies in the range), ``"minimum inside"`` when the smallest is interior
+    and ``"mixed"`` otherwise. The profile is linearly interpolated at lo and hi, so the ends count
+    even off the grid. A range outside the profile's frequencies is an error.
+    """
+    f = np.asarray(freqs, float)
+    v = np.asarray(speeds, float)
+    if f.size < 2 or np.any(np.diff(f) <= 0):
+        raise ParameterError("freqs", "need at least two strictly increasing frequencies")
+    if not (lo < hi):
+        raise ParameterError("range", f"need low < high, got [{lo}, {hi}]")
+    if lo < f[0] - 1e-12 or hi > f[-1] + 1e-12:
+        raise ParameterError("range", f"[{lo}, {hi}] pps is not within the profile's {f[0]}..{f[-1]} pps")
+    inner = (f > lo) & (f < hi)
+    fs = np.concatenate([[lo], f[inner], [hi]])
+    vs = np.interp(fs, f, v)
+    spread = float(vs.max() - vs.min())
+    if spread == 0.0:
+        return "mixed"
+    d = np.diff(vs)
+    slack = tol * spread
+    if vs[-1] == vs.max() and np.all(d >= -slack):
+        return "rising"
+    if vs[0] == vs.max() and np.all(d <= slack):
+        return "falling"
+    k = int(np.argmax(vs))
+    if 0 < k < vs.size - 1:
+        return "peak inside"
+    k = int(np.argmin(vs))
+    if 0 < k < vs.size - 1:
+        return "minimum inside"
+    return "mixed"
+
+
+def low_frequency_minimum(freqs, speeds) -> tuple[float, float]:
+    """(frequency, mean speed) of the smallest mean speed at or below the maximum's frequency."""
+    f = np.asarray(freqs, float)
+    v = np.asarray(speeds, float)
+    i = int(np.argmax(v))
+    j = int(np.argmin(v[: i + 1]))
+    return float(f[j]), float(v[j])
+
+
+# --------------------------------------------------------------------------------------------
+def _progress_bar(total: float, desc: str, enabled: bool):
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+        return None
+    return tqdm(total=total, desc=desc, unit="sim s", leave=True, dynamic_ncols=True,
+                bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} {unit} [{elapsed}<{remaining}]")
+
+
+def _check_run(seconds: float, physics_dt: float) -> int:
+    if not (math.isfinite(seconds) and seconds > 0):
+        raise ParameterError("seconds", f"must be > 0 s, got {seconds!r}")
+    if not (math.isfinite(physics_dt) and physics_dt > 0):
+        raise ParameterError("physics_dt", f"must be > 0 s, got {physics_dt!r}")
+    n = int(round(seconds / physics_dt))
+    if n < 1:
+        raise ParameterError("seconds", "must be at least one physics step long")
+    return n
+
+
+def run_batch(prototype: Prototype, omegas, seconds: float, *, physics_dt: float = 1e-3,
+              motor_time_constant: float = 0.05, coefficients: dict | None = None,
+              sample_every: int | None = None, nthread: int | None = 1, progress=None):
+    """Run ``len(omegas)`` vehicles of one prototype from rest in ONE BatchPhysics.
+
+    ``coefficients`` maps BatchPhysics.set_coefficients names (c_s, v_e, c_tau, c_d, added_mass)
+    to per-vehicle arrays. ``sample_every`` (physics steps) also records the hull speeds every
+    that many steps. ``progress`` is called with the simulated seconds of each chunk.
+    Returns (x(T), pulses, t_samples or None, U samples (n_samples, N) or None).
+    """
+    from .batch import BatchPhysics
+
+    n_steps = _check_run(seconds, physics_dt)
+    omegas = np.asarray(omegas, float)
+    b = BatchPhysics(prototype, omegas.size, physics_dt=physics_dt,
+                     motor_time_constant=motor_time_constant, nthread=nthread)
+    if coefficients:
+        b.set_coefficients(**coefficients)
+    b.reset()
+    chunk = int(sample_every) if sample_every else _CHUNK
+    done = 0
+    times, speeds = [], []
+    while done < n_steps:
+        k = min(chunk, n_steps - done)
+        b.step(omegas, k)
+        done += k
+        if sample_every:
+            times.append(done * physics_dt)
+            speeds.append(b.u.copy())
+        if progress is not None:
+            progress(k * physics_dt)
+    x = b.x.copy()
+    pulses = b.actuator.pulses.copy()
+    if sample_every:
+        return x, pulses, np.asarray(times), np.asarray(speeds)
+    return x, pulses, None, None
+
+
+def _profile_one(p: Prototype, freqs, seconds, physics_dt, motor_time_constant, report) -> Profile:
+    import time
+
+    t0 = time.perf_counter()
+    omegas = np.asarray(p.omega_for_pulse_rate(freqs), float)
+    # Report progress per simulated second of the whole batch (not per chunk: fewer messages).
+    acc = [0.0]
+
+    def progress(s):
+        acc[0] += s
+        if report is not None and acc[0] >= 0.5:
+            report(acc[0])
+            acc[0] = 0.0
+
+    x, pulses, _, _ = run_batch(p, omegas, seconds, physics_dt=physics_dt,
+                                motor_time_constant=motor_time_constant, progress=progress)
+    if report is not None and acc[0] > 0:
+        report(acc[0])
+    n_steps = int(round(seconds / physics_dt))
+    duration = n_steps * physics_dt
+    return Profile(
+        prototype=p.name, freqs=np.asarray(freqs, float), omegas=omegas, mean_speed=x / duration,
+        pulse_rate=pulses / duration, seconds=duration, physics_dt=physics_dt, f_sync=p.f_sync,
+        motor_range_pps=p.motor_range_pps, wall_time=time.perf_counter() - t0,
+    )
+
+
+def profile(prototype, freqs=None, seconds: float = PAPER_SECONDS, *, physics_dt: float = 1e-3,
+            motor_time_constant: float = 0.05, progress: bool = True) -> Profile:
+    """The Fig 21 sweep of one prototype (name, TOML path or Prototype), all runs in one batch."""
+    return profile_many([prototype], freqs, seconds, physics_dt=physics_dt,
+                        motor_time_constant=motor_time_constant, progress=progress)[0]
+
+
+def profile_many(prototypes: Sequence, freqs=None, seconds: float = PAPER_SECONDS, *,
+                 physics_dt: float = 1e-3, motor_time_constant: float = 0.05, progress: bool = True,
+                 workers: int | None = None) -> list[Profile]:
+    """Profiles of several prototypes, one BatchPhysics each.
+
+    ``workers`` processes run the batches side by side (default: one per prototype, at most the
+    number of CPUs; 1 runs them one after the other in this process).
+    """
+    import time
+
+    protos = [load_prototype(p) for p in prototypes]
+    if not protos:
+        return []
+    freqs = paper_frequencies() if freqs is None else np.asarray(freqs, float)
+    if freqs.ndim != 1 or freqs.size == 0 or not np.all(np.isfinite(freqs) & (freqs > 0)):
+        raise ParameterError("freqs", "need one or more finite frequencies > 0 pps")
+    n_steps = _check_run(seconds, physics_dt)
+    if workers is None:
+        # One process per prototype when there is more than one core (a small batch is bound by
+        # per-step overhead, so three processes on two cores still finish sooner than two).
+        workers = len(protos) if (os.cpu_count() or 1) > 1 else 1
+    workers = max(1, min(int(workers), len(protos)))
+    names = ", ".join(p.name for p in protos)
+    total = len(protos) * freqs.size * n_steps * physics_dt
+    bar = _progress_bar(total, f"profile {names} ({len(protos) * freqs.size} runs)", progress)
+    t0 = time.perf_counter()
+    try:
+        if workers == 1:
+            out = []
+            for p in protos:
+                report = (lambda s: bar.update(s * freqs.size)) if bar is not None else None
+                out.append(_profile_one(p, freqs, seconds, physics_dt, motor_time_constant, report))
+        else:
+            out = _run_parallel(protos, freqs, seconds, physics_dt, motor_time_constant, workers, bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - t0
+    for prof in out:
+        prof.wall_time = wall
+    return out
+
+
+def _run_parallel(protos, freqs, seconds, physics_dt, motor_time_constant, workers, bar):
+    """One worker process per prototype (``python -m softjet_env.profile --worker``).
+
+    A fresh interpreter rather than multiprocessing: it never forks a process that may hold MuJoCo
+    thread pools, and it does not re-import the caller's main module (which multiprocessing's
+    spawn does, and which breaks scripts without a ``__main__`` guard). Arguments go in by pickle
+    on stdin; progress lines and the pickled Profile come back on stdout.
+    """
+    import base64
+    import pickle
+    import subprocess
+    import sys
+    import threading
+
+    lock = threading.Lock()
+    results: list = [None] * len(protos)
+    errors: list = [None] * len(protos)
+    slots = threading.Semaphore(workers)
+
+    def run(i, p):
+        with slots:
+            env = dict(os.environ)
+            env.setdefault("PYTHONUNBUFFERED", "1")
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "softjet_env.profile", "--worker"],
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+            payload = pickle.dumps((p, np.asarray(freqs, float), seconds, physics_dt, motor_time_constant))
+            proc.stdin.write(base64.b64encode(payload) + b"\n")
+            proc.stdin.close()
+            for line in proc.stdout:
+                if line.startswith(b"P "):
+                    if bar is not None:
+                        with lock:
+                            bar.update(float(line[2:]) * freqs.size)
+                elif line.startswith(b"R "):
+                    results[i] = pickle.loads(base64.b64decode(line[2:]))
+            err = proc.stderr.read().decode(errors="replace")
+            if proc.wait() != 0 or results[i] is None:
+                errors[i] = err.strip() or f"worker exited with code {proc.returncode}"
+
+    threads = [threading.Thread(target=run, args=(i, p), daemon=True) for i, p in enumerate(protos)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for p, e in zip(protos, errors, strict=True):
+        if e is not None:
+            raise RuntimeError(f"profile worker for {p.name} failed:\n{e}")
+    return results
+
+
+def _worker_main() -> int:
+    """Body of a worker process: read the pickled arguments, run, write progress and result."""
+    import base64
+    import pickle
+    import sys
+
+    p, freqs, seconds, physics_dt, motor_time_constant = pickle.loads(
+        base64.b64decode(sys.stdin.buffer.readline()))
+    out = sys.stdout.buffer
+
+    def report(s):
+        out.write(f"P {s:.6f}\n".encode())
+        out.flush()
+
+    prof = _profile_one(p, freqs, seconds, physics_dt, motor_time_constant, report)
+    out.write(b"R " + base64.b64encode(pickle.dumps(prof)) + b"\n")
+    out.flush()
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover - the worker entry point
+    import sys
+
+    if sys.argv[1:] == ["--worker"]:
+        # Run the importable module's copy, so that the pickled Profile names softjet_env.profile.
+        from softjet_env.profile import _worker_main as _main
+
+        sys.exit(_main())
+    sys.exit("usage: python -m softjet_env.profile --worker (internal; use `softjet profile`)")

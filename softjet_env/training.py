@@ -1,0 +1,372 @@
+"""Training SoftJet-v0 controllers with stable-baselines3 (PPO, SAC, TD3); needs the ``train`` extra.
+
+The hyperparameter files in ``train/configs/*.yaml`` are in rl-zoo3's format (top-level key the
+environment id, ``n_timesteps``, ``policy``, ``n_envs``, ``normalize``, ``env_kwargs``,
+``policy_kwargs`` as a string, ``lin_<v>`` schedules, everything else passed to the algorithm), so
+the same file also works with ``python -m rl_zoo3.train``. Here the training vehicles run in one
+batched :class:`~softjet_env.sb3.SoftJetVecEnv` (``mujoco.batch``) instead of rl-zoo3's one
+process-local environment per vehicle.
+
+A run directory holds::
+
+    run_info.json                       algorithm, hyperparameters, seed, steps, wall time
+    model.zip, model_vecnormalize.pkl   the final policy and its normalization statistics
+    checkpoints/<algo>_<steps>_steps.zip (+ _vecnormalize.pkl)   written atomically
+    tb/                                 TensorBoard logs
+
+stable_baselines3 is imported lazily, inside the functions.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+from .errors import ParameterError
+from .io import atomic_write, atomic_write_json
+
+ENV_ID = "SoftJet-v0"
+ALGOS = ("ppo", "sac", "td3")
+#: rl-zoo3 keys that are not algorithm arguments.
+_ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "policy_kwargs",
+             "env_wrapper", "frame_stack", "callback", "normalize_kwargs", "vec_env_wrapper")
+
+
+class LinearSchedule:
+    """``lin_<v>``: the value falls linearly from v to 0 over the run (picklable)."""
+
+    def __init__(self, initial_value: float):
+        self.initial_value = float(initial_value)
+
+    def __call__(self, progress_remaining: float) -> float:
+        return progress_remaining * self.initial_value
+
+    def __repr__(self) -> str:
+        return f"LinearSchedule({self.initial_value})"
+
+
+def _algo_class(algo: str):
+    import stable_baselines3 as sb3
+
+    algo = algo.lower()
+    if algo not in ALGOS:
+        raise ParameterError("algo", f"unknown algorithm {algo!r}; allowed: {', '.join(ALGOS)}")
+    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+
+
+def algo_from_config_path(path: str | os.PathLike) -> str | None:
+    """``ppo_cruise.yaml`` -> ``"ppo"`` (None if the name does not start with an algorithm)."""
+    stem = Path(path).stem.lower()
+    head = stem.split("_", 1)[0]
+    return head if head in ALGOS else None
+
+
+def load_config(path: str | os.PathLike, env_id: str = ENV_ID) -> dict[str, Any]:
+    """Read an rl-zoo3 hyperparameter file and return the entry of ``env_id`` (a plain dict)."""
+    import yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError("config", f"no such file: {path}")
+    data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    if env_id not in data:
+        raise ParameterError("config", f"{path} has no top-level key {env_id!r} (found {sorted(data)})")
+    return dict(data[env_id])
+
+
+def _eval_dict(text, key: str) -> dict[str, Any]:
+    """rl-zoo3 evaluates dict-valued strings such as ``"dict(net_arch=[64, 64])"``."""
+    if text is None:
+        return {}
+    if isinstance(text, dict):
+        return dict(text)
+    import torch.nn as nn  # noqa: F401  (names allowed in the string, as in rl-zoo3)
+
+    try:
+        value = eval(str(text), {"dict": dict, "nn": nn, "__builtins__": {}}, {})  # noqa: S307
+    except Exception as exc:  # pragma: no cover - message only
+        raise ParameterError(key, f"cannot evaluate {text!r}: {exc}") from None
+    if not isinstance(value, dict):
+        raise ParameterError(key, f"must evaluate to a dict, got {value!r}")
+    return value
+
+
+def _schedule(value):
+    if isinstance(value, str) and value.startswith("lin_"):
+        return LinearSchedule(float(value[4:]))
+    if isinstance(value, str):
+        return float(value)
+    return value
+
+
+def parse_hyperparams(hp: dict[str, Any]) -> dict[str, Any]:
+    """Split an rl-zoo3 entry into what :func:`train` needs."""
+    hp = dict(hp)
+    unsupported = [k for k in ("env_wrapper", "frame_stack", "callback", "vec_env_wrapper") if hp.get(k)]
+    if unsupported:
+        raise ParameterError("config", f"keys not supported by `softjet train`: {unsupported}")
+    normalize = hp.get("normalize", False)
+    if isinstance(normalize, str):
+        norm_kwargs = _eval_dict(normalize, "normalize")
+        normalize = True
+    else:
+        norm_kwargs = {}
+        normalize = bool(normalize)
+    norm_kwargs.update(_eval_dict(hp.get("normalize_kwargs"), "normalize_kwargs"))
+    algo_kwargs = {k: v for k, v in hp.items() if k not in _ZOO_KEYS}
+    for key in ("learning_rate", "clip_range", "clip_range_vf"):
+        if key in algo_kwargs:
+            algo_kwargs[key] = _schedule(algo_kwargs[key])
+    if "train_freq" in algo_kwargs and isinstance(algo_kwargs["train_freq"], list):
+        algo_kwargs["train_freq"] = tuple(algo_kwargs["train_freq"])
+    if "n_timesteps" not in hp:
+        raise ParameterError("config", "n_timesteps is required")
+    return {
+        "n_timesteps": int(float(hp["n_timesteps"])),
+        "policy": hp.get("policy", "MlpPolicy"),
+        "n_envs": int(hp.get("n_envs", 1)),
+        "normalize": normalize,
+        "normalize_kwargs": norm_kwargs,
+        "env_kwargs": dict(hp.get("env_kwargs") or {}),
+        "policy_kwargs": _eval_dict(hp.get("policy_kwargs"), "policy_kwargs"),
+        "algo_kwargs": algo_kwargs,
+    }
+
+
+def _add_action_noise(algo: str, algo_kwargs: dict[str, Any], n_actions: int) -> dict[str, Any]:
+    """rl-zoo3's ``noise_type``/``noise_std`` keys -> an action-noise object (TD3/SAC)."""
+    kwargs = dict(algo_kwargs)
+    noise_type = kwargs.pop("noise_type", None)
+    noise_std = float(kwargs.pop("noise_std", 0.1))
+    if noise_type is None:
+        return kwargs
+    import numpy as np
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    mean, sigma = np.zeros(n_actions), noise_std * np.ones(n_actions)
+    if noise_type == "normal":
+        kwargs["action_noise"] = NormalActionNoise(mean, sigma)
+    elif noise_type == "ornstein-uhlenbeck":
+        kwargs["action_noise"] = OrnsteinUhlenbeckActionNoise(mean, sigma)
+    else:
+        raise ParameterError("noise_type", f"unknown {noise_type!r}")
+    return kwargs
+
+
+# -- vecnormalize file next to a model ----------------------------------------------------------------
+def vecnormalize_path_for(model_path: str | os.PathLike) -> Path | None:
+    """The normalization statistics that belong to a model zip, or None.
+
+    Looked for, in order: ``<stem>_vecnormalize.pkl`` beside it; for a checkpoint
+    ``<algo>_<n>_steps.zip`` also ``<algo>_vecnormalize_<n>_steps.pkl`` (SB3's naming);
+    rl-zoo3's ``<dir>/<env_id>/vecnormalize.pkl``; and the only ``*vecnormalize*.pkl`` of the folder.
+    """
+    p = Path(model_path)
+    stem = p.name[:-4] if p.name.endswith(".zip") else p.name
+    folder = p.parent
+    candidates = [folder / f"{stem}_vecnormalize.pkl", folder / f"{stem}.vecnormalize.pkl"]
+    parts = stem.rsplit("_", 2)
+    if len(parts) == 3 and parts[2] == "steps":
+        candidates.append(folder / f"{parts[0]}_vecnormalize_{parts[1]}_steps.pkl")
+    candidates += [folder / ENV_ID / "vecnormalize.pkl", folder / stem / "vecnormalize.pkl",
+                   folder / "vecnormalize.pkl"]
+    for c in candidates:
+        if c.is_file():
+            return c
+    found = sorted(folder.glob("*vecnormalize*.pkl"))
+    return found[0] if len(found) == 1 else None
+
+
+def save_model_atomic(model, path: str | os.PathLike) -> Path:
+    """``model.save`` to a temporary zip in the same folder, then ``os.replace`` onto ``path``."""
+    return atomic_write(path, lambda tmp: model.save(tmp))
+
+
+def save_vecnormalize_atomic(vec_normalize, path: str | os.PathLike) -> Path:
+    return atomic_write(path, lambda tmp: vec_normalize.save(tmp))
+
+
+def _make_checkpoint_callback(save_freq: int, save_path, name_prefix: str, verbose: int = 0):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class AtomicCheckpointCallback(BaseCallback):
+        """Save the model (and its VecNormalize) every ``save_freq`` environment steps, atomically.
+
+        Unlike SB3's CheckpointCallback, each file is written to a temporary name in the same
+        folder and renamed into place, so a reader (or ``--resume``) never sees a partial zip.
+        ``save_freq`` counts environment steps (summed over vehicles); a save happens at the first
+        vector step at or past each multiple.
+        """
+
+        def __init__(self):
+            super().__init__(verbose)
+            self.save_freq = int(save_freq)
+            self.save_path = Path(save_path)
+            self.name_prefix = name_prefix
+            self._next = None
+            self.saved: list[Path] = []
+
+        def _init_callback(self) -> None:
+            self.save_path.mkdir(parents=True, exist_ok=True)
+            self._next = (self.num_timesteps // self.save_freq + 1) * self.save_freq
+
+        def save_now(self) -> Path:
+            n = self.num_timesteps
+            path = self.save_path / f"{self.name_prefix}_{n}_steps.zip"
+            vn = self.model.get_vec_normalize_env()
+            if vn is not None:  # statistics first: a visible zip always has its pkl beside it
+                save_vecnormalize_atomic(vn, self.save_path / f"{self.name_prefix}_{n}_steps_vecnormalize.pkl")
+            save_model_atomic(self.model, path)
+            self.saved.append(path)
+            if self.verbose:
+                print(f"checkpoint: {path}")
+            return path
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= self._next:
+                self.save_now()
+                self._next = (self.num_timesteps // self.save_freq + 1) * self.save_freq
+            return True
+
+    return AtomicCheckpointCallback()
+
+
+def make_checkpoint_callback(save_freq: int, save_path, name_prefix: str = "model", verbose: int = 0):
+    """An SB3 callback that writes ``<prefix>_<steps>_steps.zip`` every ``save_freq`` steps, atomically."""
+    if int(save_freq) < 1:
+        raise ParameterError("checkpoint_freq", f"must be >= 1 step, got {save_freq!r}")
+    return _make_checkpoint_callback(save_freq, save_path, name_prefix, verbose)
+
+
+def make_training_env(n_envs: int, env_kwargs: dict[str, Any], *, seed: int | None,
+                      normalize: bool, normalize_kwargs: dict[str, Any], gamma: float | None,
+                      vecnormalize_path: str | os.PathLike | None = None):
+    """SoftJetVecEnv(n_envs) -> VecMonitor -> VecNormalize (fresh, or loaded from a file)."""
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from .sb3 import SoftJetVecEnv
+
+    venv = SoftJetVecEnv(n_envs, **env_kwargs)
+    if seed is not None:
+        venv.seed(seed)
+    venv = VecMonitor(venv)
+    if vecnormalize_path is not None:
+        venv = VecNormalize.load(str(vecnormalize_path), venv)
+        venv.training = True
+    elif normalize:
+        kw = dict(normalize_kwargs)
+        if gamma is not None:
+            kw.setdefault("gamma", gamma)
+        venv = VecNormalize(venv, **kw)
+    return venv
+
+
+def _read_info(run_dir: Path) -> dict[str, Any]:
+    f = run_dir / "run_info.json"
+    return json.loads(f.read_text()) if f.is_file() else {}
+
+
+def train(config: str | os.PathLike | None = None, *, algo: str | None = None, out: str | os.PathLike | None = None,
+          resume: str | os.PathLike | None = None, seed: int | None = 0, n_timesteps: int | None = None,
+          n_envs: int | None = None, checkpoint_freq: int = 100_000, progress_bar: bool = True,
+          tensorboard: bool = True, env_kwargs: dict[str, Any] | None = None, device: str = "cpu",
+          verbose: int = 0) -> dict[str, Any]:
+    """Train (or resume) one run; returns the run summary also written to ``run_info.json``.
+
+    ``resume``: a model zip (a checkpoint or a final model) of a run directory; the run continues
+    with the same step count (``reset_num_timesteps=False``) and normalization statistics up to the
+    configured ``n_timesteps``. The run directory is the zip's (or its ``checkpoints/`` parent's).
+    """
+    resume_path = Path(resume) if resume is not None else None
+    if resume_path is not None:
+        if not resume_path.is_file():
+            raise ParameterError("resume", f"no such model file: {resume_path}")
+        run_dir = resume_path.parent.parent if resume_path.parent.name == "checkpoints" else resume_path.parent
+        info = _read_info(run_dir)
+        if out is not None:
+            run_dir = Path(out)
+        config = config or info.get("config")
+        algo = algo or info.get("algo")
+        if seed is None:
+            seed = info.get("seed")
+        if n_timesteps is None and info.get("n_timesteps_override"):
+            n_timesteps = info["n_timesteps_override"]
+        if env_kwargs is None and info.get("env_kwargs_override"):
+            env_kwargs = info["env_kwargs_override"]
+        if n_envs is None and info.get("n_envs_override"):
+            n_envs = info["n_envs_override"]
+        prev_wall = float(info.get("wall_time_s", 0.0))
+    else:
+        info = {}
+        prev_wall = 0.0
+    if config is None:
+        raise ParameterError("config", "a hyperparameter file is required (or --resume a run that has run_info.json)")
+    algo = (algo or algo_from_config_path(config) or "").lower()
+    cls = _algo_class(algo)
+    hp = parse_hyperparams(load_config(config))
+    total = int(n_timesteps) if n_timesteps is not None else hp["n_timesteps"]
+    nenv = int(n_envs) if n_envs is not None else hp["n_envs"]
+    ekw = {**hp["env_kwargs"], **(env_kwargs or {})}
+    if resume_path is None:
+        run_dir = Path(out) if out is not None else Path("runs") / f"{algo}_{Path(config).stem}_s{seed}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    gamma = hp["algo_kwargs"].get("gamma", 0.99)
+
+    vn_path = vecnormalize_path_for(resume_path) if resume_path is not None else None
+    if resume_path is not None and hp["normalize"] and vn_path is None:
+        raise ParameterError("resume", f"{resume_path} uses VecNormalize but no *vecnormalize*.pkl was found beside it")
+    venv = make_training_env(nenv, ekw, seed=seed, normalize=hp["normalize"],
+                             normalize_kwargs=hp["normalize_kwargs"], gamma=gamma,
+                             vecnormalize_path=vn_path)
+    tb_dir = str(run_dir / "tb") if tensorboard else None
+    if resume_path is not None:
+        model = cls.load(str(resume_path), env=venv, device=device, tensorboard_log=tb_dir)
+        if seed is not None:
+            model.set_random_seed(seed + model.num_timesteps)
+    else:
+        kwargs = _add_action_noise(algo, hp["algo_kwargs"], venv.action_space.shape[0])
+        model = cls(hp["policy"], venv, seed=seed, device=device, verbose=verbose,
+                    tensorboard_log=tb_dir, policy_kwargs=hp["policy_kwargs"] or None, **kwargs)
+    start_steps = int(model.num_timesteps)
+    remaining = total - start_steps
+    ckpt = make_checkpoint_callback(checkpoint_freq, run_dir / "checkpoints", name_prefix=algo)
+
+    summary = {
+        "algo": algo, "config": str(config), "env_id": ENV_ID, "seed": seed, "n_envs": nenv,
+        "n_timesteps": total, "env_kwargs": ekw, "hyperparams": load_config(config),
+        "n_timesteps_override": n_timesteps, "env_kwargs_override": env_kwargs, "n_envs_override": n_envs,
+        "resumed_from": str(resume_path) if resume_path is not None else info.get("resumed_from"),
+        "status": "running", "start_num_timesteps": start_steps,
+    }
+    t0 = time.perf_counter()
+
+    def write_info(status: str, steps: int) -> None:
+        summary.update(status=status, num_timesteps=steps,
+                       wall_time_s=prev_wall + time.perf_counter() - t0)
+        atomic_write_json(run_dir / "run_info.json", summary)
+
+    write_info("running", start_steps)
+    try:
+        if remaining > 0:
+            model.learn(total_timesteps=remaining, callback=ckpt, progress_bar=progress_bar,
+                        reset_num_timesteps=resume_path is None, tb_log_name=algo)
+    except KeyboardInterrupt:
+        ckpt.save_now()
+        write_info("interrupted", int(model.num_timesteps))
+        raise
+    vn = model.get_vec_normalize_env()
+    if vn is not None:
+        save_vecnormalize_atomic(vn, run_dir / "model_vecnormalize.pkl")
+    save_model_atomic(model, run_dir / "model.zip")
+    write_info("done", int(model.num_timesteps))
+    summary["model"] = str(run_dir / "model.zip")
+    summary["steps_per_second"] = (summary["num_timesteps"] - start_steps) / max(
+        1e-9, summary["wall_time_s"] - prev_wall)
+    if not math.isfinite(summary["steps_per_second"]):  # pragma: no cover
+        summary["steps_per_second"] = 0.0
+    venv.close()
+    return summary
