@@ -19,7 +19,7 @@ test: install-dev
 	MUJOCO_GL=egl $(PYTHON) -m pytest -q
 
 reproduce: install
-	MUJOCO_GL=egl softjet reproduce --out $(OUT)
+	MUJOCO_GL=egl $(PYTHON) -m softjet_env reproduce --out $(OUT)
 
 lint:
 	ruff check softjet_env tests eval train

@@ -26,11 +26,8 @@ from softjet_env.io import atomic_write_json
 from softjet_env.mujoco_model import hull_only_model
 
 
-def time_softjet(control_steps: int, prototype: str) -> tuple[float, int]:
-    env = gym.make("SoftJet-v0", prototype=prototype)
-    env.reset(seed=0)
-    rng = np.random.default_rng(0)
-    actions = rng.uniform(-1, 1, size=(control_steps, 1)).astype(np.float32)
+def _time_env(env, actions) -> tuple[float, int]:
+    """Seconds per physics step of ``env.step`` over ``actions``, and the env's frame_skip."""
     frame_skip = env.unwrapped.frame_skip
     t0 = time.perf_counter()
     for a in actions:
@@ -39,7 +36,14 @@ def time_softjet(control_steps: int, prototype: str) -> tuple[float, int]:
             env.reset()
     dt = time.perf_counter() - t0
     env.close()
-    return dt / (control_steps * frame_skip), frame_skip
+    return dt / (len(actions) * frame_skip), frame_skip
+
+
+def time_softjet(control_steps: int, prototype: str) -> tuple[float, int]:
+    env = gym.make("SoftJet-v0", prototype=prototype)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    return _time_env(env, rng.uniform(-1, 1, size=(control_steps, 1)).astype(np.float32))
 
 
 def time_bare_mujoco(physics_steps: int, prototype: str) -> float:
@@ -58,16 +62,7 @@ def time_swimmer(control_steps: int) -> tuple[float, int]:
     env = gym.make("Swimmer-v5")
     env.reset(seed=0)
     env.action_space.seed(0)
-    actions = [env.action_space.sample() for _ in range(control_steps)]
-    frame_skip = env.unwrapped.frame_skip
-    t0 = time.perf_counter()
-    for a in actions:
-        _, _, term, trunc, _ = env.step(a)
-        if term or trunc:
-            env.reset()
-    dt = time.perf_counter() - t0
-    env.close()
-    return dt / (control_steps * frame_skip), frame_skip
+    return _time_env(env, [env.action_space.sample() for _ in range(control_steps)])
 
 
 def main(argv=None) -> dict:

@@ -1,0 +1,36 @@
+"""The benchmark scripts run and report well-formed ratios (a smoke test, not a timing test)."""
+
+import importlib.util
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _load(name):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "eval" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_bench_step_reports_ratios(tmp_path, capsys):
+    out = tmp_path / "step.json"
+    r = _load("bench_step").main(["--control-steps", "20", "--repeats", "1", "--json", str(out)])
+    saved = json.loads(out.read_text())
+    assert saved["ratio_softjet_to_bare"] == r["ratio_softjet_to_bare"]
+    for key in ("softjet_us_per_physics_step", "bare_mj_step_us_per_physics_step", "swimmer_v5_us_per_physics_step"):
+        assert math.isfinite(r[key]) and r[key] > 0
+    assert r["ratio_softjet_to_bare"] == pytest.approx(
+        r["softjet_us_per_physics_step"] / r["bare_mj_step_us_per_physics_step"], rel=1e-12)
+    assert "ratio (a)/(b)" in capsys.readouterr().out
+
+
+def test_bench_throughput_batched_and_raw(tmp_path):
+    mod = _load("bench_throughput")
+    a = mod.bench_batched(8, 8 * 50 * 3, "prototype3")
+    b = mod.bench_raw_batch(8, 8 * 50 * 3, "prototype3")
+    assert a > 0 and b > 0 and math.isfinite(a / b)
