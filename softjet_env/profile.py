@@ -140,7 +140,10 @@ class Profile:
         if self.motor_range_pps:
             lo, hi = self.motor_range_pps
             out["motor_range_pps"] = [lo, hi]
-            out["motor_range_branch"] = self.branch(lo, hi)
+            lo, hi = max(lo, float(self.freqs[0])), min(hi, float(self.freqs[-1]))
+            if lo < hi:
+                out["motor_range_on_grid_pps"] = [lo, hi]
+                out["motor_range_branch"] = self.branch(lo, hi)
         return out
 
     def to_csv(self) -> str:
@@ -222,8 +225,12 @@ def _progress_bar(total: float, desc: str, enabled: bool):
         from tqdm import tqdm
     except ImportError:  # pragma: no cover
         return None
-    return tqdm(total=total, desc=desc, unit="sim s", leave=True, dynamic_ncols=True,
+    return tqdm(total=total, desc=desc, unit="sim s", leave=True, dynamic_ncols=True, mininterval=0.5,
                 bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} {unit} [{elapsed}<{remaining}]")
+
+
+def _advance(bar, amount: float) -> None:
+    bar.update(max(0.0, min(amount, bar.total - bar.n)))
 
 
 def _check_run(seconds: float, physics_dt: float) -> int:
@@ -327,9 +334,11 @@ def profile_many(prototypes: Sequence, freqs=None, seconds: float = PAPER_SECOND
         raise ParameterError("freqs", "need one or more finite frequencies > 0 pps")
     n_steps = _check_run(seconds, physics_dt)
     if workers is None:
-        # One process per prototype when there is more than one core (a small batch is bound by
-        # per-step overhead, so three processes on two cores still finish sooner than two).
-        workers = len(protos) if (os.cpu_count() or 1) > 1 else 1
+        # One process per prototype when there is more than one core and enough work to pay for
+        # starting the interpreters (about 1 s each): a small batch is bound by per-step overhead,
+        # so three processes on two cores still finish sooner than two.
+        work = len(protos) * n_steps * (50e-6 + 3e-6 * freqs.size)  # rough seconds in-process
+        workers = len(protos) if (os.cpu_count() or 1) > 1 and work > 5.0 else 1
     workers = max(1, min(int(workers), len(protos)))
     names = ", ".join(p.name for p in protos)
     total = len(protos) * freqs.size * n_steps * physics_dt
@@ -339,7 +348,7 @@ def profile_many(prototypes: Sequence, freqs=None, seconds: float = PAPER_SECOND
         if workers == 1:
             out = []
             for p in protos:
-                report = (lambda s: bar.update(s * freqs.size)) if bar is not None else None
+                report = (lambda s: _advance(bar, s * freqs.size)) if bar is not None else None
                 out.append(_profile_one(p, freqs, seconds, physics_dt, motor_time_constant, report))
         else:
             out = _run_parallel(protos, freqs, seconds, physics_dt, motor_time_constant, workers, bar)
@@ -385,7 +394,7 @@ def _run_parallel(protos, freqs, seconds, physics_dt, motor_time_constant, worke
                 if line.startswith(b"P "):
                     if bar is not None:
                         with lock:
-                            bar.update(float(line[2:]) * freqs.size)
+                            _advance(bar, float(line[2:]) * freqs.size)
                 elif line.startswith(b"R "):
                     results[i] = pickle.loads(base64.b64decode(line[2:]))
             err = proc.stderr.read().decode(errors="replace")

@@ -1,0 +1,74 @@
+"""Wall time of the full Fig 21 sweep: 3 prototypes x 41 frequencies x 25 s (123 runs, 1 ms steps).
+
+Target (issue 5): under 15 s on the project's 2-core machine. Each prototype's 41 runs are the
+vehicles of one BatchPhysics; the three batches run in worker processes side by side
+(softjet_env.profile.profile_many). Prints the measured wall time (not a timed test) and writes
+JSON (default eval/results/bench_profile.json).
+
+    python eval/bench_profile.py [--workers N] [--repeat R] [--out FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import resource
+import time
+
+from softjet_env.io import atomic_write_json
+from softjet_env.profile import PAPER_SECONDS, paper_frequencies, profile_many
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+PROTOTYPES = ("prototype1", "prototype2", "prototype3")
+
+
+def _cpu() -> float:
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workers", type=int, default=None, help="processes (default: one per prototype)")
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--progress", action="store_true", help="show the progress bar")
+    ap.add_argument("--out", default=os.path.join(HERE, "results", "bench_profile.json"))
+    args = ap.parse_args()
+    freqs = paper_frequencies()
+    walls, cpus = [], []
+    for _ in range(max(1, args.repeat)):
+        c0 = _cpu()
+        t0 = time.perf_counter()
+        profs = profile_many(PROTOTYPES, freqs, PAPER_SECONDS, progress=args.progress,
+                             workers=args.workers)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(_cpu() - c0)
+    runs = len(PROTOTYPES) * freqs.size
+    steps = int(round(PAPER_SECONDS / 1e-3))
+    best = min(walls)
+    print(f"Fig 21 sweep: {runs} runs x {PAPER_SECONDS:g} s ({steps} physics steps of 1 ms each),"
+          f" {os.cpu_count()} CPUs")
+    for w, c in zip(walls, cpus, strict=True):
+        print(f"  wall time {w:.2f} s  ({runs * steps / w / 1e6:.2f} M vehicle-steps/s);"
+              f" CPU time {c:.2f} s (this process + workers)")
+    print(f"best {best:.2f} s: {'PASS' if best < 15.0 else 'FAIL'} (target < 15 s)")
+    try:
+        load = os.getloadavg()
+    except OSError:  # pragma: no cover
+        load = (float("nan"),) * 3
+    print(f"load average (1 min) after: {load[0]:.2f}; other processes share the CPUs when it"
+          f" exceeds {os.cpu_count()}, and the wall time grows accordingly")
+    atomic_write_json(args.out, {
+        "runs": runs, "seconds_per_run": PAPER_SECONDS, "physics_steps_per_run": steps,
+        "wall_times_s": walls, "cpu_times_s": cpus, "load_average_1min": load[0], "best_wall_time_s": best, "target_s": 15.0, "passed": best < 15.0,
+        "cpus": os.cpu_count(), "platform": platform.platform(),
+        "argmax_frequency_pps": {p.prototype: p.argmax_frequency for p in profs},
+    })
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,558 @@
+"""Fitting model coefficients to measured runs, and the branch calibration of the -calibrated files.
+
+Measured runs come as a CSV file in one of two forms (a header line, then one row per value):
+
+* mean speed per frequency: ``frequency_pps,mean_speed_m_per_s`` — each a 25 s run from rest
+  (the paper's Fig 21 protocol; another run length with ``seconds``);
+* speed traces: ``frequency_pps,time_s,speed_m_per_s`` — the hull speed at the given times of
+  a run from rest at that frequency.
+
+The model is run as in the profile (:mod:`softjet_env.profile`): from rest, the crank at the free
+speed ``omega_for_pulse_rate(f)`` of the *trial* coefficients (C_tau changes it), every frequency
+and every finite-difference perturbation of one evaluation as a vehicle of ONE
+:class:`~softjet_env.batch.BatchPhysics`. Bounded least squares (``scipy.optimize.least_squares``,
+trust-region reflective) on relative multipliers of the starting values; confidence intervals are
+t-intervals from the Jacobian at the optimum and the residual variance,
+cov = s^2 (J^T J)^-1, s^2 = sum r^2 / (m - k).
+
+:func:`calibrate_branch` chooses V_e so that a prototype's profile maximum lies beyond (rising
+branch) or below (falling branch) a tested frequency range with a margin: the V_e closest to the
+starting one, in log scale, for which the claim holds (bisection on log V_e; each evaluation is a
+full profile). docs/REPRODUCTION.md records its use for the shipped -calibrated prototypes.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ParameterError
+from .prototypes import Prototype, load_prototype
+
+#: Coefficient names: CLI spelling -> (Prototype / set_coefficients field, unit label).
+PARAMETERS = {
+    "V_e": ("v_e", "m/s^2"),
+    "C_s": ("c_s", "-"),
+    "C_tau": ("c_tau", "-"),
+    "C_d": ("c_d", "-"),
+    "X_AM": ("added_mass", "kg"),
+}
+DEFAULT_FIT = ("V_e", "C_s", "C_tau")
+
+MEAN_COLUMNS = ("frequency_pps", "mean_speed_m_per_s")
+TRACE_COLUMNS = ("frequency_pps", "time_s", "speed_m_per_s")
+
+
+class DataError(ParameterError):
+    """A malformed measured-runs file; ``line`` (1-based) and ``column`` name the offending cell."""
+
+    def __init__(self, path, line: int | None, column: str | None, message: str):
+        self.path = str(path)
+        self.line = line
+        self.column = column
+        where = self.path
+        if line is not None:
+            where += f", line {line}"
+        if column is not None:
+            where += f", column {column!r}"
+        super().__init__(where, message)
+
+
+@dataclasses.dataclass
+class Runs:
+    """Measured runs: ``kind`` "mean" (one mean speed per frequency) or "trace".
+
+    ``freqs`` (pps) are the distinct frequencies in file order. For "mean", ``values`` holds the
+    mean speeds (m/s) in that order; for "trace", ``traces`` maps each frequency to (times s,
+    speeds m/s) and ``values`` concatenates the speeds in frequency order.
+    """
+
+    kind: str
+    freqs: np.ndarray
+    values: np.ndarray
+    traces: dict | None = None
+
+    @property
+    def size(self) -> int:
+        return int(self.values.size)
+
+    @property
+    def duration(self) -> float | None:
+        if self.traces is None:
+            return None
+        return float(max(t[-1] for t, _ in self.traces.values()))
+
+    def to_csv(self) -> str:
+        if self.kind == "mean":
+            rows = [",".join(MEAN_COLUMNS)]
+            rows += [f"{f:.9g},{v:.9g}" for f, v in zip(self.freqs, self.values, strict=True)]
+        else:
+            rows = [",".join(TRACE_COLUMNS)]
+            for f in self.freqs:
+                t, u = self.traces[float(f)]
+                rows += [f"{f:.9g},{ti:.9g},{ui:.9g}" for ti, ui in zip(t, u, strict=True)]
+        return "\n".join(rows) + "\n"
+
+
+def _cell(path, line: int, column: str, text: str, *, positive=False, nonneg=False) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise DataError(path, line, column, f"expected a number, got {text.strip()!r}") from None
+    if not math.isfinite(value):
+        raise DataError(path, line, column, f"expected a finite number, got {text.strip()!r}")
+    if positive and not value > 0:
+        raise DataError(path, line, column, f"must be > 0, got {value!r}")
+    if nonneg and value < 0:
+        raise DataError(path, line, column, f"must be >= 0, got {value!r}")
+    return value
+
+
+def read_runs_csv(path) -> Runs:
+    """Read measured runs (see the module docstring); a malformed file raises :class:`DataError`."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise DataError(path, None, None, f"cannot read: {exc.strerror or exc}") from None
+    return parse_runs_csv(text, source=str(path))
+
+
+def parse_runs_csv(text: str, source: str = "<runs>") -> Runs:
+    """Parse the text of a measured-runs CSV (see :func:`read_runs_csv`)."""
+    rows = [(i + 1, r) for i, r in enumerate(csv.reader(text.splitlines()))]
+    rows = [(n, r) for n, r in rows if r and not (len(r) == 1 and not r[0].strip())
+            and not r[0].lstrip().startswith("#")]
+    if not rows:
+        raise DataError(source, None, None, "empty file: expected a header line "
+                        f"{','.join(MEAN_COLUMNS)} or {','.join(TRACE_COLUMNS)}")
+    header_line, header = rows[0]
+    names = tuple(h.strip() for h in header)
+    if names == MEAN_COLUMNS:
+        kind = "mean"
+    elif names == TRACE_COLUMNS:
+        kind = "trace"
+    else:
+        known = set(MEAN_COLUMNS) | set(TRACE_COLUMNS)
+        bad = [n for n in names if n not in known]
+        hint = f"unknown column {bad[0]!r}; " if bad else ""
+        raise DataError(source, header_line, bad[0] if bad else None,
+                        f"{hint}expected the header {','.join(MEAN_COLUMNS)} (mean speed per frequency)"
+                        f" or {','.join(TRACE_COLUMNS)} (speed traces), got {','.join(names)}")
+    data = rows[1:]
+    if not data:
+        raise DataError(source, header_line, None, "no data rows after the header")
+    freqs: list[float] = []
+    values: list[float] = []
+    traces: dict[float, tuple[list[float], list[float]]] = {}
+    seen: dict[float, int] = {}
+    for line, row in data:
+        if len(row) != len(names):
+            raise DataError(source, line, None,
+                            f"expected {len(names)} values ({','.join(names)}), got {len(row)}")
+        f = _cell(source, line, names[0], row[0], positive=True)
+        if kind == "mean":
+            v = _cell(source, line, names[1], row[1])
+            if f in seen:
+                raise DataError(source, line, names[0],
+                                f"frequency {f} pps already given on line {seen[f]}")
+            seen[f] = line
+            freqs.append(f)
+            values.append(v)
+        else:
+            t = _cell(source, line, names[1], row[1], nonneg=True)
+            u = _cell(source, line, names[2], row[2])
+            if f not in traces:
+                traces[f] = ([], [])
+                freqs.append(f)
+            ts, us = traces[f]
+            if ts and t <= ts[-1]:
+                raise DataError(source, line, names[1],
+                                f"times of the {f} pps trace must increase, got {t} after {ts[-1]}")
+            ts.append(t)
+            us.append(u)
+    if kind == "mean":
+        return Runs("mean", np.asarray(freqs), np.asarray(values))
+    tr = {f: (np.asarray(t), np.asarray(u)) for f, (t, u) in traces.items()}
+    return Runs("trace", np.asarray(freqs), np.concatenate([tr[f][1] for f in freqs]), tr)
+
+
+# --------------------------------------------------------------------------------------------
+def parse_fit_names(text: str | Sequence[str]) -> tuple[str, ...]:
+    items = [s.strip() for s in (text.split(",") if isinstance(text, str) else text) if s.strip()]
+    lookup = {k.lower(): k for k in PARAMETERS}
+    lookup.update({v[0]: k for k, v in PARAMETERS.items()})
+    out = []
+    for s in items:
+        key = lookup.get(s.lower(), lookup.get(s))
+        if key is None:
+            raise ParameterError("--fit", f"unknown coefficient {s!r}; choose from {', '.join(PARAMETERS)}")
+        if key in out:
+            raise ParameterError("--fit", f"{key} given twice")
+        out.append(key)
+    if not out:
+        raise ParameterError("--fit", "name at least one coefficient")
+    return tuple(out)
+
+
+def _bounds(p: Prototype, name: str) -> tuple[float, float]:
+    if name == "V_e":
+        return 1e-4, 10.0
+    if name == "C_s":
+        return 1e-3, 0.999 * p.geometric_limit / (2.0 * p.crank_length)
+    if name == "C_tau":
+        return 0.2, 1.0
+    if name == "C_d":
+        return 0.01, 10.0
+    return 0.0, 5.0  # X_AM, kg
+
+
+def simulate_runs(p: Prototype, freqs, seconds: float, sets: dict[str, np.ndarray], *,
+                  sample_times=None, physics_dt: float = 1e-3, motor_time_constant: float = 0.05,
+                  sample_every: int = 10):
+    """Run every coefficient set at every frequency in one batch.
+
+    ``sets`` maps coefficient names (``PARAMETERS`` keys) to arrays of n_sets values. Returns the
+    mean speeds (n_sets, n_freq) and, with ``sample_times`` (a list per frequency), the speeds
+    there as a list (per set) of lists (per frequency), linearly interpolated from samples every
+    ``sample_every`` physics steps.
+    """
+    from .profile import run_batch
+
+    freqs = np.asarray(freqs, float)
+    n_sets = max((np.size(v) for v in sets.values()), default=1)
+    nf = freqs.size
+    coeff = {}
+    for name, values in sets.items():
+        coeff[PARAMETERS[name][0]] = np.repeat(np.broadcast_to(np.asarray(values, float), (n_sets,)), nf)
+    c_tau = coeff.get("c_tau", np.full(n_sets * nf, p.c_tau))
+    f_all = np.tile(freqs, n_sets)
+    omegas = f_all * math.pi * (1.0 + 1.0 / c_tau)
+    x, _, t_s, u_s = run_batch(p, omegas, seconds, physics_dt=physics_dt,
+                               motor_time_constant=motor_time_constant, coefficients=coeff,
+                               sample_every=sample_every if sample_times is not None else None)
+    n_steps = int(round(seconds / physics_dt))
+    mean = (x / (n_steps * physics_dt)).reshape(n_sets, nf)
+    if sample_times is None:
+        return mean, None
+    t_full = np.concatenate([[0.0], t_s])
+    u_full = np.vstack([np.zeros((1, x.size)), u_s])
+    speeds = []
+    for s in range(n_sets):
+        per_f = []
+        for j in range(nf):
+            col = s * nf + j
+            per_f.append(np.interp(sample_times[j], t_full, u_full[:, col]))
+        speeds.append(per_f)
+    return mean, speeds
+
+
+@dataclasses.dataclass
+class FitResult:
+    """Estimates (in the prototype's SI units), their standard errors and 95% intervals."""
+
+    names: tuple[str, ...]
+    initial: np.ndarray
+    estimate: np.ndarray
+    stderr: np.ndarray
+    ci_low: np.ndarray
+    ci_high: np.ndarray
+    residuals: np.ndarray
+    rms_residual: float
+    dof: int
+    nfev: int
+    status: str
+    prototype: Prototype
+    runs: Runs
+    seconds: float
+    model: np.ndarray
+
+    def to_dict(self) -> dict:
+        return {
+            "prototype": self.prototype.name,
+            "data_kind": self.runs.kind,
+            "seconds": self.seconds,
+            "parameters": {
+                n: {"initial": float(i), "estimate": float(e), "stderr": float(s),
+                    "ci95": [float(lo), float(hi)], "unit": PARAMETERS[n][1]}
+                for n, i, e, s, lo, hi in zip(self.names, self.initial, self.estimate, self.stderr,
+                                              self.ci_low, self.ci_high, strict=True)
+            },
+            "residuals_m_per_s": self.residuals.tolist(),
+            "rms_residual_m_per_s": self.rms_residual,
+            "degrees_of_freedom": self.dof,
+            "model_evaluations": self.nfev,
+            "status": self.status,
+        }
+
+    def table(self) -> str:
+        lines = [f"{'coefficient':<8} {'initial':>12} {'estimate':>12} {'95% interval':>29}  unit"]
+        for n, i, e, lo, hi in zip(self.names, self.initial, self.estimate, self.ci_low, self.ci_high,
+                                   strict=True):
+            lines.append(f"{n:<8} {i:12.6g} {e:12.6g} [{lo:12.6g}, {hi:12.6g}]  {PARAMETERS[n][1]}")
+        lines.append(f"rms residual {self.rms_residual:.4g} m/s over {self.runs.size} values"
+                     f" ({self.dof} degrees of freedom), {self.nfev} batch evaluations; {self.status}")
+        return "\n".join(lines)
+
+
+def fit(prototype, runs: Runs, names: Sequence[str] = DEFAULT_FIT, *, seconds: float | None = None,
+        physics_dt: float = 1e-3, motor_time_constant: float = 0.05, rel_step: float = 1e-3,
+        xtol: float = 1e-5, ftol: float = 1e-8, max_nfev: int = 40,
+        initial: dict | None = None) -> FitResult:
+    """Fit coefficients ``names`` of ``prototype`` to ``runs`` by bounded least squares."""
+    from scipy import stats
+    from scipy.optimize import least_squares
+
+    p = load_prototype(prototype)
+    names = parse_fit_names(names)
+    k = len(names)
+    m = runs.size
+    if m <= k:
+        raise ParameterError("data", f"need more measured values ({m}) than fitted coefficients ({k})")
+    if seconds is None:
+        seconds = runs.duration if runs.kind == "trace" else 25.0
+    if runs.kind == "trace":
+        seconds = max(seconds, runs.duration)
+    initial = dict(initial or {})
+    x0 = np.array([float(initial.get(n, getattr(p, PARAMETERS[n][0]))) for n in names])
+    lo = np.array([_bounds(p, n)[0] for n in names])
+    hi = np.array([_bounds(p, n)[1] for n in names])
+    x0 = np.clip(x0, lo + 1e-12, hi - 1e-12)
+    scale = np.where(x0 != 0.0, np.abs(x0), 1.0)
+    sample_times = [runs.traces[float(f)][0] for f in runs.freqs] if runs.kind == "trace" else None
+    cache: dict = {}
+    evaluations = [0]
+
+    def evaluate(z: np.ndarray):
+        key = z.tobytes()
+        if key in cache:
+            return cache[key]
+        # The point and its k forward-difference neighbours, all in one batch.
+        steps = rel_step * np.maximum(np.abs(z), 1e-3)
+        zs = [z.copy()]
+        for i in range(k):
+            zi = z.copy()
+            zi[i] += steps[i] if z[i] + steps[i] <= hi[i] / scale[i] else -steps[i]
+            zs.append(zi)
+        zs = np.asarray(zs)
+        sets = {n: zs[:, i] * scale[i] for i, n in enumerate(names)}
+        mean, speeds = simulate_runs(p, runs.freqs, seconds, sets, sample_times=sample_times,
+                                     physics_dt=physics_dt, motor_time_constant=motor_time_constant)
+        evaluations[0] += 1
+        if runs.kind == "mean":
+            model = mean
+        else:
+            model = np.asarray([np.concatenate(s) for s in speeds])
+        r = model - runs.values[None, :]
+        jac = np.stack([(r[i + 1] - r[0]) / (zs[i + 1, i] - z[i]) for i in range(k)], axis=1)
+        cache.clear()
+        cache[key] = (r[0], jac, model[0])
+        return cache[key]
+
+    z0 = x0 / scale
+    res = least_squares(lambda z: evaluate(z)[0], z0, jac=lambda z: evaluate(z)[1],
+                        bounds=(lo / scale, hi / scale), method="trf", x_scale=1.0, xtol=xtol,
+                        ftol=ftol, gtol=1e-10, max_nfev=max_nfev)
+    r, jac, model = evaluate(res.x)
+    estimate = res.x * scale
+    dof = m - k
+    s2 = float(r @ r) / dof
+    jac_phys = jac / scale[None, :]
+    try:
+        cov = s2 * np.linalg.inv(jac_phys.T @ jac_phys)
+        stderr = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    except np.linalg.LinAlgError:
+        stderr = np.full(k, np.inf)
+    tq = float(stats.t.ppf(0.975, dof))
+    fitted = p.replace(**{PARAMETERS[n][0]: float(v) for n, v in zip(names, estimate, strict=True)})
+    return FitResult(names=names, initial=x0, estimate=estimate, stderr=stderr,
+                     ci_low=estimate - tq * stderr, ci_high=estimate + tq * stderr, residuals=r,
+                     rms_residual=float(np.sqrt(np.mean(r * r))), dof=dof, nfev=evaluations[0],
+                     status=str(res.message), prototype=fitted, runs=runs, seconds=float(seconds),
+                     model=model)
+
+
+def synthetic_runs(prototype, freqs, *, seconds: float = 25.0, noise: float = 0.0, seed: int = 0,
+                   kind: str = "mean", trace_dt: float = 0.1, physics_dt: float = 1e-3,
+                   motor_time_constant: float = 0.05) -> Runs:
+    """Runs simulated from ``prototype`` (its own coefficients) plus seeded Gaussian noise.
+
+    ``noise`` is the standard deviation relative to the largest |value| (m/s).
+    """
+    p = load_prototype(prototype)
+    freqs = np.asarray(freqs, float)
+    rng = np.random.default_rng(seed)
+    if kind == "mean":
+        mean, _ = simulate_runs(p, freqs, seconds, {}, physics_dt=physics_dt,
+                                motor_time_constant=motor_time_constant)
+        v = mean[0]
+        return Runs("mean", freqs, v + noise * np.max(np.abs(v)) * rng.standard_normal(v.size))
+    times = [np.round(np.arange(1, int(round(seconds / trace_dt)) + 1) * trace_dt, 9) for _ in freqs]
+    _, speeds = simulate_runs(p, freqs, seconds, {}, sample_times=times, physics_dt=physics_dt,
+                              motor_time_constant=motor_time_constant)
+    top = max(np.max(np.abs(u)) for u in speeds[0])
+    traces = {float(f): (t, u + noise * top * rng.standard_normal(u.size))
+              for f, t, u in zip(freqs, times, speeds[0], strict=True)}
+    return Runs("trace", freqs, np.concatenate([traces[float(f)][1] for f in freqs]), traces)
+
+
+# --------------------------------------------------------------------------------------------
+@dataclasses.dataclass
+class BranchCalibration:
+    """Result of :func:`calibrate_branch`: the chosen V_e and the search that found it."""
+
+    prototype: Prototype
+    v_e: float
+    v_e_initial: float
+    branch: str
+    tested_range: tuple[float, float]
+    margin: float
+    argmax_frequency: float
+    history: list
+    claim_holds: bool = True
+
+    def to_dict(self) -> dict:
+        return {
+            "prototype": self.prototype.name,
+            "claim_holds": self.claim_holds,
+            "V_e_m_per_s2": self.v_e,
+            "V_e_initial_m_per_s2": self.v_e_initial,
+            "C_s": self.prototype.c_s,
+            "max_ejected_volume_mL": self.prototype.max_ejected_volume * 1e6,
+            "branch": self.branch,
+            "tested_range_pps": list(self.tested_range),
+            "margin_pps": self.margin,
+            "argmax_frequency_pps": self.argmax_frequency,
+            "f_sync_pps": self.prototype.f_sync,
+            "search": self.history,
+        }
+
+
+def branch_claim_holds(prof, lo: float, hi: float, branch: str, margin: float) -> bool:
+    """The profile's maximum lies at least ``margin`` pps beyond ``hi`` (rising) or below ``lo``
+    (falling) and the range [lo, hi] classifies as that branch."""
+    fmax = prof.argmax_frequency
+    side = fmax >= hi + margin - 1e-9 if branch == "rising" else fmax <= lo - margin + 1e-9
+    return bool(side and prof.branch(lo, hi) == branch)
+
+
+def _violation(prof, lo: float, hi: float, branch: str, margin: float) -> float:
+    """How far (pps) the profile maximum misses the claim's side; <= 0 when on the right side."""
+    if branch == "rising":
+        return (hi + margin) - prof.argmax_frequency
+    return prof.argmax_frequency - (lo - margin)
+
+
+def calibrate_branch(prototype, lo: float, hi: float, branch: str, *, margin: float = 0.15,
+                     freqs=None, seconds: float = 25.0, scan=(-6, 3), rel_tol: float = 0.02,
+                     max_bisections: int = 10, log=None) -> BranchCalibration:
+    """Choose V_e so that the tested range [lo, hi] pps lies on the claimed ``branch``.
+
+    The claim holds when the profile maximum lies at least ``margin`` pps beyond ``hi`` (rising)
+    or below ``lo`` (falling) and the range classifies as that branch (:func:`branch_claim_holds`).
+    Procedure: (1) the prototype's own V_e is kept if the claim holds there; (2) otherwise a scan
+    of V_e0 * 2^k for k in ``range(*scan)`` (all trial V_e of the scan as vehicles of ONE batch,
+    full profile each); (3) if some trial holds, bisection in log V_e between it and its failing
+    neighbour nearer V_e0, to ``rel_tol``, keeps the holding V_e closest to V_e0; (4) if none
+    holds, the V_e whose maximum comes nearest the claimed side (smallest miss, ties: nearest
+    V_e0) is returned with ``claim_holds = False`` in the last history entry, and the caller must
+    report the failure. C_s is kept (ejected volume unchanged).
+    """
+    from .profile import Profile, paper_frequencies
+
+    if branch not in ("rising", "falling"):
+        raise ParameterError("branch", f"must be 'rising' or 'falling', got {branch!r}")
+    p = load_prototype(prototype)
+    freqs = paper_frequencies() if freqs is None else np.asarray(freqs, float)
+    history: list = []
+
+    def profiles(v_es):
+        mean, _ = simulate_runs(p, freqs, seconds, {"V_e": np.asarray(v_es, float)})
+        out = []
+        for v, row in zip(v_es, mean, strict=True):
+            q = p.replace(v_e=float(v))
+            prof = Profile(q.name, freqs, np.asarray(q.omega_for_pulse_rate(freqs)), row,
+                           np.zeros_like(row), seconds, 1e-3, q.f_sync, q.motor_range_pps)
+            ok = branch_claim_holds(prof, lo, hi, branch, margin)
+            miss = _violation(prof, lo, hi, branch, margin)
+            history.append({"V_e_m_per_s2": float(v), "argmax_frequency_pps": prof.argmax_frequency,
+                            "branch": prof.branch(lo, hi), "claim_holds": ok, "miss_pps": miss})
+            if log is not None:
+                log(f"  V_e = {v:.6g} m/s^2: maximum at {prof.argmax_frequency:.3f} pps,"
+                    f" [{lo}, {hi}] {prof.branch(lo, hi)} -> {'holds' if ok else 'fails'}")
+            out.append((float(v), ok, miss, prof))
+        return out
+
+    v0 = p.v_e
+    (_, ok0, _, prof0), = profiles([v0])
+    if ok0:
+        return BranchCalibration(p, v0, v0, branch, (lo, hi), margin, prof0.argmax_frequency,
+                                 history, True)
+    trials = profiles([v0 * 2.0 ** k for k in range(*scan) if k != 0])
+    holding = [t for t in trials if t[1]]
+    if not holding:
+        best = min(trials + [(v0, ok0, history[0]["miss_pps"], prof0)],
+                   key=lambda t: (t[2], abs(math.log(t[0] / v0))))
+        q = p.replace(v_e=best[0])
+        return BranchCalibration(q, best[0], v0, branch, (lo, hi), margin, best[3].argmax_frequency,
+                                 history, False)
+    good_v, _, _, good_prof = min(holding, key=lambda t: abs(math.log(t[0] / v0)))
+    # The failing neighbour on the V_e0 side (V_e0 itself fails).
+    side = [t[0] for t in trials if not t[1] and (t[0] - good_v) * (v0 - good_v) > 0
+            and abs(math.log(t[0] / v0)) < abs(math.log(good_v / v0))]
+    bad_v = min(side, key=lambda v: abs(math.log(v / good_v))) if side else v0
+    for _ in range(max_bisections):
+        if abs(math.log(good_v / bad_v)) <= math.log1p(rel_tol):
+            break
+        (v, ok, _, prof), = profiles([math.sqrt(good_v * bad_v)])
+        if ok:
+            good_v, good_prof = v, prof
+        else:
+            bad_v = v
+    q = p.replace(v_e=good_v)
+    return BranchCalibration(q, good_v, v0, branch, (lo, hi), margin, good_prof.argmax_frequency,
+                             history, True)
+
+
+def write_branch_calibrated(res: BranchCalibration, path, *, command: str = "",
+                            name: str | None = None) -> Path:
+    """Write ``res.prototype`` as ``<name>-calibrated`` TOML with the procedure in its header."""
+    from .io import atomic_write_text
+    from .prototypes import prototype_to_toml
+
+    base = res.prototype.name.removesuffix("-calibrated")
+    name = name or f"{base}-calibrated"
+    lo, hi = res.tested_range
+    p = res.prototype.replace(
+        name=name,
+        description=(res.prototype.description + " [OUR calibration of V_e for the paper's"
+                     " branch claim; not the paper's numbers]"),
+    )
+    paper_vol = p.paper.get("max_ejected_volume_ml")
+    side = "beyond" if res.branch == "rising" else "below"
+    lines = [
+        f"{name}: OUR calibration, not the paper's numbers.",
+        f"Made by softjet_env.fitting.calibrate_branch{(' (' + command + ')') if command else ''}.",
+        "Procedure: keep the published V_e if the paper's claim holds; else scan V_e0 x 2^k,",
+        "k = -6..2 (each a full Fig 21 profile, 41 x 25 s runs) and keep the V_e closest to V_e0",
+        "(log scale, refined by bisection) for which it holds; if none does, keep the V_e whose",
+        f"profile maximum comes nearest the claimed side. Claim: {lo:g}-{hi:g} pps on the {res.branch}",
+        f"branch, the maximum at least {res.margin:g} pps {side} the range.",
+        f"Result: V_e = {res.v_e:.6g} m/s^2 ({res.v_e * 1e2:.6g} cm/s^2; published {res.v_e_initial:g} m/s^2),"
+        f" maximum at {res.argmax_frequency:.3f} pps.",
+        f"C_s kept at {p.c_s:.10g}: max ejected volume {p.max_ejected_volume * 1e6:.2f} mL"
+        + (f" (paper {paper_vol * 1e6:.0f} mL, {abs(p.max_ejected_volume / paper_vol - 1) * 100:.2f}%"
+           " off; tolerance 2%)." if paper_vol else "."),
+    ]
+    if res.claim_holds:
+        lines.append("The claim HOLDS with this V_e.")
+    else:
+        lines.append("THE CLAIM COULD NOT BE MET by any V_e of the scan: this file keeps the nearest miss.")
+        lines.append("See docs/REPRODUCTION.md.")
+    lines.append("Everything else is the published prototype's (docs/MODEL.md).")
+    return atomic_write_text(path, prototype_to_toml(p, "\n".join(lines)))

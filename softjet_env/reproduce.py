@@ -1,0 +1,255 @@
+"""``softjet reproduce``: the paper's Figs 11-21 and a report checking its claims, from the model.
+
+Writes into one folder: the PNG figures (names in :data:`softjet_env.figures.FIGURE_FILES`), the
+plotted data beside each (JSON), ``report.json`` and ``REPORT.md``. Every number in the report is
+computed here; the only typed-in values are the paper's claims it is compared with
+(:data:`PAPER_CLAIMS`, and each prototype file's ``[paper]`` table).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import figures
+from .io import atomic_write_json, atomic_write_text
+from .profile import frequency_grid, paper_frequencies, profile_many
+from .prototypes import available_prototypes, load_prototype
+from .reference import simulate_reference
+
+PUBLISHED = ("prototype1", "prototype2", "prototype3")
+
+#: The paper's qualitative claims (section 4.3, Fig 21): the tested frequency range of each
+#: prototype and the branch of the profile it is said to lie on. P1's motor reaches 6.5 pps,
+#: beyond the profile's 3.125 pps; its tested runs span 0.5-2.0 pps (Fig 18).
+PAPER_CLAIMS = {
+    "prototype1": (0.5, 2.0, "falling"),
+    "prototype2": (0.73, 2.6, "falling"),
+    "prototype3": (0.88, 1.5, "rising"),
+}
+#: The paper: at very low frequency suction wins and the mean speed is negative.
+PAPER_LOW_FREQUENCY_SIGN = "negative"
+#: Fig 17's crank speed (rad/s) and the number of cycles shown.
+FIG17_OMEGA = 7.65
+FIG17_CYCLES = 3
+
+
+def calibrated_name(name: str) -> str:
+    return f"{name}-calibrated"
+
+
+def _base(name: str) -> str:
+    return name.removesuffix("-calibrated")
+
+
+def _validation_run(p, f, seconds):
+    omega = float(p.omega_for_pulse_rate(f))
+    r = simulate_reference(p, omega, seconds, 1e-3)
+    end = int(np.searchsorted(r.x, figures.TANK_LENGTH)) + 1
+    end = min(end, r.t.size)
+    return f, omega, r.t[:end], r.U[:end]
+
+
+def _sign(v: float, scale: float) -> str:
+    if abs(v) <= 1e-9 * max(scale, 1e-12):
+        return "zero"
+    return "negative" if v < 0 else "positive"
+
+
+def prototype_report(p, prof, label: str) -> dict:
+    """The per-prototype rows of the report, all computed from ``p`` and its profile."""
+    base = _base(p.name)
+    lo, hi, claim = PAPER_CLAIMS[base]
+    f_min, v_min = prof.low_frequency_minimum()
+    branch = prof.branch(lo, hi)
+    paper_vol = p.paper.get("max_ejected_volume_ml")
+    vol = p.max_ejected_volume
+    out = {
+        "prototype": p.name,
+        "parameters": label,
+        "V_e_m_per_s2": p.v_e,
+        "C_s": p.c_s,
+        "C_tau": p.c_tau,
+        "argmax_frequency_pps": prof.argmax_frequency,
+        "max_mean_speed_m_per_s": prof.max_speed,
+        "f_sync_pps": p.f_sync,
+        "argmax_over_f_sync": prof.argmax_frequency / p.f_sync,
+        "interior_maximum": bool(0 < prof.argmax_index < prof.freqs.size - 1),
+        "tested_range_pps": [lo, hi],
+        "tested_range_branch": branch,
+        "paper_branch": claim,
+        "branch_claim_holds": branch == claim,
+        "motor_range_pps": list(p.motor_range_pps) if p.motor_range_pps else None,
+        "low_frequency_minimum": {
+            "frequency_pps": f_min,
+            "mean_speed_m_per_s": v_min,
+            "sign": _sign(v_min, prof.max_speed),
+            "paper_sign": PAPER_LOW_FREQUENCY_SIGN,
+            "claim_holds": v_min < 0.0,
+        },
+        "max_ejected_volume_mL": vol * 1e6,
+        "paper_max_ejected_volume_mL": None if paper_vol is None else paper_vol * 1e6,
+        "ejected_volume_relative_error": None if paper_vol is None else vol / paper_vol - 1.0,
+        "profile_wall_time_s": prof.wall_time,
+    }
+    return out
+
+
+def reproduce(out_dir="reproduction", *, quick: bool = False, progress: bool = True,
+              log=print) -> dict:
+    """Compute everything and write the figures, report.json and REPORT.md into ``out_dir``."""
+    t_start = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    published = [load_prototype(n) for n in PUBLISHED]
+    known = set(available_prototypes())
+    calibrated = [load_prototype(calibrated_name(n)) for n in PUBLISHED if calibrated_name(n) in known]
+    sets = [("published", p) for p in published] + [("calibrated (ours)", p) for p in calibrated]
+    p3 = published[2]
+    files = {}
+
+    log("figures 11-13, 15-16: cross-sections")
+    files["rig_area"], _ = figures.fig_rig_area(out)
+    files["rig_sections"], _ = figures.fig_rig_sections(out)
+    files["p3_sections"], _ = figures.fig_p3_sections(out, p3)
+    files["p3_area"], _ = figures.fig_p3_area(out, p3)
+
+    log(f"figure 17: {p3.name} at {FIG17_OMEGA} rad/s (reference integrator)")
+    seconds17 = 4.0 if quick else 8.0
+    r17 = simulate_reference(p3, FIG17_OMEGA, seconds17, 1e-3)
+    period = r17.duration / max(r17.pulses, 1)
+    window = (max(0.0, r17.duration - FIG17_CYCLES * period), r17.duration)
+    files["p3_jet"], d17 = figures.fig_p3_jet(out, p3, r17, window, FIG17_OMEGA)
+
+    log("figures 18-20: validation speed traces (reference integrator)")
+    seconds_val = 6.0 if quick else 30.0
+    traces: dict = {}
+    for label, p in sets:
+        traces.setdefault(_base(p.name), {})[label] = [
+            _validation_run(p, f, seconds_val) for f in p.paper.get("validation_frequencies_pps", ())]
+    files["validation"], _ = figures.fig_validation(out, traces)
+
+    freqs = frequency_grid(0.125, 3.125, 0.375) if quick else paper_frequencies()
+    seconds = 5.0 if quick else 25.0
+    log(f"figure 21: profile, {len(sets)} prototypes x {freqs.size} frequencies x {seconds:g} s"
+        " on BatchPhysics (one batch per prototype)")
+    profs = profile_many([p for _, p in sets], freqs, seconds, progress=progress)
+    by_name: dict = {}
+    rows = []
+    for (label, p), prof in zip(sets, profs, strict=True):
+        by_name.setdefault(_base(p.name), {})[label] = prof
+        rows.append(prototype_report(p, prof, label))
+    files["profile"], _ = figures.fig_profile(out, by_name, PAPER_CLAIMS)
+
+    fig17 = {
+        "crank_speed_rad_per_s": FIG17_OMEGA,
+        "pulse_rate_pps": r17.pulse_rate,
+        "window_s": list(window),
+        "expulsion_impulse_Ns": float(np.sum(np.clip(np.asarray(d17["thrust_N"]), 0, None)) * 1e-3),
+        "ingestion_impulse_Ns": float(np.sum(np.clip(np.asarray(d17["thrust_N"]), None, 0)) * 1e-3),
+        "peak_outflow_m3_per_s": float(np.max(d17["flow_m3_per_s"])),
+        "peak_inflow_m3_per_s": float(-np.min(d17["flow_m3_per_s"])),
+    }
+    report = {
+        "quick": quick,
+        "profile_protocol": {"frequencies_pps": freqs.tolist(), "seconds": seconds,
+                             "physics_dt_s": 1e-3, "runs": len(sets) * int(freqs.size),
+                             "wall_time_s": profs[0].wall_time if profs else 0.0},
+        "prototypes": rows,
+        "fig17": fig17,
+        "figures": {k: v.name for k, v in files.items()},
+        "wall_time_s": time.perf_counter() - t_start,
+    }
+    atomic_write_json(out / "report.json", report)
+    atomic_write_text(out / "REPORT.md", render_markdown(report))
+    log(f"wrote {out / 'REPORT.md'}, report.json and {len(files)} figures in"
+        f" {report['wall_time_s']:.1f} s")
+    return report
+
+
+def _fmt(v, spec=".3f"):
+    if v is None:
+        return "-"
+    if isinstance(v, float) and not math.isfinite(v):
+        return "-"
+    return format(v, spec)
+
+
+def render_markdown(report: dict) -> str:
+    fig = report["figures"]
+    proto = report["profile_protocol"]
+    lines = ["# Reproduction of Giorgio-Serchi et al., Figs 11-21", ""]
+    if report["quick"]:
+        lines += ["**Quick mode** (reduced sweep and shorter runs): numbers below are NOT the"
+                  " paper's protocol; run `softjet reproduce` without `--quick` for them.", ""]
+    lines += [
+        "Generated by `softjet reproduce`. Every number here is computed by the model"
+        " (docs/MODEL.md); the paper's claims are quoted beside them. Rows marked *calibrated"
+        " (ours)* use the `-calibrated` prototype files, whose V_e was chosen by our calibration"
+        " procedure (docs/REPRODUCTION.md), not by the paper.",
+        "",
+        f"Profile protocol: {len(proto['frequencies_pps'])} frequencies from"
+        f" {proto['frequencies_pps'][0]:g} to {proto['frequencies_pps'][-1]:g} pps, {proto['seconds']:g} s"
+        f" runs from rest, physics step {proto['physics_dt_s'] * 1e3:g} ms, {proto['runs']} runs on"
+        f" BatchPhysics in {proto['wall_time_s']:.1f} s wall time.",
+        "",
+        "## Claims, per prototype",
+        "",
+        "| prototype | parameters | V_e (m/s^2) | max at (pps) | f_sync (pps) | tested range (pps) |"
+        " branch (model) | paper | holds | low-f minimum (pps, mm/s) | sign (paper: negative) |"
+        " max ejected volume (mL) | paper (mL) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in report["prototypes"]:
+        lm = r["low_frequency_minimum"]
+        lo, hi = r["tested_range_pps"]
+        lines.append(
+            f"| {r['prototype']} | {r['parameters']} | {r['V_e_m_per_s2']:.4g} |"
+            f" {r['argmax_frequency_pps']:.3f}{'' if r['interior_maximum'] else ' (grid end)'} |"
+            f" {r['f_sync_pps']:.3f} | {lo:g}-{hi:g} | {r['tested_range_branch']} | {r['paper_branch']} |"
+            f" {'yes' if r['branch_claim_holds'] else '**no**'} |"
+            f" {lm['frequency_pps']:.3f}, {lm['mean_speed_m_per_s'] * 1e3:.2f} |"
+            f" {lm['sign']}{'' if lm['claim_holds'] else ' (**claim fails**)'} |"
+            f" {r['max_ejected_volume_mL']:.1f} | {_fmt(r['paper_max_ejected_volume_mL'], '.0f')} |")
+    lines += ["", "## What holds and what does not", ""]
+    for r in report["prototypes"]:
+        lo, hi = r["tested_range_pps"]
+        lm = r["low_frequency_minimum"]
+        verdict = "holds" if r["branch_claim_holds"] else "does NOT hold"
+        where = ("an interior maximum" if r["interior_maximum"]
+                 else "no interior maximum on the grid (largest at its end)")
+        lines.append(
+            f"* **{r['prototype']}** ({r['parameters']}): {where} at {r['argmax_frequency_pps']:.3f} pps,"
+            f" {r['argmax_over_f_sync']:.2f} x f_sync; the paper's claim that {lo:g}-{hi:g} pps lies on"
+            f" the {r['paper_branch']} branch {verdict} (model: {r['tested_range_branch']}). The"
+            f" low-frequency minimum is {lm['mean_speed_m_per_s'] * 1e3:.2f} mm/s at"
+            f" {lm['frequency_pps']:.3f} pps, {lm['sign']}: the paper's negative mean speed at very"
+            f" low frequency {'holds' if lm['claim_holds'] else 'does NOT hold'}.")
+    f17 = report["fig17"]
+    lines += [
+        "",
+        "## Figures",
+        "",
+        "### Test rig: area against cable shortening (Fig 13) and drawn sections (Figs 11-12)",
+        "", f"![Fig 13]({fig['rig_area']})", "", f"![Figs 11-12]({fig['rig_sections']})", "",
+        "### Prototype-3's sections (Fig 15) and their areas (Fig 16)",
+        "", f"![Fig 15]({fig['p3_sections']})", "", f"![Fig 16]({fig['p3_area']})", "",
+        f"### Prototype-3 at {f17['crank_speed_rad_per_s']} rad/s (Fig 17)",
+        "",
+        f"Pulse rate {f17['pulse_rate_pps']:.3f} pps over the run. Over the"
+        f" {f17['window_s'][1] - f17['window_s'][0]:.2f} s shown: expulsion impulse"
+        f" {f17['expulsion_impulse_Ns'] * 1e3:.2f} mN s, ingestion impulse"
+        f" {f17['ingestion_impulse_Ns'] * 1e3:.2f} mN s (paper: the expulsion impulse is larger);"
+        f" peak outflow {f17['peak_outflow_m3_per_s'] * 1e6:.0f} mL/s, peak inflow"
+        f" {f17['peak_inflow_m3_per_s'] * 1e6:.0f} mL/s.",
+        "", f"![Fig 17]({fig['p3_jet']})", "",
+        "### Validation speed traces (Figs 18-20)",
+        "", f"![Figs 18-20]({fig['validation']})", "",
+        "### Performance profile (Fig 21)",
+        "", f"![Fig 21]({fig['profile']})", "",
+        "The plotted data of every figure is in the JSON file of the same name.", "",
+    ]
+    return "\n".join(lines)
