@@ -32,8 +32,6 @@ def record_rollout(out, *, prototype="prototype3", seconds=6.0, crank_speed=7.65
     base = env.unwrapped
     model = None
     if policy is not None:
-        from stable_baselines3.common.base_class import BaseAlgorithm  # noqa: F401
-
         from .policies import load_policy
 
         model = load_policy(policy)
