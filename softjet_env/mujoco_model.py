@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 
 import mujoco
-import numpy as np
 
 from .actuator import Actuator, IntervalResult
 from .errors import ParameterError
@@ -219,4 +218,4 @@ def hull_only_model(prototype: Prototype, physics_dt: float = 1e-3) -> tuple[muj
     return model, mujoco.MjData(model)
 
 
-__all__ = ["build_mjcf", "SoftJetPhysics", "hull_only_model", "np"]
+__all__ = ["build_mjcf", "SoftJetPhysics", "hull_only_model"]

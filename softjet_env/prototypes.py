@@ -8,10 +8,10 @@ single :class:`~softjet_env.errors.ParameterError` naming the dotted key and wha
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import sys
 from collections.abc import Mapping
-import functools
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -295,7 +295,7 @@ def _geometry(sections: tuple[SectionSpec, ...]) -> _Geometry:
     limit = min(cs.max_contraction for cs in css)
     eps = np.linspace(0.0, limit, 4097)
     ejected = np.zeros_like(eps)
-    for spec, cs in zip(sections, css):
+    for spec, cs in zip(sections, css, strict=True):
         ejected = ejected + spec.axial_extent * (cs.area_unstrained - cs.area(eps))
     table = UniformCubic(0.0, limit, ejected)
     grid = np.linspace(0.0, limit, 16385)

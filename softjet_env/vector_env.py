@@ -18,7 +18,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
@@ -281,4 +280,4 @@ class SoftJetVectorEnv(gym.vector.VectorEnv):
         pass
 
 
-__all__ = ["BatchedSoftJet", "SoftJetVectorEnv", "spaces"]
+__all__ = ["BatchedSoftJet", "SoftJetVectorEnv"]
