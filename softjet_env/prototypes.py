@@ -146,6 +146,8 @@ class Prototype:
 
     def __post_init__(self):
         _validate_prototype(self)
+        # The solved geometry, looked up once per instance (hashing the sections is not free).
+        object.__setattr__(self, "_geom", _geometry(self.sections))
         # Frozen all the way down: the paper's reference values cannot be edited in place.
         object.__setattr__(self, "paper", MappingProxyType(dict(self.paper)))
         _check_contraction(self)
@@ -153,16 +155,16 @@ class Prototype:
     # -- geometry: solved once per distinct set of sections and shared by every copy ----------
     @property
     def cross_sections(self) -> tuple[CrossSection, ...]:
-        return _geometry(self.sections).cross_sections
+        return self._geom.cross_sections
 
     @property
     def geometric_limit(self) -> float:
         """Largest contraction every section allows (m)."""
-        return _geometry(self.sections).limit
+        return self._geom.limit
 
     @property
     def _volume_table(self) -> UniformCubic:
-        return _geometry(self.sections).volume_table
+        return self._geom.volume_table
 
     @property
     def volume_lookup(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -170,7 +172,7 @@ class Prototype:
 
         Linear interpolation on 16385 nodes stays within about 1e-8 relative of the cubic table.
         """
-        return _geometry(self.sections).lookup
+        return self._geom.lookup
 
     # -- derived quantities -------------------------------------------------------------------
     @property
@@ -300,8 +302,7 @@ def _geometry(sections: tuple[SectionSpec, ...]) -> _Geometry:
     table = UniformCubic(0.0, limit, ejected)
     grid = np.linspace(0.0, limit, 16385)
     values, slopes = table.value_and_derivative(grid)
-    for arr in (grid, values, slopes):
-        arr.flags.writeable = False
+    # Kept writeable: np.interp copies read-only tables on every call (4x slower here).
     return _Geometry(css, float(limit), table, (grid, values, slopes))
 
 

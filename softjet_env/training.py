@@ -274,13 +274,19 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
           resume: str | os.PathLike | None = None, seed: int | None = 0, n_timesteps: int | None = None,
           n_envs: int | None = None, checkpoint_freq: int = 100_000, progress_bar: bool = True,
           tensorboard: bool = True, env_kwargs: dict[str, Any] | None = None, device: str = "cpu",
-          verbose: int = 0) -> dict[str, Any]:
+          verbose: int = 0, torch_threads: int | None = 1) -> dict[str, Any]:
     """Train (or resume) one run; returns the run summary also written to ``run_info.json``.
 
     ``resume``: a model zip (a checkpoint or a final model) of a run directory; the run continues
     with the same step count (``reset_num_timesteps=False``) and normalization statistics up to the
     configured ``n_timesteps``. The run directory is the zip's (or its ``checkpoints/`` parent's).
+    ``torch_threads`` (default 1): torch's intra-op threads; more threads fight the MuJoCo batch
+    thread pool for the cores and made small-network PPO 10x slower on a 2-core machine.
     """
+    if torch_threads:
+        import torch
+
+        torch.set_num_threads(int(torch_threads))
     resume_path = Path(resume) if resume is not None else None
     if resume_path is not None:
         if not resume_path.is_file():
@@ -327,6 +333,10 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
         model = cls.load(str(resume_path), env=venv, device=device, tensorboard_log=tb_dir)
         if seed is not None:
             model.set_random_seed(seed + model.num_timesteps)
+        # The zip holds the last observation of the interrupted episodes, but not their physics
+        # state: start fresh episodes (SB3 resets the env when _last_obs is None).
+        model._last_obs = None
+        model._last_original_obs = None
     else:
         kwargs = _add_action_noise(algo, hp["algo_kwargs"], venv.action_space.shape[0])
         model = cls(hp["policy"], venv, seed=seed, device=device, verbose=verbose,

@@ -1,0 +1,94 @@
+"""Loading trained SoftJet-v0 policies (stable-baselines3 zips), with their VecNormalize statistics.
+
+``load_policy(path)`` returns the SB3 model itself, or, when a sibling ``*vecnormalize*.pkl``
+exists (see :func:`softjet_env.training.vecnormalize_path_for`), a :class:`NormalizedPolicy` whose
+``predict`` normalizes the raw SoftJet-v0 observation first. Both take one observation ``(n_obs,)``
+or a batch ``(n, n_obs)`` and return ``(action, state)`` like SB3's ``predict``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ParameterError
+
+
+def detect_algo(path: str | os.PathLike) -> str:
+    """"ppo", "sac" or "td3" from the saved attributes in an SB3 zip."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            data = json.loads(zf.read("data"))
+    except (OSError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+        raise ParameterError("policy", f"{path} is not a stable-baselines3 model zip ({exc})") from None
+    if "gae_lambda" in data or "n_epochs" in data:
+        return "ppo"
+    if "policy_delay" in data or "target_policy_noise" in data:
+        return "td3"
+    if "target_entropy" in data or "ent_coef" in data:
+        return "sac"
+    raise ParameterError("policy", f"cannot tell the algorithm of {path}")
+
+
+class NormalizedPolicy:
+    """An SB3 model plus frozen observation-normalization statistics (from VecNormalize)."""
+
+    def __init__(self, model, obs_rms, clip_obs: float, epsilon: float, vecnormalize_path: Path | None = None):
+        self.model = model
+        self.mean = np.asarray(obs_rms.mean, dtype=np.float64)
+        self.var = np.asarray(obs_rms.var, dtype=np.float64)
+        self.clip_obs = float(clip_obs)
+        self.epsilon = float(epsilon)
+        self.vecnormalize_path = vecnormalize_path
+        self.observation_space = model.observation_space
+        self.action_space = model.action_space
+
+    def normalize(self, obs) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float64)
+        out = np.clip((obs - self.mean) / np.sqrt(self.var + self.epsilon), -self.clip_obs, self.clip_obs)
+        return out.astype(np.float32)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = False):
+        return self.model.predict(self.normalize(observation), state=state, episode_start=episode_start,
+                                  deterministic=deterministic)
+
+    def __getattr__(self, name: str) -> Any:  # num_timesteps, policy, ... of the model
+        if name == "model":
+            raise AttributeError(name)
+        return getattr(self.model, name)
+
+
+def _load_vecnormalize_stats(path: Path):
+    """(obs_rms, clip_obs, epsilon, norm_obs) from a VecNormalize pickle, without an environment."""
+    with open(path, "rb") as f:
+        vn = pickle.load(f)
+    return vn.obs_rms, float(vn.clip_obs), float(vn.epsilon), bool(getattr(vn, "norm_obs", True))
+
+
+def load_policy(path: str | os.PathLike, algo: str | None = None, device: str = "cpu"):
+    """Load an SB3 model zip; wrap it in :class:`NormalizedPolicy` if it has VecNormalize stats beside it."""
+    import stable_baselines3 as sb3
+
+    from .training import vecnormalize_path_for
+
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError("policy", f"no such file: {path}")
+    algo = (algo or detect_algo(path)).lower()
+    classes = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}
+    if algo not in classes:
+        raise ParameterError("algo", f"unknown algorithm {algo!r}")
+    model = classes[algo].load(str(path), device=device)
+    vn_path = vecnormalize_path_for(path)
+    if vn_path is None:
+        return model
+    obs_rms, clip_obs, epsilon, norm_obs = _load_vecnormalize_stats(vn_path)
+    if not norm_obs:
+        return model
+    return NormalizedPolicy(model, obs_rms, clip_obs, epsilon, vecnormalize_path=vn_path)

@@ -1,0 +1,245 @@
+"""Training pipeline smoke tests (issue 6): train, checkpoint atomically, reload, resume, evaluate.
+
+They check files and finite results, not a learning outcome. Skipped without stable_baselines3.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("yaml")
+
+import gymnasium as gym  # noqa: E402
+
+import softjet_env  # noqa: E402,F401
+from softjet_env import evaluation, training  # noqa: E402
+from softjet_env.policies import NormalizedPolicy, load_policy  # noqa: E402
+
+TINY = """\
+SoftJet-v0:
+  n_timesteps: 512
+  policy: 'MlpPolicy'
+  n_envs: 4
+  normalize: "dict(norm_obs=True, norm_reward=True)"
+  n_steps: 64
+  batch_size: 64
+  n_epochs: 1
+  gamma: 0.99
+  learning_rate: lin_3e-4
+  env_kwargs:
+    task: cruise
+    episode_seconds: 2.0
+    command_change_cost: 0.001
+  policy_kwargs: "dict(net_arch=dict(pi=[16], vf=[16]), log_std_init=-0.5)"
+"""
+SHORT = {"episode_seconds": 2.0}
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("train")
+    cfg = root / "ppo_tiny.yaml"
+    cfg.write_text(TINY)
+    out = root / "run"
+    summary = training.train(cfg, out=out, seed=1, checkpoint_freq=256, progress_bar=False, tensorboard=True)
+    return cfg, out, summary
+
+
+def _no_partial_files(folder: Path) -> None:
+    leftovers = [p.name for p in folder.iterdir() if p.name.startswith(".") or ".tmp" in p.name]
+    assert leftovers == []
+
+
+def test_config_parsing_rl_zoo_format(tmp_path):
+    for f in sorted(Path(__file__).resolve().parents[1].glob("train/configs/*.yaml")):
+        hp = training.parse_hyperparams(training.load_config(f))
+        assert hp["n_timesteps"] > 0 and hp["n_envs"] >= 1
+        assert hp["env_kwargs"]["task"] in ("cruise", "track")
+        assert training.algo_from_config_path(f) in training.ALGOS
+    hp = training.parse_hyperparams(training.load_config(_write(tmp_path, TINY)))
+    assert isinstance(hp["algo_kwargs"]["learning_rate"], training.LinearSchedule)
+    assert hp["policy_kwargs"]["net_arch"] == {"pi": [16], "vf": [16]}
+    assert hp["normalize"] and hp["normalize_kwargs"] == {"norm_obs": True, "norm_reward": True}
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    p = tmp_path / "ppo_x.yaml"
+    p.write_text(text)
+    return p
+
+
+def test_train_writes_model_checkpoints_and_logs(tiny_run):
+    _, out, summary = tiny_run
+    assert summary["num_timesteps"] >= 512
+    assert (out / "model.zip").is_file() and (out / "model_vecnormalize.pkl").is_file()
+    info = json.loads((out / "run_info.json").read_text())
+    assert info["status"] == "done" and info["num_timesteps"] == summary["num_timesteps"]
+    assert math.isfinite(info["wall_time_s"]) and info["wall_time_s"] > 0
+    ckpts = sorted((out / "checkpoints").glob("ppo_*_steps.zip"))
+    assert len(ckpts) >= 2
+    for c in ckpts:
+        assert zipfile.ZipFile(c).testzip() is None
+        assert training.vecnormalize_path_for(c) is not None
+    _no_partial_files(out / "checkpoints")
+    _no_partial_files(out)
+    assert any((out / "tb").rglob("events.out.tfevents.*"))
+
+
+def test_checkpoint_writer_is_atomic(tmp_path, monkeypatch):
+    """Every file goes to a temporary name in the same folder and is renamed into place."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from softjet_env.sb3 import SoftJetVecEnv
+
+    venv = VecNormalize(VecMonitor(SoftJetVecEnv(2, **SHORT)))
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu",
+                policy_kwargs={"net_arch": [8]})
+    replaced = []
+    real_replace = os.replace
+
+    def spy(src, dst):
+        src, dst = Path(src), Path(dst)
+        assert src.parent == dst.parent, "the temporary file must live in the destination folder"
+        assert src.is_file() and src.stat().st_size > 0, "the temporary file is complete before the rename"
+        assert not dst.exists() or dst.stat().st_size > 0
+        replaced.append((src.name, dst.name))
+        real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", spy)
+    cb = training.make_checkpoint_callback(64, tmp_path / "ck", name_prefix="ppo")
+    model.learn(200, callback=cb)
+    names = sorted(p.name for p in (tmp_path / "ck").iterdir())
+    assert names and all(n.endswith((".zip", ".pkl")) for n in names)
+    assert {d for _, d in replaced} == set(names)
+    assert all(s.startswith(".") and ".tmp" in s for s, _ in replaced)
+    for z in (tmp_path / "ck").glob("*.zip"):
+        PPO.load(z, device="cpu")
+
+    # A save that fails half-way leaves neither a partial model nor a temporary file behind.
+    def broken_save(path, *a, **k):
+        Path(path).write_bytes(b"PK\x03\x04 partial")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(model, "save", broken_save)
+    with pytest.raises(OSError):
+        training.save_model_atomic(model, tmp_path / "ck2" / "model.zip")
+    assert list((tmp_path / "ck2").iterdir()) == []
+
+
+def test_resume_keeps_num_timesteps_and_normalization(tiny_run, tmp_path):
+    cfg, out, summary = tiny_run
+    ckpts = sorted((out / "checkpoints").glob("ppo_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))
+    first = ckpts[0]
+    n0 = int(first.stem.split("_")[1])
+    before = load_policy(first)
+    res = training.train(cfg, resume=first, out=tmp_path / "resumed", n_timesteps=1024,
+                         checkpoint_freq=10**9, progress_bar=False, tensorboard=False)
+    assert res["start_num_timesteps"] == n0
+    assert res["num_timesteps"] >= 1024
+    after = load_policy(tmp_path / "resumed" / "model.zip")
+    assert after.num_timesteps == res["num_timesteps"]
+    # The running statistics continued from the checkpoint's, they were not restarted.
+    assert isinstance(before, NormalizedPolicy) and isinstance(after, NormalizedPolicy)
+    from softjet_env.policies import _load_vecnormalize_stats
+
+    c0 = _load_vecnormalize_stats(before.vecnormalize_path)[0].count
+    c1 = _load_vecnormalize_stats(after.vecnormalize_path)[0].count
+    assert c1 > c0 > 1
+
+
+def test_load_policy_normalizes_like_vecnormalize(tiny_run):
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    _, out, _ = tiny_run
+    pol = load_policy(out / "model.zip")
+    assert isinstance(pol, NormalizedPolicy)
+    vn = VecNormalize.load(str(out / "model_vecnormalize.pkl"), _DummyVec())
+    obs = np.random.default_rng(0).normal(size=(3, 7)).astype(np.float32)
+    np.testing.assert_allclose(pol.normalize(obs), vn.normalize_obs(obs), rtol=1e-6, atol=1e-6)
+    a1, _ = pol.predict(obs[0], deterministic=True)
+    a2, _ = pol.model.predict(vn.normalize_obs(obs[:1]), deterministic=True)
+    np.testing.assert_allclose(a1.reshape(-1), a2.reshape(-1), rtol=1e-6, atol=1e-6)
+
+
+class _DummyVec:
+    """Just enough of a VecEnv for VecNormalize.load."""
+
+    def __init__(self):
+        from softjet_env.env import SoftJetEnv
+
+        e = SoftJetEnv(**SHORT)
+        self.num_envs = 1
+        self.observation_space = e.observation_space
+        self.action_space = e.action_space
+        self.render_mode = None
+
+
+def test_evaluate_smoke(tiny_run, tmp_path):
+    _, out, _ = tiny_run
+    evaluation.evaluate(out / "model.zip", episodes=2, out_dir=tmp_path, name="smoke",
+                        grid=3, two_speed_grid=2, env_kwargs=SHORT)
+    assert (tmp_path / "smoke.json").is_file() and (tmp_path / "smoke.png").is_file()
+    _no_partial_files(tmp_path)
+    saved = json.loads((tmp_path / "smoke.json").read_text())
+    d = saved["policy_result"]["mean_distance_m"]
+    assert math.isfinite(d)
+    assert math.isfinite(saved["constant"]["best_distance_m"]) and saved["constant"]["best_distance_m"] > 0
+    assert saved["two_speed"]["best_distance_m"] >= max(saved["constant"]["distances_m"][0],
+                                                        saved["constant"]["distances_m"][-1]) - 1e-12
+    assert saved["policy_result"]["ratio_to_best_constant"] == pytest.approx(d / saved["constant"]["best_distance_m"])
+
+
+def _direct_distance(omega: float, **env_kwargs) -> float:
+    env = gym.make("SoftJet-v0", **env_kwargs)
+    base = env.unwrapped
+    lo, hi = base.crank_speed_range
+    a = np.array([2.0 * (omega - lo) / (hi - lo) - 1.0], dtype=np.float32)
+    _, info = env.reset(seed=0)
+    x0 = info["x_position"]
+    done = False
+    while not done:
+        _, _, term, trunc, info = env.step(a)
+        done = term or trunc
+    env.close()
+    return info["x_position"] - x0
+
+
+def test_constant_baseline_matches_direct_rollout():
+    """The batched constant-speed baseline equals a plain SoftJet-v0 rollout (rel 1e-6)."""
+    speeds = np.linspace(0.0, 2.0 * math.pi * 3.2, 5)
+    res = evaluation.run_constant(speeds, task="cruise", env_kwargs={"episode_seconds": 3.0})
+    for k in (1, 2, 4):
+        direct = _direct_distance(float(speeds[k]), episode_seconds=3.0)
+        assert res["distance"][k] == pytest.approx(direct, rel=1e-6)
+    # The same inside the combined batch that `evaluate` runs (constant + two-speed + policy).
+    const, two, _ = evaluation.run_all(speeds, [speeds[3]], [speeds[3]], task="cruise",
+                                       env_kwargs={"episode_seconds": 3.0})
+    np.testing.assert_allclose(const["distance"], res["distance"], rtol=1e-12)
+    assert two["distance"][0] == pytest.approx(_direct_distance(float(speeds[3]), episode_seconds=3.0), rel=1e-6)
+
+
+def test_track_metrics_are_finite(tmp_path):
+    report = evaluation.evaluate(None, task="track", episodes=2, grid=3, two_speed_grid=2, out_dir=tmp_path,
+                                 name="bt", env_kwargs={"episode_seconds": 7.0})
+    assert math.isfinite(report["constant"]["relative_rms_error"])
+    assert math.isfinite(report["two_speed"]["relative_rms_error"])
+    assert (tmp_path / "bt.json").is_file()
+
+
+def test_cli_registers_train_and_evaluate():
+    from softjet_env.cli import build_parser
+
+    parser = build_parser()
+    args = parser.parse_args(["train", "--config", "x.yaml", "--resume", "m.zip", "--seed", "3"])
+    assert args.resume == "m.zip" and args.seed == 3
+    args = parser.parse_args(["evaluate", "--policy", "p.zip", "--episodes", "2", "--json", "--video", "v.gif"])
+    assert args.episodes == 2 and args.json and args.video == "v.gif"
