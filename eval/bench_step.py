@@ -39,11 +39,17 @@ def _time_env(env, actions) -> tuple[float, int]:
     return dt / (len(actions) * frame_skip), frame_skip
 
 
-def time_softjet(control_steps: int, prototype: str) -> tuple[float, int]:
+def time_softjet(control_steps: int, prototype: str, actions: str = "random") -> tuple[float, int]:
+    """SoftJet-v0 per physics step; ``actions`` "random" (a new command every step, the worst
+    case: the motor is always in transit) or "constant" (the paper's runs, 7.65 rad/s)."""
     env = gym.make("SoftJet-v0", prototype=prototype)
     env.reset(seed=0)
-    rng = np.random.default_rng(0)
-    return _time_env(env, rng.uniform(-1, 1, size=(control_steps, 1)).astype(np.float32))
+    if actions == "constant":
+        a = 2.0 * 7.65 / env.unwrapped.crank_speed_range[1] - 1.0
+        acts = np.full((control_steps, 1), a, dtype=np.float32)
+    else:
+        acts = np.random.default_rng(0).uniform(-1, 1, size=(control_steps, 1)).astype(np.float32)
+    return _time_env(env, acts)
 
 
 def time_bare_mujoco(physics_steps: int, prototype: str) -> float:
@@ -73,16 +79,18 @@ def main(argv=None) -> dict:
     ap.add_argument("--json", help="also write the results to this JSON file")
     args = ap.parse_args(argv)
 
-    a_runs, b_runs, c_runs = [], [], []
+    a_runs, a2_runs, b_runs, c_runs = [], [], [], []
     frame_skip = swim_skip = 0
-    for _ in range(args.repeats):  # interleaved, so drifts in machine load hit all three alike
-        a, frame_skip = time_softjet(args.control_steps, args.prototype)
+    for _ in range(args.repeats):  # interleaved, so drifts in machine load hit all cases alike
+        a, frame_skip = time_softjet(args.control_steps, args.prototype, "random")
+        a2, _ = time_softjet(args.control_steps, args.prototype, "constant")
         b = time_bare_mujoco(args.control_steps * frame_skip, args.prototype)
         c, swim_skip = time_swimmer(args.control_steps)
         a_runs.append(a)
+        a2_runs.append(a2)
         b_runs.append(b)
         c_runs.append(c)
-    a, b, c = min(a_runs), min(b_runs), min(c_runs)
+    a, a2, b, c = min(a_runs), min(a2_runs), min(b_runs), min(c_runs)
     result = {
         "machine": platform.processor() or platform.machine(),
         "python": platform.python_version(),
@@ -90,6 +98,8 @@ def main(argv=None) -> dict:
         "softjet_env": softjet_env.__version__,
         "prototype": args.prototype,
         "softjet_us_per_physics_step": a * 1e6,
+        "softjet_constant_action_us_per_physics_step": a2 * 1e6,
+        "ratio_softjet_constant_action_to_bare": a2 / b,
         "bare_mj_step_us_per_physics_step": b * 1e6,
         "swimmer_v5_us_per_physics_step": c * 1e6,
         "softjet_frame_skip": frame_skip,
@@ -101,10 +111,11 @@ def main(argv=None) -> dict:
         "meets_swimmer_target": a < c,
     }
     print(f"{'case':<36}{'us / physics step':>18}")
-    print(f"{'(a) SoftJet-v0 env.step':<36}{a * 1e6:>18.3f}")
+    print(f"{'(a) SoftJet-v0 env.step, random':<36}{a * 1e6:>18.3f}")
+    print(f"{'    SoftJet-v0 env.step, constant':<36}{a2 * 1e6:>18.3f}")
     print(f"{'(b) bare mj_step + qfrc_applied':<36}{b * 1e6:>18.3f}")
     print(f"{'(c) Swimmer-v5 env.step':<36}{c * 1e6:>18.3f}")
-    print(f"ratio (a)/(b) = {a / b:.3f}  (target <= 1.5)")
+    print(f"ratio (a)/(b) = {a / b:.3f}  (target <= 1.5); constant actions: {a2 / b:.3f}")
     print(f"ratio (a)/(c) = {a / c:.3f}  (target < 1)")
     if args.json:
         atomic_write_json(args.json, result)

@@ -71,6 +71,7 @@ class IntervalResult:
     thrust: np.ndarray       # jet thrust tau (N), eq 13 in MODEL_NOTES 4's form
     water_volume: np.ndarray  # water in the shell V (m^3)
     ejected_volume: np.ndarray  # dV (m^3)
+    end_ejected_volume: np.ndarray | None = None  # dV at the end of the interval, (N,) (m^3)
 
     @property
     def n_steps(self) -> int:
@@ -214,6 +215,9 @@ class Actuator:
             c = (p, grid, values, slopes, RHO_WATER * p.c_f_out, RHO_WATER * p.c_f_in, p.nozzle_area,
                  p.v_max, bool(np.all(slopes >= 0.0)), _UniformLookup.build(grid, values, slopes))
             self._pconst = c
+            # Both tables in one: np.interp of a complex table interpolates real and imaginary
+            # parts with the same formula (bit for bit) in one search, half the cost of two calls.
+            self._dv_slope = values + 1j * slopes
         return c
 
     def _time_grid(self, dt, n_steps, T):
@@ -342,8 +346,8 @@ class Actuator:
         if lookup is not None and eps.size >= 2048 and lookup.worth_it(eps):
             dv, flow = lookup(eps)
         else:
-            dv = np.interp(eps, grid, values)
-            flow = np.interp(eps, grid, slopes)
+            both = np.interp(eps, grid, self._dv_slope)
+            dv, flow = both.real, both.imag
         flow *= eps_rate
         thrust = np.where(flow > 0.0, rc_out, rc_in)
         thrust *= flow
@@ -365,6 +369,7 @@ class Actuator:
         self.eps_rate = eps_rate[-1].copy()
         self.last_command = w_c.copy()
         m = slice(0, n_steps)
+        dv_end = dv[-1]
         dv = dv[m]
         return IntervalResult(
             dt=dt,
@@ -377,6 +382,7 @@ class Actuator:
             thrust=thrust[m],
             water_volume=v_max - dv,
             ejected_volume=dv,
+            end_ejected_volume=dv_end,
         )
 
     # -- one vehicle: the same model with scalar state --------------------------------------------
@@ -461,6 +467,7 @@ class Actuator:
                         thrust=np.zeros((m, 1)),
                         water_volume=np.full((m, 1), v_max - dv0),
                         ejected_volume=np.full((m, 1), dv0),
+                        end_ejected_volume=np.full(1, dv0),
                     )
             tau = tq + tsr  # = tq - rel_t with rel_t = -tsr
             ef = v_e * tau
@@ -485,8 +492,8 @@ class Actuator:
                 eps = np.where(follows, eps_c, ef)
                 eps_rate = np.where(follows, deps_c, deps_f)
                 taut = follows[:m]
-        dv = np.interp(eps, grid, values)
-        flow = np.interp(eps, grid, slopes)
+        both = np.interp(eps, grid, self._dv_slope)
+        dv, flow = both.real, both.imag
         flow *= eps_rate
         if known_sign:
             # |flow| = +-flow and C_f is known: tau = rho C_f flow |flow| / A.
@@ -506,6 +513,7 @@ class Actuator:
         self._commit_one(alpha_mod, m, rel_e, tsr + t_end, t_end if mode == SLACK else 0.0, t_end, wq,
                          eps, eps_rate, w)
         dv_m = dv[:m]
+        dv_end = dv[m]
         return IntervalResult(
             dt=dt,
             eps=eps[:m],
@@ -517,6 +525,7 @@ class Actuator:
             thrust=thrust[:m],
             water_volume=v_max - dv_m,
             ejected_volume=dv_m,
+            end_ejected_volume=dv_end,
         )
 
     def _commit_one(self, alpha_mod, m, rel_e, tsr, idle_add, t_end, wq, eps, eps_rate, w):
@@ -538,7 +547,7 @@ class Actuator:
         """N == 1 with mode events: :meth:`_segments` in scalar form, then :meth:`_finish`."""
         ideal = T <= 0.0
         c_tau = self.c_tau.item()
-        tol = 1e-13 * max(t_end, 1.0)
+        tol = 1e-15 * max(t_end, 1.0)  # event times to ~100 ulps: both paths agree to rounding
         nq = n_steps + 1
         inf = math.inf
         sin, cos = math.sin, math.cos
@@ -550,10 +559,24 @@ class Actuator:
             d = float(exp(-t / T))
             return w * t + dwT * (1.0 - d), w + dw * d
 
+        phil = None  # the motor angle at the query nodes, as a list (made on first use)
+
         def invert(phie, ts):
-            # _invert_phi: the time in [ts, t_end] where phi reaches phie.
+            # _invert_phi: the time in [ts, t_end] where phi reaches phie. Newton from a linear
+            # interpolation between query nodes, which is already second-order accurate.
+            nonlocal phil
             lo, hi = ts, t_end
-            t = 0.5 * (lo + hi)
+            if phil is None:
+                phil = phiq[:, 0].tolist()
+            j = bisect_left(phil, phie)
+            if j < nq:
+                t0, p0 = (tql[j - 1], phil[j - 1]) if j > 0 else (0.0, 0.0)
+                t1, p1 = tql[j], phil[j]
+                t = t0 + (t1 - t0) * (phie - p0) / (p1 - p0) if p1 > p0 else 0.5 * (t0 + t1)
+                if not (lo < t < hi):
+                    t = 0.5 * (lo + hi)
+            else:
+                t = 0.5 * (lo + hi)
             for _ in range(60):
                 phi, om = phi_omega(t)
                 f = phi - phie
@@ -574,7 +597,8 @@ class Actuator:
             # _tightening_time: first t >= ts with eps_c(alpha(t)) >= eps_free(t), inf if none.
             tau = ts - rel_t
             ef = rel_e - v_e * tau * tau
-            if top * sin(0.5 * min(als, _PI)) - (ef if ef > 0.0 else 0.0) >= 0.0:
+            g_ts = top * sin(0.5 * min(als, _PI)) - (ef if ef > 0.0 else 0.0)
+            if g_ts >= 0.0:
                 return ts
             k0 = bisect_right(tql, ts)
             if k0 >= nq:
@@ -598,7 +622,15 @@ class Actuator:
             jj = k0 + j
             a_hi = tql[jj]
             a_lo = max(tql[jj - 1] if jj > 0 else 0.0, ts)
-            t = 0.5 * (a_lo + a_hi)
+            # Start Newton from the secant of g over the bracket (g(ts) or the node before).
+            g_hi = float(gq[j, 0])
+            if j > 0:
+                t_lo, g_lo = tql[jj - 1], float(gq[j - 1, 0])
+            else:
+                t_lo, g_lo = ts, g_ts
+            t = t_lo + (a_hi - t_lo) * (-g_lo) / (g_hi - g_lo) if g_hi > g_lo else 0.5 * (a_lo + a_hi)
+            if not (a_lo < t < a_hi):
+                t = 0.5 * (a_lo + a_hi)
             for _ in range(40):
                 phi, om = phi_omega(t)
                 half = 0.5 * min(als + (phi - phis), _PI)
@@ -792,7 +824,7 @@ class Actuator:
             t_new = t - gv / np.where(dg > 0.0, dg, np.inf)
             bad = ~((t_new > a_lo) & (t_new < a_hi)) | (dg <= 0.0)
             t_new = np.where(bad, 0.5 * (a_lo + a_hi), t_new)
-            converged = np.all(np.abs(t_new - t) <= 1e-13 * max(t_end, 1.0))
+            converged = np.all(np.abs(t_new - t) <= 1e-15 * max(t_end, 1.0))
             t = t_new
             if converged:
                 break
@@ -876,7 +908,7 @@ def _invert_phi(phi_of, omega_of, phie, ts, t_end, mask):
         t_new = t - f / np.where(w > 0.0, w, np.inf)
         bad = ~((t_new > lo) & (t_new < hi))
         t_new = np.where(bad, 0.5 * (lo + hi), t_new)
-        if np.all(~mask | (np.abs(t_new - t) <= 1e-13 * max(t_end, 1.0))):
+        if np.all(~mask | (np.abs(t_new - t) <= 1e-15 * max(t_end, 1.0))):
             t = t_new
             break
         t = t_new

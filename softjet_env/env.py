@@ -151,6 +151,7 @@ class SoftJetEnv(gym.Env):
         self._steps = 0
         self._prev_action = -1.0
         self._last_thrust = self._last_thrust_mean = 0.0
+        self._ejected = 0.0
         self._target = None
         self._command = lo
         self._coefficients: dict[str, float] = {}
@@ -197,6 +198,7 @@ class SoftJetEnv(gym.Env):
         self._prev_action = -1.0
         self._last_thrust = 0.0
         self._last_thrust_mean = 0.0
+        self._ejected = float(self.prototype.ejected_volume(self.physics.actuator.eps[0]))
         self._command = self.crank_speed_range[0]
         if self.render_mode == "human":
             self.render()
@@ -230,17 +232,19 @@ class SoftJetEnv(gym.Env):
         x1 = physics.x
         self._steps += 1
         self._command = omega
-        thrust = res.thrust[:, 0]
-        self._last_thrust = float(thrust[-1])
-        self._last_thrust_mean = float(thrust.sum()) / thrust.size
-        finite = math.isfinite(x1) and math.isfinite(physics.u)
+        thrust = res.thrust
+        self._last_thrust = thrust.item(-1)
+        self._last_thrust_mean = thrust.sum().item() / thrust.size
+        self._ejected = res.end_ejected_volume.item()
+        u1 = physics.u
+        finite = math.isfinite(x1) and math.isfinite(u1)
         if finite:
             reward, terms = self.task.reward(
                 StepSummary(x1 - x0, self.control_dt, a, self._prev_action, self._target))
         else:
             reward, terms = 0.0, {}
         self._prev_action = a
-        state = self._crank_state()
+        state = self._crank_state() + (x1, u1)
         obs = self._observation(state)
         truncated = self._steps >= self.max_episode_steps
         if self.render_mode == "human":
@@ -248,7 +252,10 @@ class SoftJetEnv(gym.Env):
         return obs, float(reward), not finite, truncated, self._info(terms, state)
 
     def _crank_state(self) -> tuple[float, float, float, bool, float]:
-        """(crank angle rad, contraction m, actual crank speed rad/s, cable taut, d eps/dt m/s)."""
+        """(crank angle rad, contraction m, actual crank speed rad/s, cable taut, d eps/dt m/s).
+
+        ``step`` appends (x m, U m/s) so that the observation and info read the hull state once.
+        """
         act = self.physics.actuator
         alpha = act.alpha.item()
         eps = act.eps.item()
@@ -261,9 +268,11 @@ class SoftJetEnv(gym.Env):
         return alpha, eps, w_m, taut, rate
 
     def _observation(self, state=None) -> np.ndarray:
-        alpha, eps, crank_speed, taut, rate = self._crank_state() if state is None else state
+        if state is None:
+            state = self._crank_state() + (self.physics.x, self.physics.u)
+        alpha, eps, crank_speed, taut, rate, _, u = state
         obs = [
-            self.physics.u / SPEED_SCALE,
+            u / SPEED_SCALE,
             eps / self._eps_scale,
             rate / (self._eps_scale * self._omega_scale),
             math.sin(alpha),
@@ -279,12 +288,13 @@ class SoftJetEnv(gym.Env):
 
     def _info(self, terms: dict[str, float], state=None) -> dict[str, Any]:
         act = self.physics.actuator
-        alpha, eps, crank_speed, taut, _ = self._crank_state() if state is None else state
-        grid, values, _ = self.prototype.volume_lookup
-        ejected = float(np.interp(eps, grid, values))
+        if state is None:
+            state = self._crank_state() + (self.physics.x, self.physics.u)
+        alpha, eps, crank_speed, taut, _, x, u = state
+        ejected = self._ejected
         info = {
-            "x_position": self.physics.x,
-            "x_velocity": self.physics.u,
+            "x_position": x,
+            "x_velocity": u,
             "thrust": self._last_thrust_mean,
             "thrust_last": self._last_thrust,
             "ejected_volume": ejected,
@@ -296,7 +306,7 @@ class SoftJetEnv(gym.Env):
             "cable_taut": taut,
             "pulses": act.pulses.item(),
             "idle_time": act.idle_time.item(),
-            "time": self.physics.time,
+            "time": self.physics.data.time,
         }
         if self._target is not None:
             info["target_speed"] = self._target

@@ -121,6 +121,8 @@ class SoftJetPhysics:
         # Views held once: attribute access on MuJoCo structs is not free in the hot loop.
         self._body_mass = self.model.body_mass
         self._qfrc = self.data.qfrc_applied
+        self._qpos = self.data.qpos
+        self._qvel = self.data.qvel
         # MuJoCo 4 takes the mass matrix of a "simple" body (a lone slide joint here) from the
         # compiled constant dof_M0 = body mass + armature, not from body_mass, so both are written.
         self._dof_m0 = getattr(self.model, "dof_M0", None)
@@ -160,11 +162,11 @@ class SoftJetPhysics:
 
     @property
     def x(self) -> float:
-        return float(self.data.qpos[0])
+        return self._qpos.item(0)
 
     @property
     def u(self) -> float:
-        return float(self.data.qvel[0])
+        return self._qvel.item(0)
 
     @property
     def time(self) -> float:
@@ -179,7 +181,7 @@ class SoftJetPhysics:
     def step(self, omega_command: float, n_steps: int) -> IntervalResult:
         """Advance ``n_steps`` physics steps at the commanded crank speed (rad/s)."""
         res = self.actuator.advance(omega_command, self.physics_dt, n_steps)
-        body_mass = self.hull.mass + RHO_WATER * res.water_volume[:, 0]
+        water = res.water_volume[:, 0]
         thrust = res.thrust[:, 0].tolist()
         m, d = self.model, self.data
         qf = self._qfrc_mv
@@ -187,16 +189,17 @@ class SoftJetPhysics:
         m0 = self._m0_mv
         if m0 is None:  # MuJoCo 3: the mass matrix is rebuilt from body_mass every step
             bm, b = self._body_mass, self.hull_body
-            for f, mb in zip(thrust, body_mass.tolist(), strict=False):
+            for f, mb in zip(thrust, (RHO_WATER * water + self.hull.mass).tolist(), strict=True):
                 bm[b] = mb
                 qf[0] = f
                 step(m, d)
         else:  # MuJoCo 4: a simple body's mass matrix is dof_M0; body_mass is kept in step below
-            for f, mm in zip(thrust, (body_mass + m.dof_armature[0]).tolist(), strict=False):
+            offset = self.hull.mass + self.hull.added_mass  # the armature is X_AM (set_coefficients)
+            for f, mm in zip(thrust, (RHO_WATER * water + offset).tolist(), strict=True):
                 m0[0] = mm
                 qf[0] = f
                 step(m, d)
-            self._body_mass[self.hull_body] = body_mass[-1]
+            self._body_mass[self.hull_body] = self.hull.mass + RHO_WATER * water[-1]
         self.last = res
         return res
 
