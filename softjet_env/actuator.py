@@ -215,9 +215,6 @@ class Actuator:
             c = (p, grid, values, slopes, RHO_WATER * p.c_f_out, RHO_WATER * p.c_f_in, p.nozzle_area,
                  p.v_max, bool(np.all(slopes >= 0.0)), _UniformLookup.build(grid, values, slopes))
             self._pconst = c
-            # Both tables in one: np.interp of a complex table interpolates real and imaginary
-            # parts with the same formula (bit for bit) in one search, half the cost of two calls.
-            self._dv_slope = values + 1j * slopes
         return c
 
     def _time_grid(self, dt, n_steps, T):
@@ -346,8 +343,8 @@ class Actuator:
         if lookup is not None and eps.size >= 2048 and lookup.worth_it(eps):
             dv, flow = lookup(eps)
         else:
-            both = np.interp(eps, grid, self._dv_slope)
-            dv, flow = both.real, both.imag
+            dv = np.interp(eps, grid, values)
+            flow = np.interp(eps, grid, slopes)
         flow *= eps_rate
         thrust = np.where(flow > 0.0, rc_out, rc_in)
         thrust *= flow
@@ -492,8 +489,8 @@ class Actuator:
                 eps = np.where(follows, eps_c, ef)
                 eps_rate = np.where(follows, deps_c, deps_f)
                 taut = follows[:m]
-        both = np.interp(eps, grid, self._dv_slope)
-        dv, flow = both.real, both.imag
+        dv = np.interp(eps, grid, values)
+        flow = np.interp(eps, grid, slopes)
         flow *= eps_rate
         if known_sign:
             # |flow| = +-flow and C_f is known: tau = rho C_f flow |flow| / A.
