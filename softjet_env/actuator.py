@@ -33,7 +33,6 @@ from bisect import bisect_left, bisect_right
 import numpy as np
 
 from .errors import ParameterError
-from .jet import nozzle_speed
 from .prototypes import RHO_WATER, Prototype
 
 SLACK, LOADED, RELEASE = 0, 1, 2
@@ -190,10 +189,6 @@ class Actuator:
             getattr(self, k)[...] = v
 
     # -- the interval -------------------------------------------------------------------------
-    def _eps_free(self, t_rel, release_t, release_eps, v_e):
-        tau = t_rel - release_t
-        return np.maximum(release_eps - v_e * tau * tau, 0.0)
-
     def _command(self, omega_command) -> np.ndarray:
         """The validated command, broadcast to (N,) (a read-only view)."""
         n = self.n
@@ -912,9 +907,4 @@ def _invert_phi(phi_of, omega_of, phie, ts, t_end, mask):
     return t[mask]
 
 
-def water_mass(volume) -> np.ndarray:
-    """Mass of water rho V (kg) for a volume V (m^3)."""
-    return RHO_WATER * np.asarray(volume)
-
-
-__all__ = ["Actuator", "IntervalResult", "SLACK", "LOADED", "RELEASE", "nozzle_speed", "water_mass"]
+__all__ = ["Actuator", "IntervalResult", "SLACK", "LOADED", "RELEASE"]
