@@ -194,7 +194,7 @@ class SoftJetPhysics:
                 qf[0] = f
                 step(m, d)
         else:  # MuJoCo 4: a simple body's mass matrix is dof_M0; body_mass is kept in step below
-            offset = self.hull.mass + self.hull.added_mass  # the armature is X_AM (set_coefficients)
+            offset = self.hull.mass + m.dof_armature.item(0)  # dof_M0 = body mass + armature
             for f, mm in zip(thrust, (RHO_WATER * water + offset).tolist(), strict=True):
                 m0[0] = mm
                 qf[0] = f

@@ -32,7 +32,7 @@ class SoftJetVecEnv(VecEnv):
         core = self.core
         for i, s in enumerate(self._seeds):
             if s is not None:  # seed() gave vehicle i the seed s = seed + i
-                core.seed(s - i, index=[i])
+                core.seed_vehicle(i, s)
         core.reset()
         self._reset_seeds()
         self._reset_options()

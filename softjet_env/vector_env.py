@@ -93,7 +93,11 @@ class BatchedSoftJet:
         """Seed vehicle i's generator with seed + i (or fresh entropy for None)."""
         ids = range(self.num_envs) if index is None else index
         for i in ids:
-            self.rngs[i] = seeding.np_random(None if seed is None else int(seed) + int(i))[0]
+            self.seed_vehicle(i, None if seed is None else int(seed) + int(i))
+
+    def seed_vehicle(self, i: int, seed: int | None) -> None:
+        """Seed vehicle i's generator with exactly ``seed``, as SoftJetEnv.reset(seed=seed) would."""
+        self.rngs[i] = seeding.np_random(None if seed is None else int(seed))[0]
 
     def reset(self, index=None) -> None:
         """Start new episodes for vehicles ``index`` (all by default), drawing from their generators."""
@@ -240,7 +244,7 @@ class SoftJetVectorEnv(gym.vector.VectorEnv):
         core = self.core
         if isinstance(seed, (list, tuple, np.ndarray)):
             for i, s in enumerate(seed):
-                core.rngs[i] = seeding.np_random(None if s is None else int(s))[0]
+                core.seed_vehicle(i, s)
         elif seed is not None:
             core.seed(seed)
         mask = None if options is None else options.get("reset_mask")
