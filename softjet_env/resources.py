@@ -21,11 +21,14 @@ _KINDS: dict[str, tuple[Path, Path, tuple[str, ...]]] = {
     "prototype": (_PACKAGE / "assets" / "prototypes", _CHECKOUT / "assets" / "prototypes", (".toml",)),
     "policy": (_PACKAGE / "assets" / "policies", _CHECKOUT / "assets" / "policies", (".zip",)),
     "config": (_PACKAGE / "assets" / "configs", _CHECKOUT / "train" / "configs", (".yaml", ".yml")),
+    # optimized laws (``softjet optimize`` JSON) ship beside the policies; the folder also holds
+    # run-information JSON, so a caller checks the format (softjet_env.rl.optimize.is_law_file)
+    "law": (_PACKAGE / "assets" / "policies", _CHECKOUT / "assets" / "policies", (".json",)),
 }
 
 
 def resource_dir(kind: str) -> Path | None:
-    """The folder holding the shipped files of ``kind`` ("prototype", "policy", "config"), or None.
+    """The folder holding the shipped files of ``kind`` ("prototype", "policy", "config", "law"), or None.
 
     The installed package's copy wins; a source checkout's folder is used when the package was not
     built (an editable install or ``PYTHONPATH``).

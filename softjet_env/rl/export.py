@@ -8,6 +8,12 @@ then [-1, 1] -> bounds; TD3: its final tanh, then the same map). The numpy file 
 observations ``obs`` (n, n_obs) float32 and returns ``action`` (n, n_actions) float32 (run it with
 onnxruntime, the ``export`` extra). :func:`export_policy` checks both against SB3's ``predict``
 on random observations before it reports success (docs/TRAINING.md, "Deployment").
+
+A residual policy (:class:`~softjet_env.rl.residual.ResidualPolicy`) exports to ``.npz`` only:
+the file carries the base controller's spec (entry ``residual``, a JSON string) and
+:class:`NumpyPolicy` applies base + residual. ONNX is refused for it (a clear error, before
+anything is written): the base is numpy code, not a graph, and an ONNX file of the network alone
+would silently act as a different controller (docs/TRAINING.md, "Residual policies").
 """
 
 from __future__ import annotations
@@ -28,10 +34,20 @@ _ACTIVATION_NAMES = {"Tanh": "tanh", "ReLU": "relu", "ELU": "elu", "LeakyReLU": 
 CHECK_ATOL = 1e-5
 
 
+def _residual_of(policy):
+    """(the network policy, the residual spec or None)."""
+    from .residual import ResidualPolicy
+
+    if isinstance(policy, ResidualPolicy):
+        return policy.residual, policy.spec
+    return policy, None
+
+
 def _unwrap(policy):
-    """(SB3 model, normalization (mean, var, clip, epsilon) or None)."""
+    """(SB3 model, normalization (mean, var, clip, epsilon) or None); a residual policy's network."""
     from .policies import NormalizedPolicy
 
+    policy = _residual_of(policy)[0]
     if isinstance(policy, NormalizedPolicy):
         return policy.model, (policy.mean, policy.var, policy.clip_obs, policy.epsilon)
     return policy, None
@@ -78,6 +94,7 @@ def _layers(model) -> tuple[list, str, str, Any]:
 
 def to_numpy_policy(policy, metadata: dict[str, Any] | None = None) -> NumpyPolicy:
     """The :class:`NumpyPolicy` of a loaded SB3 model or ``NormalizedPolicy``."""
+    spec = _residual_of(policy)[1]
     model, norm = _unwrap(policy)
     linears, activation, output, _ = _layers(model)
     space = model.action_space
@@ -88,7 +105,13 @@ def to_numpy_policy(policy, metadata: dict[str, Any] | None = None) -> NumpyPoli
         kw = {"obs_mean": norm[0], "obs_var": norm[1], "clip_obs": norm[2], "epsilon": norm[3]}
     meta = {"algo": type(model).__name__.lower(), **(metadata or {})}
     return NumpyPolicy(w, b, activation, action_low=space.low, action_high=space.high, output=output,
-                       metadata=meta, **kw)
+                       metadata=meta, residual=spec, **kw)
+
+
+def _refuse_onnx_residual(policy) -> None:
+    if _residual_of(policy)[1] is not None:
+        raise ParameterError("onnx", "a residual policy's base controller is numpy code, not an ONNX graph: export"
+                             " it to .npz only (--no-onnx; the .npz carries the base and NumpyPolicy applies it)")
 
 
 def _torch_module(policy):
@@ -126,9 +149,11 @@ def _torch_module(policy):
 
 
 def export_onnx(policy, path: str | os.PathLike) -> Path:
-    """Write the policy's deterministic inference (normalization included) as ONNX, atomically."""
+    """Write the policy's deterministic inference (normalization included) as ONNX, atomically
+    (refused for a residual policy)."""
     import torch
 
+    _refuse_onnx_residual(policy)
     from ..atomic_files import atomic_write
 
     module = _torch_module(policy)
@@ -202,6 +227,8 @@ def export_policy(policy, out: str | os.PathLike, *, onnx: bool = True, n_check:
         policy = load_policy(path)
     if isinstance(n_check, bool) or not isinstance(n_check, (int, np.integer)) or n_check < 0:
         raise ParameterError("check", f"must be an integer >= 0 (observations), got {n_check!r}")
+    if onnx:
+        _refuse_onnx_residual(policy)
     stem = Path(out)
     if stem.suffix in (".npz", ".onnx"):
         stem = stem.with_suffix("")

@@ -9,7 +9,10 @@ reproduces SB3's ``predict(obs, deterministic=True)`` of the normalized policy:
 2. the actor's layers: h <- act(W h + b) for the hidden layers, then the output layer (PPO: the
    Gaussian's mean, SAC: mu, TD3: mu with its tanh);
 3. PPO: clip to the action space's bounds; SAC: tanh then the affine map [-1, 1] -> [low, high]
-   (SB3's ``squash_output``); TD3: that affine map only.
+   (SB3's ``squash_output``); TD3: that affine map only;
+4. a residual policy (:mod:`softjet_env.rl.residual`; the file's ``residual`` entry, a JSON
+   string holding the base controller's spec): clip(base(obs) + scale * a, -1, 1), the base
+   reading the raw observation.
 
 The file holds nothing executable (``np.load(..., allow_pickle=False)``). This module imports no
 torch, so ``softjet evaluate`` runs on an exported policy without the train extra.
@@ -42,7 +45,8 @@ class NumpyPolicy:
 
     def __init__(self, weights: list[np.ndarray], biases: list[np.ndarray], activation: str, *,
                  action_low, action_high, output: str, obs_mean=None, obs_var=None, clip_obs: float = 10.0,
-                 epsilon: float = 1e-8, metadata: dict[str, Any] | None = None):
+                 epsilon: float = 1e-8, metadata: dict[str, Any] | None = None,
+                 residual: dict[str, Any] | None = None):
         if activation not in ACTIVATIONS:
             raise ParameterError("activation", f"unknown activation {activation!r}; allowed: {', '.join(ACTIVATIONS)}")
         if output not in ("clip", "squash", "scale"):
@@ -64,6 +68,16 @@ class NumpyPolicy:
         self.clip_obs = float(clip_obs)
         self.epsilon = float(epsilon)
         self.metadata = dict(metadata or {})
+        self.residual = None
+        self._base = None
+        if residual is not None:
+            from .residual import BaseController, check_spec
+
+            self.residual = check_spec(residual)
+            self._base = BaseController(self.residual)
+            if self._base.n_actions != self.n_actions:
+                raise ParameterError("residual", f"the {self._base.kind} base gives {self._base.n_actions} actions,"
+                                     f" the network {self.n_actions}")
 
     @property
     def n_obs(self) -> int:
@@ -103,6 +117,10 @@ class NumpyPolicy:
                 a = np.tanh(a)
             a = self.action_low + 0.5 * (a + 1.0) * (self.action_high - self.action_low)
         a = a.astype(np.float32)
+        if self._base is not None:  # rounded to float32 first, as SB3's predict hands it over
+            from .residual import residual_action
+
+            a = residual_action(self._base(obs2), a, self.residual["scale"]).astype(np.float32)
         return (a[0] if single else a), state
 
     # -- file ---------------------------------------------------------------------------------------
@@ -117,6 +135,8 @@ class NumpyPolicy:
         for k, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             d[f"W{k}"] = w
             d[f"b{k}"] = b
+        if self.residual is not None:
+            d["residual"] = np.array(json.dumps(self.residual))
         if self.normalize_obs:
             d["obs_mean"] = self.obs_mean
             d["obs_var"] = self.obs_var
@@ -140,7 +160,8 @@ class NumpyPolicy:
                    action_low=d["action_low"], action_high=d["action_high"], output=str(d["output"]),
                    obs_mean=d["obs_mean"] if norm else None, obs_var=d["obs_var"] if norm else None,
                    clip_obs=float(d["clip_obs"]), epsilon=float(d["epsilon"]),
-                   metadata=json.loads(str(d["metadata"])))
+                   metadata=json.loads(str(d["metadata"])),
+                   residual=json.loads(str(d["residual"])) if "residual" in d else None)
 
 
 def load_numpy_policy(path: str | os.PathLike) -> NumpyPolicy:

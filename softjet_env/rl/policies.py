@@ -6,7 +6,10 @@ the raw SoftJet-v0 observation first. An exported numpy policy (``.npz``,
 :mod:`softjet_env.rl.numpy_policy`) and an optimized law (``.json`` of ``softjet optimize``,
 :mod:`softjet_env.rl.optimize`) load too; when torch is not importable, a zip with its exported
 ``<stem>.npz`` beside it loads as that numpy policy. All take one observation ``(n_obs,)`` or a batch
-``(n, n_obs)`` and return ``(action, state)`` like SB3's ``predict``.
+``(n, n_obs)`` and return ``(action, state)`` like SB3's ``predict``. A residual run's zip (its
+spec saved in the zip, or in its run information) loads as a
+:class:`~softjet_env.rl.residual.ResidualPolicy`: the network normalizes the raw observation, the
+base controller reads it raw, and ``predict`` returns clip(base + scale * residual, -1, 1).
 
 :func:`policy_env_kwargs` reads the environment options a policy was trained with from its run
 information: ``run_info.json`` of its run folder (written by ``softjet train``), or a
@@ -214,10 +217,26 @@ def load_policy(path: str | os.PathLike, algo: str | None = None, device: str = 
     inference_only = {"learning_rate": 0.0, "lr_schedule": _constant_zero, "clip_range": _constant_zero,
                       "clip_range_vf": None}
     model = classes[algo].load(str(path), device=device, custom_objects=inference_only)
+    policy = model
     vn_path = vecnormalize_path_for(path)
-    if vn_path is None:
-        return model
-    obs_rms, clip_obs, epsilon, norm_obs = _load_vecnormalize_stats(vn_path)
-    if not norm_obs:
-        return model
-    return NormalizedPolicy(model, obs_rms, clip_obs, epsilon, vecnormalize_path=vn_path)
+    if vn_path is not None:
+        obs_rms, clip_obs, epsilon, norm_obs = _load_vecnormalize_stats(vn_path)
+        if norm_obs:
+            policy = NormalizedPolicy(model, obs_rms, clip_obs, epsilon, vecnormalize_path=vn_path)
+    spec = residual_spec_for(path, model)
+    if spec is not None:
+        from .residual import ResidualPolicy
+
+        return ResidualPolicy(policy, spec)
+    return policy
+
+
+def residual_spec_for(path: str | os.PathLike, model=None) -> dict[str, Any] | None:
+    """The residual spec of a model zip (:mod:`softjet_env.rl.residual`), or None for a plain policy:
+    the one saved in the zip (the loaded ``model``'s attribute), else its run information's."""
+    from .residual import MODEL_ATTRIBUTE, check_spec, spec_of_run_info, spec_of_zip
+
+    saved = getattr(model, MODEL_ATTRIBUTE, None) if model is not None else spec_of_zip(path)
+    if saved is not None:
+        return check_spec(saved)
+    return spec_of_run_info(run_info_path_for(path))

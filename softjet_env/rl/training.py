@@ -40,6 +40,9 @@ ALGOS = ("ppo", "sac", "td3")
 #: rl-zoo3 keys that are not algorithm arguments.
 _ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "policy_kwargs",
              "env_wrapper", "frame_stack", "callback", "normalize_kwargs", "vec_env_wrapper")
+#: softjet's own config keys (not rl-zoo3's, not algorithm arguments): ``residual`` trains a
+#: residual policy over a base controller (:mod:`softjet_env.rl.residual`).
+_SOFTJET_KEYS = ("residual",)
 
 
 class LinearSchedule:
@@ -224,7 +227,7 @@ def parse_hyperparams(hp: dict[str, Any]) -> dict[str, Any]:
         norm_kwargs = {}
         normalize = bool(normalize)
     norm_kwargs.update(_eval_dict(hp.get("normalize_kwargs"), "normalize_kwargs"))
-    algo_kwargs = {k: v for k, v in hp.items() if k not in _ZOO_KEYS}
+    algo_kwargs = {k: v for k, v in hp.items() if k not in _ZOO_KEYS and k not in _SOFTJET_KEYS}
     for key in ("learning_rate", "clip_range", "clip_range_vf"):
         if key in algo_kwargs:
             algo_kwargs[key] = _schedule(algo_kwargs[key])
@@ -241,6 +244,7 @@ def parse_hyperparams(hp: dict[str, Any]) -> dict[str, Any]:
         "env_kwargs": dict(hp.get("env_kwargs") or {}),
         "policy_kwargs": _eval_dict(hp.get("policy_kwargs"), "policy_kwargs"),
         "algo_kwargs": algo_kwargs,
+        "residual": hp.get("residual"),
     }
 
 
@@ -327,9 +331,13 @@ def make_checkpoint_callback(save_freq: int, save_path, name_prefix: str = "mode
 
 def make_training_env(n_envs: int, env_kwargs: dict[str, Any], *, seed: int | None,
                       normalize: bool, normalize_kwargs: dict[str, Any], gamma: float | None,
-                      vecnormalize_path: str | os.PathLike | None = None, env_id: str = ENV_ID):
-    """SoftJetVecEnv(n_envs) (SoftJet3DVecEnv for SoftJet3D-v0) -> VecMonitor -> VecNormalize (fresh,
-    or loaded from a file)."""
+                      vecnormalize_path: str | os.PathLike | None = None, env_id: str = ENV_ID,
+                      residual: dict[str, Any] | None = None):
+    """SoftJetVecEnv(n_envs) (SoftJet3DVecEnv for SoftJet3D-v0) [-> ResidualVecEnv] -> VecMonitor ->
+    VecNormalize (fresh, or loaded from a file).
+
+    ``residual``: a spec of :func:`softjet_env.rl.residual.parse_residual`; the residual wrapper
+    sits below VecMonitor and VecNormalize, so its base reads the raw observations."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from .sb3_vec_env import SoftJet3DVecEnv, SoftJetVecEnv
@@ -338,6 +346,10 @@ def make_training_env(n_envs: int, env_kwargs: dict[str, Any], *, seed: int | No
     venv = cls(n_envs, **env_kwargs)
     if seed is not None:
         venv.seed(seed)
+    if residual is not None:
+        from .residual import make_residual_vec_env
+
+        venv = make_residual_vec_env(venv, residual)
     venv = VecMonitor(venv)
     if vecnormalize_path is not None:
         venv = VecNormalize.load(str(vecnormalize_path), venv)
@@ -348,6 +360,22 @@ def make_training_env(n_envs: int, env_kwargs: dict[str, Any], *, seed: int | No
             kw.setdefault("gamma", gamma)
         venv = VecNormalize(venv, **kw)
     return venv
+
+
+def _residual_spec(value, env_id: str, env_kwargs: dict[str, Any], resume_path: Path | None):
+    """The run's residual spec: a resumed run keeps the one saved in its zip (the base file may
+    have changed since); otherwise the config's ``residual`` entry, parsed (or None)."""
+    from .residual import spec_of_zip
+
+    if resume_path is not None:
+        saved = spec_of_zip(resume_path)
+        if saved is not None:
+            return saved
+    if value is None:
+        return None
+    from .residual import parse_residual
+
+    return parse_residual(value, env_id=env_id, env_kwargs=env_kwargs)
 
 
 def _read_info(run_dir: Path) -> dict[str, Any]:
@@ -430,6 +458,7 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
         raise ParameterError("n_envs", f"must be >= 1 vehicle, got {nenv!r}")
     ekw = {**hp["env_kwargs"], **(env_kwargs or {})}
     check_env_kwargs(ekw, env_id)  # before anything is written: run_info.json records only applied keywords
+    residual = _residual_spec(hp["residual"], env_id, ekw, resume_path)
     start_saved = _saved_num_timesteps(resume_path) if resume_path is not None else 0
     if resume_path is not None and requested <= start_saved:
         raise ParameterError("n_timesteps", f"{resume_path} has already trained {start_saved} steps;"
@@ -450,7 +479,7 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
         raise ParameterError("resume", f"{resume_path} uses VecNormalize but no *vecnormalize*.pkl was found beside it")
     venv = make_training_env(nenv, ekw, seed=seed, normalize=hp["normalize"],
                              normalize_kwargs=hp["normalize_kwargs"], gamma=gamma,
-                             vecnormalize_path=vn_path, env_id=env_id)
+                             vecnormalize_path=vn_path, env_id=env_id, residual=residual)
     run_dir.mkdir(parents=True, exist_ok=True)
     tb_dir = str(run_dir / "tb") if tensorboard else None
     if resume_path is not None:
@@ -465,6 +494,10 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
         kwargs = _add_action_noise(algo, hp["algo_kwargs"], venv.action_space.shape[0])
         model = cls(hp["policy"], venv, seed=seed, device=device, verbose=verbose,
                     tensorboard_log=tb_dir, policy_kwargs=hp["policy_kwargs"] or None, **kwargs)
+        if residual is not None:
+            from .residual import prepare_model
+
+            prepare_model(model, residual)
     start_steps = int(model.num_timesteps)
     remaining = total - start_steps
     ckpt = make_checkpoint_callback(checkpoint_freq, run_dir / "checkpoints", name_prefix=algo)
@@ -472,7 +505,7 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
     summary = {
         "algo": algo, "config": str(config), "env_id": env_id, "seed": seed, "n_envs": nenv,
         "n_timesteps": total, "n_timesteps_requested": requested, "rollout_steps": unit,
-        "env_kwargs": ekw, "hyperparams": raw_config,
+        "env_kwargs": ekw, "hyperparams": raw_config, "residual": residual,
         "n_timesteps_override": n_timesteps, "env_kwargs_override": env_kwargs, "n_envs_override": n_envs,
         "resumed_from": str(resume_path) if resume_path is not None else info.get("resumed_from"),
         "status": "running", "start_num_timesteps": start_steps,

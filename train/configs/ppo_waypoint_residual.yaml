@@ -1,0 +1,23 @@
+# Residual PPO on SoftJet3D-v0, task "waypoint" (docs/TRAINING.md, "Residual policies"):
+# action = clip(base(obs) + 0.3 * a_nn, -1, 1), base the heading controller (defaults, full crank; 319.6 +- 28.3 over 100 courses), the network's output layer
+# zeroed so that training starts AT the controller. Scored reward (command_change_cost the
+# default 0.01). log_std_init -1.5: exploration std 0.22 x 0.3.
+# Measured: STEPS_PER_S env steps/s on one core -> n_timesteps for ~MINUTES min.
+SoftJet3D-v0:
+  n_timesteps: !!float N_TIMESTEPS
+  policy: 'MlpPolicy'
+  n_envs: 32
+  normalize: "dict(norm_obs=True, norm_reward=True)"
+  n_steps: 256
+  batch_size: 1024
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: lin_1e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  env_kwargs:
+    task: waypoint
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.5)"
+  residual: "dict(base='heading_controller', scale=0.3)"

@@ -1,0 +1,24 @@
+# Residual SAC on SoftJet-v0, task "efficient_cruise" (docs/TRAINING.md, "Residual policies"):
+# action = clip(base(obs) + 0.3 * a_nn, -1, 1), base the shipped CMA-ES crank-angle law
+# optimized_efficient_cruise (407.6), mu's layer zeroed (deterministic tanh(0) = 0: the
+# untrained policy is the law), the log-std head starting at -1.5 (std 0.22 before tanh).
+# Scored reward (command_change_cost the default 0.01).
+# Measured: STEPS_PER_S env steps/s on one core -> n_timesteps for ~MINUTES min.
+SoftJet-v0:
+  n_timesteps: !!float N_TIMESTEPS
+  policy: 'MlpPolicy'
+  n_envs: 16
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  learning_rate: !!float 3e-4
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 2000
+  gamma: 0.99
+  tau: 0.01
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: 'auto'
+  env_kwargs:
+    task: efficient_cruise
+  policy_kwargs: "dict(net_arch=[128, 128])"
+  residual: "dict(base='optimized_efficient_cruise', scale=0.3, initial_log_std=-1.5)"

@@ -1,0 +1,23 @@
+# Residual SAC on SoftJet3D-v0, task "waypoint" (docs/TRAINING.md, "Residual policies"):
+# action = clip(base(obs) + 0.3 * a_nn, -1, 1), base the heading controller (defaults, full crank; 319.6 +- 28.3 over 100 courses), mu's layer zeroed
+# (deterministic tanh(0) = 0: the untrained policy is the controller), the log-std head starting
+# at -1.5 (std 0.22 before tanh). Scored reward (command_change_cost the default 0.01).
+# Measured: STEPS_PER_S env steps/s on one core -> n_timesteps for ~MINUTES min.
+SoftJet3D-v0:
+  n_timesteps: !!float N_TIMESTEPS
+  policy: 'MlpPolicy'
+  n_envs: 16
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  learning_rate: !!float 3e-4
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 2000
+  gamma: 0.99
+  tau: 0.01
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: 'auto'
+  env_kwargs:
+    task: waypoint
+  policy_kwargs: "dict(net_arch=[128, 128])"
+  residual: "dict(base='heading_controller', scale=0.3, initial_log_std=-1.5)"
