@@ -66,7 +66,9 @@ def test_config_parsing_rl_zoo_format(tmp_path):
         tasks = {"SoftJet-v0": ("cruise", "track", "efficient_cruise"),
                  "SoftJet3D-v0": ("waypoint", "heading")}[env_id]
         assert hp["env_kwargs"]["task"] in tasks
-        assert f.stem.split("_", 1)[1] == hp["env_kwargs"]["task"]  # <algo>_<task>.yaml
+        stem, residual = (f.stem[:-len("_residual")], True) if f.stem.endswith("_residual") else (f.stem, False)
+        assert stem.split("_", 1)[1] == hp["env_kwargs"]["task"]  # <algo>_<task>[_residual].yaml
+        assert (hp["residual"] is not None) == residual
         assert training.algo_from_config_path(f) in training.ALGOS
     hp = training.parse_hyperparams(training.load_config(_write(tmp_path, TINY)))
     assert isinstance(hp["algo_kwargs"]["learning_rate"], training.LinearSchedule)

@@ -316,9 +316,10 @@ def _vec_class():
 
             def __init__(self, venv, spec):
                 super().__init__(venv)
-                self.spec = check_spec(spec)
-                self.scale = float(self.spec["scale"])
-                self.base = BaseController(self.spec)
+                # not ``spec``: VecMonitor reads ``venv.spec.id`` (Gymnasium's EnvSpec)
+                self.residual_spec = check_spec(spec)
+                self.scale = float(self.residual_spec["scale"])
+                self.base = BaseController(self.residual_spec)
                 if self.base.n_actions != venv.action_space.shape[0]:
                     raise ParameterError("residual.base", f"the {self.base.kind} base gives {self.base.n_actions}"
                                          f" actions; the environment takes {venv.action_space.shape[0]}")

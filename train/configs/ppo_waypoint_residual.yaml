@@ -4,7 +4,7 @@
 # default 0.01). log_std_init -1.5: exploration std 0.22 x 0.3.
 # Measured: STEPS_PER_S env steps/s on one core -> n_timesteps for ~MINUTES min.
 SoftJet3D-v0:
-  n_timesteps: !!float N_TIMESTEPS
+  n_timesteps: !!float 200000
   policy: 'MlpPolicy'
   n_envs: 32
   normalize: "dict(norm_obs=True, norm_reward=True)"

@@ -5,7 +5,7 @@
 # Scored reward (command_change_cost the default 0.01).
 # Measured: STEPS_PER_S env steps/s on one core -> n_timesteps for ~MINUTES min.
 SoftJet-v0:
-  n_timesteps: !!float N_TIMESTEPS
+  n_timesteps: !!float 200000
   policy: 'MlpPolicy'
   n_envs: 16
   normalize: "dict(norm_obs=True, norm_reward=False)"
