@@ -349,3 +349,35 @@ def test_3d_heading_controller_residual_trains_exports_and_matches(tmp_path):
     obs = check_observations(pol, 1000, seed=4)
     np.testing.assert_allclose(NumpyPolicy.load(written["npz"]).predict(obs)[0], pol.predict(obs, deterministic=True)[0],
                                rtol=0, atol=1e-5)
+
+
+RESIDUAL_CONFIGS = [("ppo_efficient_cruise_residual", "SoftJet-v0", "crank_angle"),
+                    ("sac_efficient_cruise_residual", "SoftJet-v0", "crank_angle"),
+                    ("ppo_waypoint_residual", "SoftJet3D-v0", "heading_controller"),
+                    ("sac_waypoint_residual", "SoftJet3D-v0", "heading_controller"),
+                    ("ppo_heading_residual", "SoftJet3D-v0", "heading_controller"),
+                    ("sac_heading_residual", "SoftJet3D-v0", "heading_controller")]
+
+
+@pytest.mark.parametrize("name, env_id, kind", RESIDUAL_CONFIGS)
+def test_each_shipped_residual_config_trains_exports_and_evaluates(name, env_id, kind, tmp_path):
+    from softjet_env.rl.export import export_policy
+    from softjet_env.rl.returns import episode_returns
+
+    assert training.config_env_id(name) == env_id
+    task = training.load_config(name)["env_kwargs"]["task"]
+    short = {"episode_seconds": 0.5}
+    training.train(name, out=tmp_path / "run", seed=0, n_timesteps=100, n_envs=2, env_kwargs=short,
+                   checkpoint_freq=10**6, progress_bar=False, tensorboard=False)
+    info = json.loads((tmp_path / "run" / "run_info.json").read_text())
+    assert info["residual"]["kind"] == kind and info["residual"]["env_id"] == env_id
+    pol = load_policy(tmp_path / "run" / "model.zip")
+    assert isinstance(pol, ResidualPolicy)
+    written = export_policy(pol, tmp_path / "run" / "model", onnx=False, n_check=1000)
+    npol = load_policy(written["npz"])
+    assert isinstance(npol, NumpyPolicy) and npol.residual == pol.spec
+    kw = {"task": task, **short}
+    r_sb3 = episode_returns(pol, 2, env_id=env_id, env_kwargs=kw, seed=4)["return"]
+    r_np = episode_returns(npol, 2, env_id=env_id, env_kwargs=kw, seed=4)["return"]
+    assert np.all(np.isfinite(r_sb3))
+    np.testing.assert_allclose(r_np, r_sb3, rtol=1e-6, atol=1e-6)

@@ -3,9 +3,10 @@
 # optimized_efficient_cruise (return 407.6 on the nominal vehicle), the network's output layer
 # zeroed so that training starts AT the law. Scored reward (command_change_cost left at the
 # default 0.01, the law's and the evaluation's). log_std_init -1.5: exploration std 0.22 x 0.3.
-# Measured: STEPS_PER_S env steps/s on one core -> n_timesteps for ~MINUTES min.
+# Measured (one core, 14 Dec 2026): 884 env steps/s per CPU-second (8,192-step run: 9.3 CPU-s; 468 steps/s wall on the shared machine, load ~8)
+# -> n_timesteps for ~6.6 min of one core (longer in wall time on a busy machine).
 SoftJet-v0:
-  n_timesteps: !!float 200000
+  n_timesteps: !!float 350000
   policy: 'MlpPolicy'
   n_envs: 32
   normalize: "dict(norm_obs=True, norm_reward=True)"

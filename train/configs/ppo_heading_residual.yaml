@@ -2,9 +2,10 @@
 # action = clip(base(obs) + 0.3 * a_nn, -1, 1), base the heading controller (defaults, full crank), the network's output layer
 # zeroed so that training starts AT the controller. Scored reward (command_change_cost the
 # default 0.01). log_std_init -1.5: exploration std 0.22 x 0.3.
-# Measured: STEPS_PER_S env steps/s on one core -> n_timesteps for ~MINUTES min.
+# Measured (one core, 14 Dec 2026): 541 env steps/s per CPU-second (8,192-step run: 15.1 CPU-s; 177 steps/s wall, load ~8)
+# -> n_timesteps for ~6.8 min of one core (longer in wall time on a busy machine).
 SoftJet3D-v0:
-  n_timesteps: !!float 200000
+  n_timesteps: !!float 220000
   policy: 'MlpPolicy'
   n_envs: 32
   normalize: "dict(norm_obs=True, norm_reward=True)"

@@ -3,7 +3,8 @@
 # optimized_efficient_cruise (407.6), mu's layer zeroed (deterministic tanh(0) = 0: the
 # untrained policy is the law), the log-std head starting at -1.5 (std 0.22 before tanh).
 # Scored reward (command_change_cost the default 0.01).
-# Measured: STEPS_PER_S env steps/s on one core -> n_timesteps for ~MINUTES min.
+# Measured (one core, 14 Dec 2026): 522 env steps/s per CPU-second (6,000-step run incl. 2,000 warm-up: 11.5 CPU-s; 270 steps/s wall, load ~8)
+# -> n_timesteps for ~6.5-8 min of one core (longer in wall time on a busy machine).
 SoftJet-v0:
   n_timesteps: !!float 200000
   policy: 'MlpPolicy'

@@ -2,9 +2,10 @@
 # action = clip(base(obs) + 0.3 * a_nn, -1, 1), base the heading controller (defaults, full crank), mu's layer zeroed
 # (deterministic tanh(0) = 0: the untrained policy is the controller), the log-std head starting
 # at -1.5 (std 0.22 before tanh). Scored reward (command_change_cost the default 0.01).
-# Measured: STEPS_PER_S env steps/s on one core -> n_timesteps for ~MINUTES min.
+# Measured (one core, 14 Dec 2026): 309 env steps/s per CPU-second (6,000-step run incl. 2,000 warm-up: 19.4 CPU-s; 161 steps/s wall, load ~8)
+# -> n_timesteps for ~7-8 min of one core (longer in wall time on a busy machine).
 SoftJet3D-v0:
-  n_timesteps: !!float 200000
+  n_timesteps: !!float 130000
   policy: 'MlpPolicy'
   n_envs: 16
   normalize: "dict(norm_obs=True, norm_reward=False)"
