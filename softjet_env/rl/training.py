@@ -8,7 +8,9 @@ the same file also works with ``python -m rl_zoo3.train``. Here the training veh
 batched :class:`~softjet_env.rl.sb3_vec_env.SoftJetVecEnv` (``mujoco.batch``) instead of rl-zoo3's one
 process-local environment per vehicle. The config's top-level key chooses the environment:
 ``SoftJet-v0`` (:class:`~softjet_env.rl.sb3_vec_env.SoftJetVecEnv`) or ``SoftJet3D-v0``
-(:class:`~softjet_env.rl.sb3_vec_env.SoftJet3DVecEnv`, the free-body batch).
+(:class:`~softjet_env.rl.sb3_vec_env.SoftJet3DVecEnv`, the free-body batch). One key is softjet's
+own: ``residual`` trains a residual policy over a base controller (:mod:`softjet_env.rl.residual`;
+rl-zoo3 does not know it, so such a file is for ``softjet train`` only).
 
 A run directory holds::
 
