@@ -1,4 +1,4 @@
-"""``softjet train``, ``softjet evaluate``, ``softjet optimize`` and ``softjet export``.
+"""``softjet train``, ``softjet evaluate``, ``softjet optimize``, ``softjet export`` and ``softjet curves``.
 
 train and export need the ``train`` extra (stable-baselines3, torch; export to ONNX also the
 ``export`` extra); evaluate runs without torch for a numpy policy (``.npz``) or an optimized law
@@ -50,6 +50,7 @@ def _cmd_train(args) -> int:
         progress_bar=not args.no_progress_bar, tensorboard=not args.no_tensorboard,
         env_kwargs=_parse_kv(args.env_kwargs) or None, verbose=args.verbose,
         log=lambda s: print(f"softjet train: {s}", file=sys.stderr),
+        eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
     )
     print(json.dumps({k: summary[k] for k in ("algo", "model", "num_timesteps", "n_timesteps_requested",
                                               "wall_time_s", "steps_per_second")}, indent=2))
@@ -123,6 +124,31 @@ def _cmd_optimize(args) -> int:
     return 0
 
 
+def _cmd_curves(args) -> int:
+    from ..rl.curves import aggregate_curves, curves_report, parse_baselines, write_curves
+
+    if args.out is None and args.name is not None:
+        raise CommandError("--name names the files written with --out DIR; give --out too")
+    baselines = parse_baselines(args.baseline)
+    agg = aggregate_curves(args.run_dirs)
+    report = curves_report(agg, baselines)
+    summary = {"n_runs": report["n_runs"], "points": len(report["timesteps"]),
+               "timesteps": [report["timesteps"][0], report["timesteps"][-1]], "final": report["final"],
+               "best": report["best"], "runs": [{k: r[k] for k in ("path", "seed", "final_return_mean",
+                                                                   "best_return_mean", "best_timesteps")}
+                                                for r in report["runs"]]}
+    for k in ("baselines", "final_mean_over_baseline"):
+        if k in report:
+            summary[k] = report[k]
+    if args.out is not None:
+        if not args.no_plots:
+            import matplotlib  # noqa: F401  (the viz extra: a missing one is a one-line instruction)
+        summary["written"] = [str(p) for p in write_curves(agg, args.out, name=args.name or "curves",
+                                                           baselines=baselines, plots=not args.no_plots)]
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
 def _cmd_export(args) -> int:
     require_train_extra()
     if not args.no_onnx:
@@ -160,6 +186,15 @@ def _register_optimize_export(sub) -> None:
     p.add_argument("--no-plots", action="store_true", help="with --out, write the JSON only")
     p.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
 
+    p = add_command(sub, "curves", "aggregate the training curves (curve.json) of several runs: mean, spread,"
+                    " baselines; JSON and PNG", _cmd_curves)
+    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run folders of softjet train (or curve.json files)")
+    p.add_argument("--out", metavar="DIR", help="write <name>.json and <name>.png there (default: nothing)")
+    p.add_argument("--name", help="file stem inside --out (default: curves)")
+    p.add_argument("--baseline", nargs="*", metavar="LABEL=VALUE",
+                   help="horizontal reference lines (returns), e.g. optimized=407.6")
+    p.add_argument("--no-plots", action="store_true", help="with --out, write the JSON only")
+
     p = add_command(sub, "export", "export a trained SB3 policy (PPO/SAC/TD3, MLP) to numpy (.npz) and ONNX",
                     _cmd_export)
     p.add_argument("--policy", required=True, metavar="NAME|ZIP", help="a shipped policy by name or an SB3 model zip")
@@ -189,6 +224,11 @@ def register_commands(sub) -> None:
                    help="environment steps between checkpoints")
     p.add_argument("--env-kwargs", nargs="*", metavar="KEY=VALUE",
                    help="override the config's env_kwargs (values read as YAML); unknown keys are refused")
+    p.add_argument("--eval-freq", type=int, metavar="STEPS",
+                   help="environment steps between deterministic validation evaluations (curve.json,"
+                   " best_model.zip); default: the config's eval_freq, else a twentieth of the run; 0: off")
+    p.add_argument("--eval-episodes", type=int, metavar="N",
+                   help="validation vehicles (seeds 20000 + k), one episode each (default: config, else 8)")
     p.add_argument("--no-progress-bar", action="store_true", help="no progress bar")
     p.add_argument("--no-tensorboard", action="store_true", help="no TensorBoard logs")
     p.add_argument("-v", "--verbose", type=int, default=0, help="stable-baselines3 verbosity (0, 1, 2)")

@@ -22,6 +22,7 @@ stable_baselines3 is imported lazily, inside the functions.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -370,7 +371,8 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
           resume: str | os.PathLike | None = None, seed: int | None = 0, n_timesteps: int | None = None,
           n_envs: int | None = None, checkpoint_freq: int = 100_000, progress_bar: bool = True,
           tensorboard: bool = True, env_kwargs: dict[str, Any] | None = None, device: str = "cpu",
-          verbose: int = 0, torch_threads: int | None = 1, log=None) -> dict[str, Any]:
+          verbose: int = 0, torch_threads: int | None = 1, log=None, eval_freq: int | None = None,
+          eval_episodes: int | None = None) -> dict[str, Any]:
     """Train (or resume) one run; returns the run summary also written to ``run_info.json``.
 
     ``resume``: a model zip (a checkpoint or a final model) of a run directory; the run continues
@@ -383,6 +385,10 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
     The run trains whole collections (:func:`rollout_unit`): ``n_timesteps`` is rounded up to the
     next one, ``log`` (if given) is told so, and the progress bar and ``run_info.json``
     (``n_timesteps``, beside ``n_timesteps_requested``) show the steps actually trained.
+
+    ``eval_freq`` (environment steps; else the config's ``eval_freq``; default a twentieth of the
+    run, at least one collection; 0: off) and ``eval_episodes`` (default 8): the training curve
+    ``curve.json`` and ``best_model.zip`` of :mod:`softjet_env.rl.curves`.
     """
     if torch_threads:
         import torch
@@ -406,6 +412,10 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
             env_kwargs = info["env_kwargs_override"]
         if n_envs is None and info.get("n_envs_override"):
             n_envs = info["n_envs_override"]
+        if eval_freq is None and info.get("eval_freq_override") is not None:
+            eval_freq = info["eval_freq_override"]
+        if eval_episodes is None and info.get("eval_episodes_override") is not None:
+            eval_episodes = info["eval_episodes_override"]
         prev_wall = float(info.get("wall_time_s", 0.0))
     else:
         info = {}
@@ -420,7 +430,9 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
     cls = _algo_class(algo)
     env_id = config_env_id(config)
     raw_config = load_config(config, env_id)
-    hp = parse_hyperparams(raw_config)
+    from .curves import CURVE_KEYS, resolve_eval_settings
+
+    hp = parse_hyperparams({k: v for k, v in raw_config.items() if k not in CURVE_KEYS})
     check_hyperparams(algo, {k: v for k, v in hp["algo_kwargs"].items()}, source=f"config {config}")
     requested = int(n_timesteps) if n_timesteps is not None else hp["n_timesteps"]
     if requested < 1:
@@ -436,6 +448,7 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
                              f" -n {requested} leaves nothing to do: give a total above {start_saved}")
     unit = rollout_unit(algo, hp["algo_kwargs"], nenv)
     total = steps_trained(requested, start_saved, unit)
+    curve_freq, curve_episodes = resolve_eval_settings(eval_freq, eval_episodes, raw_config, total, unit)
     if total != requested and log is not None:
         log(f"training {total - start_saved} steps to reach {total} (asked for {requested}):"
             f" {algo.upper()} collects whole batches of {unit} steps"
@@ -448,9 +461,11 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
     vn_path = vecnormalize_path_for(resume_path) if resume_path is not None else None
     if resume_path is not None and hp["normalize"] and vn_path is None:
         raise ParameterError("resume", f"{resume_path} uses VecNormalize but no *vecnormalize*.pkl was found beside it")
-    venv = make_training_env(nenv, ekw, seed=seed, normalize=hp["normalize"],
-                             normalize_kwargs=hp["normalize_kwargs"], gamma=gamma,
-                             vecnormalize_path=vn_path, env_id=env_id)
+    # One builder for the training vehicles and the validation ones (rl/curves.py), so both get
+    # the same wrapper stack.
+    build_env = functools.partial(make_training_env, env_kwargs=ekw, normalize=hp["normalize"],
+                                  normalize_kwargs=hp["normalize_kwargs"], gamma=gamma, env_id=env_id)
+    venv = build_env(nenv, seed=seed, vecnormalize_path=vn_path)
     run_dir.mkdir(parents=True, exist_ok=True)
     tb_dir = str(run_dir / "tb") if tensorboard else None
     if resume_path is not None:
@@ -476,6 +491,8 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
         "n_timesteps_override": n_timesteps, "env_kwargs_override": env_kwargs, "n_envs_override": n_envs,
         "resumed_from": str(resume_path) if resume_path is not None else info.get("resumed_from"),
         "status": "running", "start_num_timesteps": start_steps,
+        "eval_freq": curve_freq, "eval_episodes": curve_episodes if curve_freq else None,
+        "eval_freq_override": eval_freq, "eval_episodes_override": eval_episodes,
     }
     t0 = time.perf_counter()
 
@@ -485,9 +502,20 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
         atomic_write_json(run_dir / "run_info.json", summary)
 
     write_info("running", start_steps)
+    callbacks = [ckpt]
+    eval_env = None
+    if curve_freq > 0:
+        from .curves import make_curve_callback
+
+        eval_env = build_env(curve_episodes, seed=None)
+        callbacks.append(make_curve_callback(
+            eval_env, venv, eval_freq=curve_freq, run_dir=run_dir, t0=t0, prev_wall_s=prev_wall,
+            resume=resume_path is not None, verbose=verbose,
+            run_info={k: summary[k] for k in ("algo", "config", "env_id", "env_kwargs", "seed", "n_envs")}))
+        summary["curve"] = str(run_dir / "curve.json")
     try:
         if remaining > 0:
-            model.learn(total_timesteps=remaining, callback=ckpt, progress_bar=progress_bar,
+            model.learn(total_timesteps=remaining, callback=callbacks, progress_bar=progress_bar,
                         reset_num_timesteps=resume_path is None, tb_log_name=algo)
     except KeyboardInterrupt:
         ckpt.save_now()
@@ -504,4 +532,6 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
     if not math.isfinite(summary["steps_per_second"]):  # pragma: no cover
         summary["steps_per_second"] = 0.0
     venv.close()
+    if eval_env is not None:
+        eval_env.close()
     return summary
