@@ -210,10 +210,11 @@ def make_curve_callback(eval_env, train_env, *, eval_freq: int, run_dir, run_inf
             self._next = 0
             self.t0 = t0
 
-        def _init_callback(self) -> None:
+        def _on_training_start(self) -> None:
+            # (model.num_timesteps: the callback's own counter is only updated in on_step)
             if self.t0 is None:
                 self.t0 = time.perf_counter()
-            start = int(self.num_timesteps)
+            start = int(self.model.num_timesteps)
             if resume and (run_dir / CURVE_FILE).is_file():
                 try:
                     old = read_curve_file(run_dir / CURVE_FILE)
@@ -230,12 +231,13 @@ def make_curve_callback(eval_env, train_env, *, eval_freq: int, run_dir, run_inf
             return True
 
         def _on_rollout_start(self) -> None:
-            if self.num_timesteps >= self._next:
+            steps = int(self.model.num_timesteps)
+            if steps >= self._next:
                 self.evaluate_now()
-                self._next = (self.num_timesteps // eval_freq + 1) * eval_freq
+                self._next = (steps // eval_freq + 1) * eval_freq
 
         def _on_training_end(self) -> None:
-            if not self.entries or self.entries[-1]["timesteps"] < self.num_timesteps:
+            if not self.entries or self.entries[-1]["timesteps"] < self.model.num_timesteps:
                 self.evaluate_now()
 
         def evaluate_now(self) -> dict[str, Any]:
@@ -246,7 +248,7 @@ def make_curve_callback(eval_env, train_env, *, eval_freq: int, run_dir, run_inf
             r = res["return"]
             eval_s = time.perf_counter() - t_eval
             self.eval_wall_total_s += eval_s
-            entry = {"timesteps": int(self.num_timesteps), "wall_time_s": wall, "eval_wall_time_s": eval_s,
+            entry = {"timesteps": int(self.model.num_timesteps), "wall_time_s": wall, "eval_wall_time_s": eval_s,
                      "return_mean": float(r.mean()), "return_std": float(r.std()),
                      "return_min": float(r.min()), "return_max": float(r.max()),
                      "returns": [float(x) for x in r], "episode_steps": [int(s) for s in res["steps"]]}
