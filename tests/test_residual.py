@@ -381,3 +381,17 @@ def test_each_shipped_residual_config_trains_exports_and_evaluates(name, env_id,
     r_np = episode_returns(npol, 2, env_id=env_id, env_kwargs=kw, seed=4)["return"]
     assert np.all(np.isfinite(r_sb3))
     np.testing.assert_allclose(r_np, r_sb3, rtol=1e-6, atol=1e-6)
+
+
+def test_resume_keeps_the_spec_saved_in_the_zip(ec_run, tmp_path):
+    run, summary = ec_run
+    ckpt = sorted((run / "checkpoints").glob("ppo_*_steps.zip"))[0]
+    out = tmp_path / "resumed"
+    shutil.copytree(run, out)
+    ckpt = out / "checkpoints" / ckpt.name
+    spec = spec_of_zip(ckpt)
+    s2 = training.train(resume=ckpt, n_timesteps=summary["num_timesteps"] + 128, progress_bar=False,
+                        tensorboard=False, checkpoint_freq=10**6)
+    assert s2["num_timesteps"] > summary["num_timesteps"]
+    assert spec_of_zip(out / "model.zip") == spec
+    assert json.loads((out / "run_info.json").read_text())["residual"] == spec
