@@ -8,7 +8,7 @@ whether a frequency range lies on the rising or the falling branch, and where th
 minimum lies.
 
 The last section of this module, the general batch runner (:func:`run_batch`) and its worker
-processes, is not about the paper: it moves to ``softjet_env/sim/sweep.py``.
+threads, is not about the paper: it moves to ``softjet_env/sim/sweep.py``.
 """
 
 from __future__ import annotations
@@ -372,8 +372,8 @@ def profile_many(prototypes: Sequence, freqs=None, seconds: float = PAPER_SECOND
     """Profiles of several prototypes, one BatchSimulator each (``energy``, ``mean_speed``: see
     :func:`profile`; the steady reading has no energy accounting).
 
-    ``workers`` processes run the batches side by side (default: one per prototype, at most the
-    number of CPUs; 1 runs them one after the other in this process).
+    ``workers`` threads run the batches side by side (default: one per prototype on more than
+    one CPU; 1 runs them one after the other).
     """
     import time
 
@@ -392,11 +392,9 @@ def profile_many(prototypes: Sequence, freqs=None, seconds: float = PAPER_SECOND
             check_crank_speed("freqs", float(w), physics_dt,
                               shown_as=f"{float(f)!r} pps ({p.name} needs {float(w):.4g} rad/s)")
     if workers is None:
-        # One process per prototype when there is more than one core and enough work to pay for
-        # starting the interpreters (about 1 s each): a small batch is bound by per-step overhead,
-        # so three processes on two cores still finish sooner than two.
-        work = len(protos) * n_steps * (50e-6 + 3e-6 * freqs.size)  # rough seconds in-process
-        workers = len(protos) if (os.cpu_count() or 1) > 1 and work > 5.0 else 1
+        # One thread per prototype on more than one core: the batches release the GIL while they
+        # step, and a thread costs nothing to start.
+        workers = len(protos) if (os.cpu_count() or 1) > 1 else 1
     workers = max(1, min(int(workers), len(protos)))
     names = ", ".join(p.name for p in protos)
     total = len(protos) * freqs.size * n_steps * physics_dt
@@ -423,7 +421,7 @@ def profile_many(prototypes: Sequence, freqs=None, seconds: float = PAPER_SECOND
 
 # ============================================================================================
 # The general batch runner: "run these N vehicles at these constant crank speeds and coefficients
-# for T seconds on the batched simulator, in chunks, optionally in worker processes". Nothing in
+# for T seconds on the batched simulator, in chunks, optionally on worker threads". Nothing in
 # it is about the paper; it moves to softjet_env/sim/sweep.py (being written with Ray), after which
 # profile_many and fitting call that module instead.
 # ============================================================================================
@@ -464,7 +462,7 @@ def run_batch(prototype: Prototype, omegas, seconds: float, *, physics_dt: float
     """Run ``len(omegas)`` vehicles of one prototype from rest in ONE BatchSimulator.
 
     The general batch runner (not about the paper): it moves to ``softjet_env/sim/sweep.py``,
-    together with the worker processes below.
+    together with the worker threads below.
 
     ``coefficients`` maps BatchSimulator.set_coefficients names (c_s, v_e, c_tau, c_d, added_mass)
     to per-vehicle arrays. ``sample_every`` (physics steps) also records the hull speeds every
@@ -506,85 +504,29 @@ def run_batch(prototype: Prototype, omegas, seconds: float, *, physics_dt: float
 
 def _run_parallel(protos, freqs, seconds, physics_dt, motor_time_constant, workers, bar, energy=False,
                   mean_speed=None):
-    """One worker process per prototype (``python -m softjet_env.paper.performance_profile --worker``).
+    """The prototypes' batches side by side on ``workers`` threads of this process.
 
-    The worker pool moves to ``softjet_env/sim/sweep.py`` with :func:`run_batch`.
-
-    A fresh interpreter rather than multiprocessing: it never forks a process that may hold MuJoCo
-    thread pools, and it does not re-import the caller's main module (which multiprocessing's
-    spawn does, and which breaks scripts without a ``__main__`` guard). Arguments go in by pickle
-    on stdin; progress lines and the pickled Profile come back on stdout.
+    ``mujoco.batch`` releases the GIL while it steps (about 80 % of a batch's time, docs/SCALING.md
+    "Speed"), so one prototype's shell model and bookkeeping run while another's hulls step, and
+    no interpreter has to start and import the package (about 1.3 CPU-s each, which the worker
+    processes this replaced paid three times). Each batch runs on one MuJoCo thread, as in
+    process, so the numbers are the in-process ones bit for bit (tests/test_profile.py).
     """
-    import base64
-    import pickle
-    import subprocess
-    import sys
     import threading
+    from concurrent.futures import ThreadPoolExecutor
 
     lock = threading.Lock()
-    results: list = [None] * len(protos)
-    errors: list = [None] * len(protos)
-    slots = threading.Semaphore(workers)
 
-    def run(i, p):
-        with slots:
-            env = dict(os.environ)
-            env.setdefault("PYTHONUNBUFFERED", "1")
-            proc = subprocess.Popen(
-                [sys.executable, "-m", "softjet_env.paper.performance_profile", "--worker"],
-                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
-            payload = pickle.dumps((p, np.asarray(freqs, float), seconds, physics_dt, motor_time_constant, energy,
-                                    mean_speed))
-            proc.stdin.write(base64.b64encode(payload) + b"\n")
-            proc.stdin.close()
-            for line in proc.stdout:
-                if line.startswith(b"P "):
-                    if bar is not None:
-                        with lock:
-                            _advance(bar, float(line[2:]) * freqs.size)
-                elif line.startswith(b"R "):
-                    results[i] = pickle.loads(base64.b64decode(line[2:]))
-            err = proc.stderr.read().decode(errors="replace")
-            if proc.wait() != 0 or results[i] is None:
-                errors[i] = err.strip() or f"worker exited with code {proc.returncode}"
+    def run(p):
+        def report(s):
+            if bar is not None:
+                with lock:
+                    _advance(bar, s * freqs.size)
 
-    threads = [threading.Thread(target=run, args=(i, p), daemon=True) for i, p in enumerate(protos)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    for p, e in zip(protos, errors, strict=True):
-        if e is not None:
-            raise RuntimeError(f"profile worker for {p.name} failed:\n{e}")
-    return results
+        return _profile_one(p, freqs, seconds, physics_dt, motor_time_constant, report, energy, mean_speed)
+
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="profile") as pool:
+        futures = [pool.submit(run, p) for p in protos]
+        return [f.result() for f in futures]
 
 
-def _worker_main() -> int:
-    """Body of a worker process: read the pickled arguments, run, write progress and result."""
-    import base64
-    import pickle
-    import sys
-
-    p, freqs, seconds, physics_dt, motor_time_constant, energy, mean_speed = pickle.loads(
-        base64.b64decode(sys.stdin.buffer.readline()))
-    out = sys.stdout.buffer
-
-    def report(s):
-        out.write(f"P {s:.6f}\n".encode())
-        out.flush()
-
-    prof = _profile_one(p, freqs, seconds, physics_dt, motor_time_constant, report, energy, mean_speed)
-    out.write(b"R " + base64.b64encode(pickle.dumps(prof)) + b"\n")
-    out.flush()
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover - the worker entry point
-    import sys
-
-    if sys.argv[1:] == ["--worker"]:
-        # Run the importable module's copy, so that the pickled Profile names softjet_env.paper.performance_profile.
-        from softjet_env.paper.performance_profile import _worker_main as _main
-
-        sys.exit(_main())
-    sys.exit("usage: python -m softjet_env.paper.performance_profile --worker (internal; use `softjet profile`)")
