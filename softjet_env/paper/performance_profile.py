@@ -426,8 +426,11 @@ def profile_many(prototypes: Sequence, freqs=None, seconds: float = PAPER_SECOND
 # profile_many and fitting call that module instead.
 # ============================================================================================
 #: Physics steps per chunk (the crank command is constant; this only sets how often the progress
-#: bar moves and the actuator's vectorized interval length).
-_CHUNK = 50
+#: bar moves and the actuator's vectorized interval length). 250 rather than 50: the event walk
+#: then runs five times less often for the same events, 0.6 instead of 1.0 us a vehicle-step at
+#: 41 vehicles; the results move by ~1e-14 relative (the interval origin's rounding,
+#: docs/SCALING.md "Speed").
+_CHUNK = 250
 
 
 def _progress_bar(total: float, desc: str, enabled: bool):

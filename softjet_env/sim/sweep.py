@@ -72,7 +72,7 @@ from ..prototypes.prototype import Prototype, load_prototype, prototype_to_toml
 FORMAT_VERSION = 1
 #: Physics steps per simulator call. The crank command is constant over a run; this only sets the
 #: actuator's vectorized interval length, and it equals the profile's so the numbers agree bit for bit.
-STEPS_PER_CALL = 50
+STEPS_PER_CALL = 250
 #: Default number of vehicles per chunk (one batched simulator run, one Ray task).
 DEFAULT_CHUNK_SIZE = 256
 
