@@ -73,3 +73,36 @@ def test_batch_vehicle_model_carries_its_mass_and_added_mass():
     assert model.geom_fluid[b.hull_geom, 1] == s.model.geom_fluid[s.hull_geom, 1]
     assert data.qvel[0] == s.data.qvel[0] and data.qpos[0] == s.data.qpos[0]
     assert b.get_state()["body_mass"][2] == s.get_state()["body_mass"][0]
+
+
+def test_profile_threads_give_the_in_process_numbers():
+    """The Fig 21 sweep's prototypes on threads of one process (mujoco.batch releases the GIL)
+    give exactly the numbers of running them one after the other."""
+    from softjet_env.paper.performance_profile import profile_many
+
+    freqs = [0.4, 1.1, 2.3]
+    names = ["prototype1", "prototype2", "prototype3"]
+    seq = profile_many(names, freqs, 0.6, progress=False, workers=1)
+    par = profile_many(names, freqs, 0.6, progress=False, workers=3)
+    assert [p.prototype for p in par] == [p.prototype for p in seq]
+    for a, b in zip(seq, par, strict=True):
+        np.testing.assert_array_equal(a.mean_speed, b.mean_speed)
+        np.testing.assert_array_equal(a.pulse_rate, b.pulse_rate)
+    assert len({float(p.mean_speed[1]) for p in par}) == 3  # three different vehicles
+
+
+def test_longer_sweep_chunks_move_results_by_rounding_only(monkeypatch):
+    """run_batch steps 250 physics steps per simulator call (was 50): the interval origin's
+    rounding moves positions by ~1e-14 relative, the pulse counts not at all."""
+    import softjet_env.paper.performance_profile as pp
+
+    p = softjet_env.load_prototype("prototype3")
+    omegas = p.omega_for_pulse_rate(np.array([0.3, 0.9, 1.6, 2.5, 3.1]))
+    assert pp._CHUNK == 250
+    x_long, pulses_long, _, _ = pp.run_batch(p, omegas, 2.0)
+    monkeypatch.setattr(pp, "_CHUNK", 50)
+    x_short, pulses_short, _, _ = pp.run_batch(p, omegas, 2.0)
+    np.testing.assert_array_equal(pulses_long, pulses_short)
+    assert np.all(pulses_long >= 1)
+    np.testing.assert_allclose(x_long, x_short, rtol=1e-12, atol=0.0)
+    assert np.all(x_long > 0.0)
