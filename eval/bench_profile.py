@@ -1,9 +1,9 @@
 """Wall time of the full Fig 21 sweep: 3 prototypes x 41 frequencies x 25 s (123 runs, 1 ms steps).
 
 Target (issue 14): under 4 s on the project's 2-core machine (issue 5 asked for 15 s). Each prototype's 41 runs are the
-vehicles of one BatchSimulator; the three batches run in worker processes side by side
-(softjet_env.paper.performance_profile.profile_many). Prints the measured wall time and the
-result as JSON on stdout (not a timed test); writes the JSON to a file only with ``--json FILE``
+vehicles of one BatchSimulator; the three batches run side by side on threads of this process
+(softjet_env.paper.performance_profile.profile_many; mujoco.batch releases the GIL while it
+steps). Prints the measured wall time and the result as JSON on stdout (not a timed test); writes the JSON to a file only with ``--json FILE``
 (the tracked eval/results/bench_profile.json is regenerated on purpose with
 ``--json eval/results/bench_profile.json``).
 
@@ -36,7 +36,7 @@ def _cpu() -> float:
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    ap.add_argument("--workers", type=int, default=None, help="processes (default: one per prototype)")
+    ap.add_argument("--workers", type=int, default=None, help="threads (default: one per prototype)")
     ap.add_argument("--repeat", type=int, default=1, help="sweeps to time; the best is reported")
     ap.add_argument("--seconds", type=float, default=PAPER_SECONDS, help="length of each run (s)")
     ap.add_argument("--progress", action="store_true", help="show the progress bar")
@@ -59,7 +59,7 @@ def main(argv=None) -> dict:
           f" {os.cpu_count()} CPUs")
     for w, c in zip(walls, cpus, strict=True):
         print(f"  wall time {w:.2f} s  ({runs * steps / w / 1e6:.2f} M vehicle-steps/s);"
-              f" CPU time {c:.2f} s (this process + workers)")
+              f" CPU time {c:.2f} s (this process and any children)")
     print(f"best {best:.2f} s: {'PASS' if best < TARGET_S else 'FAIL'} (target < {TARGET_S:g} s)")
     try:
         load = os.getloadavg()
