@@ -106,3 +106,29 @@ def test_longer_sweep_chunks_move_results_by_rounding_only(monkeypatch):
     assert np.all(pulses_long >= 1)
     np.testing.assert_allclose(x_long, x_short, rtol=1e-12, atol=0.0)
     assert np.all(x_long > 0.0)
+
+
+def test_a_failing_profile_thread_stops_the_others(monkeypatch):
+    """An error in one prototype's thread reaches the caller at once, and the other threads stop
+    at their next progress report instead of running their batches to the end."""
+    import softjet_env.paper.performance_profile as pp
+
+    real = pp._profile_one
+    reports = []
+
+    def fake(p, freqs, seconds, physics_dt, motor_time_constant, report, *args):
+        if p.name == "prototype2":
+            raise RuntimeError("boom in prototype2")
+
+        def counting(s):
+            reports.append(p.name)
+            report(s)
+
+        return real(p, freqs, seconds, physics_dt, motor_time_constant, counting, *args)
+
+    monkeypatch.setattr(pp, "_profile_one", fake)
+    with pytest.raises(RuntimeError, match="boom in prototype2"):
+        pp.profile_many(["prototype1", "prototype2", "prototype3"], [0.5, 1.5], 20.0, progress=False,
+                        workers=3)
+    # 20 s runs report every 0.5 simulated s: 80 reports from the other two if they ran to the end
+    assert len(reports) < 40

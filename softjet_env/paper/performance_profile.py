@@ -516,12 +516,15 @@ def _run_parallel(protos, freqs, seconds, physics_dt, motor_time_constant, worke
     process, so the numbers are the in-process ones bit for bit (tests/test_profile.py).
     """
     import threading
-    from concurrent.futures import ThreadPoolExecutor
+    from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 
     lock = threading.Lock()
+    stop = threading.Event()  # set when the caller is interrupted: the others stop at their next report
 
     def run(p):
         def report(s):
+            if stop.is_set():
+                raise _Stopped
             if bar is not None:
                 with lock:
                     _advance(bar, s * freqs.size)
@@ -530,6 +533,20 @@ def _run_parallel(protos, freqs, seconds, physics_dt, motor_time_constant, worke
 
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="profile") as pool:
         futures = [pool.submit(run, p) for p in protos]
-        return [f.result() for f in futures]
+        try:
+            done, _ = wait(futures, return_when=FIRST_EXCEPTION)
+            for f in done:
+                if f.exception() is not None:
+                    raise f.exception()
+            return [f.result() for f in futures]
+        except BaseException:  # an error or Ctrl-C: do not wait for the other batches to finish
+            stop.set()
+            for f in futures:
+                f.cancel()
+            raise
+
+
+class _Stopped(Exception):
+    """Raised in a profile thread once another one failed or the caller was interrupted."""
 
 
