@@ -46,7 +46,7 @@ def test_profile_mean_speed_matches_reference_integrator():
     assert 1.13 - 2.0 / 25.0 <= prof.pulse_rate[0] <= 1.13 + 1e-9
 
 
-def test_worker_processes_give_the_same_numbers_as_in_process():
+def test_profile_threads_give_the_same_numbers_as_in_process():
     freqs = [0.5, 1.5]
     a = profile_many(["prototype1", "prototype3"], freqs, 1.0, progress=False, workers=1)
     b = profile_many(["prototype1", "prototype3"], freqs, 1.0, progress=False, workers=2)
