@@ -13,7 +13,7 @@ import numpy as np
 
 from softjet_env.paper import figures
 from softjet_env.paper.figures import FIGURE_FILES
-from softjet_env.paper.reproduce import reproduce
+from softjet_env.paper.reproduce import READING_COLUMNS, reproduce
 
 FREQS = [0.125, 0.5, 0.88, 1.2, 1.5, 2.0, 2.6, 3.125]
 
@@ -78,6 +78,14 @@ def test_reproduce_writes_figures_and_a_report_whose_verdicts_follow_from_its_nu
         assert f"**{name}**" in md
     assert rows["prototype3"]["branch_claim_holds"] and not rows["prototype1"]["branch_claim_holds"]
     assert report["quick"] is True and "Quick mode" in md
+    # --quick's claims table: the readings of the 25 s run, not the steady ones (which run to
+    # convergence whatever the protocol's length); the full protocol keeps all eight.
+    run_columns = ["default", "ratchet", "free refill", "speed drop", "ratchet + free refill"]
+    claims = report["claims_by_reading"]
+    assert claims["columns"] == run_columns and len(READING_COLUMNS) == 8
+    assert claims["column_readings"] == {c: READING_COLUMNS[c] for c in run_columns}
+    assert all(set(claims["cells"][row]) == set(run_columns) for row in claims["rows"])
+    assert "| claim | " + " | ".join(run_columns) + " |" in md
     assert not list(out.glob(".*tmp*"))  # atomic writes leave no temporaries
 
 
