@@ -273,7 +273,7 @@ def test_window_to_dict_is_json_ready_without_pulses():
     json.dumps(d, allow_nan=False)
 
 
-def test_energy_table_script(tmp_path):
+def test_energy_table_script(tmp_path, monkeypatch):
     import importlib.util
     import json
     from pathlib import Path
@@ -282,10 +282,31 @@ def test_energy_table_script(tmp_path):
     spec = importlib.util.spec_from_file_location("energy_table", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
+    # The grid holds P3's higher validation frequency (1.13 pps), the faster of the two points, so
+    # the speed optimum is that validation point; its motor point (a root search over 16 s actuator
+    # runs, most of the script's time) is the same computation for both rows, so it runs once. The
+    # lower validation frequency (0.88 pps) is off the grid: its row runs its own simulation.
+    computed = {}
+    motor_point = mod.motor_point
+
+    def motor_point_once(p, f, seconds):
+        key = (p.name, float(f), float(seconds))
+        if key not in computed:
+            computed[key] = motor_point(p, f, seconds)
+        return computed[key]
+
+    monkeypatch.setattr(mod, "motor_point", motor_point_once)
     out = tmp_path / "energy.json"
-    assert mod.main(["--prototypes", "prototype3", "--grid", "1.0,1.6", "--seconds", "6", "--json", str(out)]) == 0
+    assert mod.main(["--prototypes", "prototype3", "--grid", "1.0,1.13", "--seconds", "6", "--json", str(out)]) == 0
     d = json.loads(out.read_text())["prototypes"]["prototype3"]
-    assert d["speed_optimum_pps"] in (1.0, 1.6)
+    speeds = d["profile"]["mean_speed_m_per_s"]
+    assert d["profile"]["pps"] == [1.0, 1.13] and speeds[1] > speeds[0]
+    assert d["speed_optimum_pps"] == 1.13 and d["speed_optimum_m_per_s"] == speeds[1]
+    assert sorted(f for _, f, _ in computed) == [0.88, 1.13]
+    assert d["points"]["speed_optimum"] == d["points"]["validation_high"]  # the same run, the same figures
+    lo = d["points"]["validation_low"]
+    assert lo["omega_rad_per_s"] == pytest.approx(float(load_prototype("prototype3").omega_for_pulse_rate(0.88)))
+    assert lo["balance_relative_residual"] < 1e-3
     hi = d["points"]["validation_high"]
     assert hi["omega_rad_per_s"] == pytest.approx(7.65, rel=1e-6)
     assert hi["motor_reading"]["pulse_rate_pps"] == pytest.approx(1.13, abs=2e-3)

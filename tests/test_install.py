@@ -2,7 +2,10 @@
 
 ``test_wheel_ships_every_source_file`` builds the wheel from the checkout's tracked files into
 ``tmp_path`` and checks that each tracked file under assets/ and train/configs/ and each .py under
-softjet_env/ is in it, byte for byte, at the place softjet_env/resources.py looks for it.
+softjet_env/ is in it, byte for byte, at the place softjet_env/resources.py looks for it. When
+``make test`` runs the suite (SOFTJET_TEST_INSTALLED=1) it checks the wheel ``make`` has just built
+and installed (build/wheel, from a cleaned build folder) instead of building a second one, unless a
+source file is newer than that wheel.
 ``test_suite_runs_on_the_installed_package`` checks, when ``make test`` runs the suite
 (SOFTJET_TEST_INSTALLED=1), that the tests import the installed wheel and not the checkout, so a
 file missing from the wheel cannot be hidden by the checkout's copy.
@@ -54,6 +57,18 @@ def _wheel_name(repo_path: str) -> str:
     return repo_path
 
 
+def _installed_wheel(files: list[str]) -> Path | None:
+    """The wheel ``make test`` built and installed (the Makefile's WHEEL_DIR, build/wheel) when the
+    suite runs on it and no file the wheel is made from is newer; else None."""
+    if os.environ.get("SOFTJET_TEST_INSTALLED") != "1":
+        return None
+    wheels = list((ROOT / "build" / "wheel").glob("softjet_env-*.whl"))
+    if len(wheels) != 1:
+        return None
+    newest_source = max((ROOT / f).stat().st_mtime for f in (*files, *BUILD_FILES))
+    return wheels[0] if wheels[0].stat().st_mtime >= newest_source else None
+
+
 @pytest.mark.skipif(not all((ROOT / d).is_dir() for d in (*MAPPED, "softjet_env"))
                     or not (ROOT / "pyproject.toml").is_file(),
                     reason="needs the source checkout (assets/, train/configs/, pyproject.toml)")
@@ -62,22 +77,28 @@ def test_wheel_ships_every_source_file(tmp_path):
     assert any(f.startswith("assets/prototypes/") for f in files), files
     assert any(f.startswith("assets/policies/") for f in files), files
     assert any(f.startswith("train/configs/") for f in files), files
-    # Build from a copy of exactly these files: no stale build/ folder of the checkout can add a file,
-    # and nothing is written into the repository.
-    src = tmp_path / "src"
-    for f in (*files, *BUILD_FILES):
-        (src / f).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(ROOT / f, src / f)
-    proc = subprocess.run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "-q",
-                           "-w", str(tmp_path / "dist")], capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    (wheel,) = (tmp_path / "dist").glob("softjet_env-*.whl")
+    wheel = installed = _installed_wheel(files)
+    if wheel is None:
+        # Build from a copy of exactly these files: no stale build/ folder of the checkout can add a
+        # file, and nothing is written into the repository.
+        src = tmp_path / "src"
+        for f in (*files, *BUILD_FILES):
+            (src / f).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / f, src / f)
+        proc = subprocess.run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "-q",
+                               "-w", str(tmp_path / "dist")], capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        (wheel,) = (tmp_path / "dist").glob("softjet_env-*.whl")
     with zipfile.ZipFile(wheel) as zf:
         names = set(zf.namelist())
         missing = [f for f in files if _wheel_name(f) not in names]
         assert not missing, f"missing from the wheel: {missing}"
         different = [f for f in files if zf.read(_wheel_name(f)) != (ROOT / f).read_bytes()]
         assert not different, f"differ from the sources: {different}"
+        if installed is not None:  # and it is the wheel the suite runs on
+            modules = [n for n in names if n.startswith("softjet_env/") and n.endswith(".py")]
+            changed = [n for n in modules if zf.read(n) != (PACKAGE.parent / n).read_bytes()]
+            assert modules and not changed, f"the installed package differs from {wheel.name}: {changed}"
     top = {n.split("/")[0] for n in names}
     assert {t for t in top if not t.endswith(".dist-info")} == {"softjet_env"}, top
     assert not [n for n in names if n.endswith((".pyc", ".pyo")) or "__pycache__" in n]

@@ -308,8 +308,11 @@ def test_crank_speed_range_names(p3):
 
 
 # -- behaviours of the default reading the documentation states (issue 11, item 3) ---------------
-def _impulse_ratio(p, v_e, omega, cycles=2, dt=2e-4):
-    """Ingestion over expulsion impulse over whole cycles (to the start of the next loaded turn)."""
+def _impulse_ratio(p, v_e, omega, cycles=2, dt=1e-3):
+    """Ingestion over expulsion impulse over whole cycles: ``cycles`` counts the starts of loaded
+    turns, the first at the first step, so 2 is one whole cycle (to the start of the next loaded
+    turn). Each step's thrust is the actuator's interval mean, so the sums do not depend on dt
+    (1e-3 s and 2e-4 s meet the closed form to 9e-11 and 1e-11)."""
     act = Actuator(p, 1, motor_time_constant=0.0, v_e=v_e)
     act.reset(motor_speed=omega)
     out = back = 0.0
@@ -332,7 +335,7 @@ def test_low_frequency_impulse_ratio_is_cf2_over_cf1_c_tau(p3):
     # The shell follows the crank in release when V_e >= eps_max omega^2 / 8.
     v_follow = p3.eps_max * omega**2 / 8.0
     for v_e in (1.01 * v_follow, 0.1, 10.0):
-        assert _impulse_ratio(p3, v_e, omega) == pytest.approx(closed, rel=1e-6)
+        assert _impulse_ratio(p3, v_e, omega) == pytest.approx(closed, rel=1e-9)  # measured 8.7e-11
     # Slower refills let the shell leave the crank; the ingestion stays well below the expulsion.
     for v_e in (0.5 * v_follow, 0.2 * v_follow):
         assert _impulse_ratio(p3, v_e, omega) < 0.75

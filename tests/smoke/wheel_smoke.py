@@ -33,10 +33,13 @@ SOFTJET = Path(sys.executable).parent / "softjet"  # the console script the whee
 # shipped PPO policy 6.6 m (README, docs/TRAINING.md); a policy loaded without its VecNormalize
 # statistics, or a wrong file, does not beat the constant speed.
 POLICY_MIN_DISTANCE_M = 5.5
+START = time.perf_counter()
 
 
 def check(name: str, ok: bool, detail: str = "") -> None:
-    print(f"{'ok' if ok else 'FAIL'}  {name}{': ' + detail if detail else ''}", flush=True)
+    # the time since the start on every line: CI's log then shows where the smoke test's time goes
+    print(f"{time.perf_counter() - START:6.1f} s  {'ok' if ok else 'FAIL'}  {name}{': ' + detail if detail else ''}",
+          flush=True)
     if not ok:
         raise SystemExit(f"wheel smoke test failed: {name} {detail}")
 
