@@ -157,15 +157,22 @@ def test_domain_randomization_reaches_the_free_body():
 
 
 def test_random_steps_with_domain_randomization_stay_finite():
-    env = gym.make_vec("SoftJet3D-v0", num_envs=4, vectorization_mode="vector_entry_point",
+    # 10 x 200 = 2,000 random steps in 20 randomized episodes of 100 steps, each vehicle through one
+    # auto-reset (as many steps and draws as 4 x 500, in 2/5 of the time: the batch steps ten
+    # vehicles for little more than four)
+    n = 10
+    env = gym.make_vec("SoftJet3D-v0", num_envs=n, vectorization_mode="vector_entry_point",
                        prototype="prototype3", task="waypoint", domain_randomization=True, reset_noise_scale=1.0,
                        current=(0.03, -0.02, 0.01), episode_seconds=5.0, nthread=1)
     obs, _ = env.reset(seed=0)
     rng = np.random.default_rng(1)
-    for _ in range(500):  # 4 x 500 = 2,000 random steps, with auto-resets every 100
-        obs, r, term, trunc, info = env.step(rng.uniform(-1.5, 1.5, (4, 3)))
+    ended = np.zeros(n, dtype=int)
+    for _ in range(200):
+        obs, r, term, trunc, info = env.step(rng.uniform(-1.5, 1.5, (n, 3)))
         assert np.isfinite(obs).all() and np.isfinite(r).all()
         assert not info["unstable"].any()
+        ended += term | trunc
+    np.testing.assert_array_equal(ended, 1)
     assert np.all(np.abs(env.unwrapped.core.simulator.servo.angles) <= math.radians(30) + 1e-12)
 
 
