@@ -1,7 +1,9 @@
 """`softjet reproduce`: figures, data, a finite report.json, a REPORT.md, and the model's conclusions.
 
 The run is the quick protocol shrunk further (8 frequencies x 3 s, short validation traces, coarse
-PNGs): enough to check every output and that the report's verdicts follow from its own numbers.
+PNGs, the quick claims table of five readings): enough to check every output and that the report's
+verdicts follow from its own numbers. tests/test_readings.py checks the claims table's cells,
+steady column included.
 """
 
 from __future__ import annotations
