@@ -81,7 +81,8 @@ clean:
 # MUTATION_TOGETHER=1 runs all modules' mutants in one mutmut run (one clean-test pass).
 MUTATION_DIR ?= /tmp/softjet-mutation
 MUTATION_JOBS ?= 1
-MUTATION_MODULES ?= physics.actuator physics.jet envs.tasks physics.geometry physics.hull physics.energy
+MUTATION_MODULES ?= physics.actuator physics.jet envs.tasks physics.geometry physics.hull physics.energy \
+  physics.added_mass physics.motor physics.free_hull physics.lookup_tables physics.reference
 MUTATION_SAMPLE ?=
 MUTATION_SEED ?= 0
 MUTATION_KEEP ?=
