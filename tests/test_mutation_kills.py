@@ -211,3 +211,119 @@ def test_constant_added_mass_has_a_zero_float_rate_per_water_volume():
     m = hull.added_mass_matrix(v)
     assert m.shape == (5, 1, 1) and m.dtype == np.float64
     np.testing.assert_array_equal(m[:, 0, 0], np.full(5, p.added_mass))
+
+
+# -- the third sample (seed 19, docs/TESTING.md) ------------------------------------------------
+class _SurgeAndIdle:
+    """Two decoupled coordinates: surge as the prototype's SurgeHull, and an idle one (unit mass,
+    linear damping, no jet force). The reference integrator takes its matrix path for it."""
+
+    dof = 2
+    coordinates = ("x", "y")
+
+    def __init__(self, surge):
+        self.surge = surge
+
+    def body_mass(self, water_volume):
+        return self.surge.body_mass(water_volume)
+
+    def added_mass_matrix(self, water_volume):
+        out = np.zeros(np.shape(water_volume) + (2, 2))
+        out[..., 0, 0] = self.surge.added_mass
+        return out
+
+    def added_mass_rate(self, water_volume, flow):
+        return np.zeros(np.shape(water_volume) + (2, 2))
+
+    def mass_matrix(self, water_volume):
+        out = self.added_mass_matrix(water_volume)
+        out[..., 0, 0] += self.surge.body_mass(water_volume)
+        out[..., 1, 1] = 1.0
+        return out
+
+    def drag(self, velocity):
+        velocity = np.asarray(velocity, dtype=float)
+        return np.stack([self.surge.drag(velocity[..., 0]), -2.0 * velocity[..., 1]], axis=-1)
+
+    def jet_force(self, thrust):
+        thrust = np.asarray(thrust, dtype=float)
+        return np.stack([thrust, np.zeros_like(thrust)], axis=-1)
+
+
+@pytest.mark.parametrize("two_coordinates", [False, True])
+def test_reference_coasts_from_its_initial_speed_as_quadratic_drag_says(two_coordinates):
+    # crank at rest and no jet: the shell stays full, the mass M = M_th + rho V_max + X_AM is
+    # constant, and M dU/dt = -k U^2 from U(0) = u0 gives U = u0 / (1 + k u0 t / M) and
+    # x = (M / k) ln(1 + k u0 t / M); RK4 at 1 ms meets both to ~4e-15 (measured)
+    from softjet_env.physics.hull import SurgeHull
+    from softjet_env.physics.reference import simulate_reference
+
+    p = load_prototype("prototype3")
+    surge = SurgeHull.from_prototype(p)
+    hull = _SurgeAndIdle(surge) if two_coordinates else surge
+    u0 = 0.05
+    r = simulate_reference(p, 0.0, duration=2.0, thrust=False, u0=u0, hull=hull)
+    mass = p.mass + RHO_WATER * p.v_max + p.added_mass
+    k = 0.5 * RHO_WATER * p.c_d * p.a_ref
+    np.testing.assert_array_equal(r.water_volume, np.full(r.t.size, p.v_max))
+    grow = 1.0 + k * u0 * r.t / mass
+    np.testing.assert_allclose(r.U, u0 / grow, rtol=1e-12)
+    np.testing.assert_allclose(r.x, mass / k * np.log(grow), rtol=1e-12)
+
+
+def test_a_spherical_free_hull_is_accepted_with_lambs_sphere_added_mass():
+    # shell length = 2 R_1: a = b, the limit of the prolate spheroid (not oblate). Lamb's sphere:
+    # m22 = m33 = rho V / 2 with V = 4/3 pi R^3, and no added inertia about any axis (m55 = 0)
+    import tomllib
+    from pathlib import Path
+
+    from softjet_env.physics.free_hull import FreeHull
+    from softjet_env.prototypes.prototype import prototype_from_mapping
+
+    data = tomllib.loads((Path(__file__).resolve().parent.parent / "assets" / "prototypes"
+                          / "prototype1.toml").read_text(encoding="utf-8"))
+    radius = data["section"][0]["radius_mm"] * 1e-3
+    data["shell"]["length_mm"] = 2e3 * radius
+    hull = FreeHull.from_prototype(prototype_from_mapping(data))
+    assert hull.semi_axes == pytest.approx((radius,) * 3, rel=1e-15)
+    half_sphere = 0.5 * RHO_WATER * 4.0 / 3.0 * np.pi * radius ** 3
+    assert hull.added_mass[1] == pytest.approx(half_sphere, rel=1e-12)
+    assert hull.added_mass[2] == pytest.approx(half_sphere, rel=1e-12)
+    # (a / b is 1 to rounding: k' ~ e^4 / 6 is ~1e-32, not exactly 0)
+    assert abs(hull.added_mass[4]) < 1e-12 * half_sphere * radius ** 2 and hull.added_mass[5] == hull.added_mass[4]
+    # a shorter shell is oblate: refused by the length key
+    data["shell"]["length_mm"] = 1.9e3 * radius
+    with pytest.raises(ParameterError) as err:
+        FreeHull.from_prototype(prototype_from_mapping(data))
+    assert err.value.key == "shell.length_mm"
+
+
+def test_a_vertex_touching_another_edge_is_not_a_crossing():
+    # _polygon_self_intersects counts proper crossings only ("touching at a point ... is not a
+    # crossing"): a pentagon whose first vertex (2, 0) lies inside its third edge, (0, 0)-(4, 0)
+    from softjet_env.physics.geometry import _polygon_self_intersects
+
+    touch = np.array([(2.0, 0.0), (0.0, 4.0), (0.0, 0.0), (4.0, 0.0), (4.0, 4.0), (2.0, 0.0)])
+    assert not _polygon_self_intersects(touch)
+    # moved 1 mm down, the vertex crosses that edge: two proper crossings
+    cross = touch.copy()
+    cross[[0, -1], 1] = -1e-3
+    assert _polygon_self_intersects(cross)
+    # a bow tie crosses, a square does not
+    assert _polygon_self_intersects(np.array([(0.0, 0.0), (1.0, 1.0), (1.0, 0.0), (0.0, 1.0), (0.0, 0.0)]))
+    assert not _polygon_self_intersects(np.array([(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.0, 0.0)]))
+
+
+def test_track_metrics_count_every_step_after_the_settling_time():
+    # the RMS speed error over the steps ending after SETTLE_SECONDS (5 s): an error of 0.02 m/s in
+    # the first second after it and none later is 0.02 sqrt(20 / 100) over 10 s of 50 ms steps;
+    # the large error before 5 s does not count
+    from softjet_env.envs.tasks import SETTLE_SECONDS
+
+    t = 0.05 * np.arange(1, 201)
+    target = 0.03
+    u = np.where(t <= SETTLE_SECONDS, 0.5, np.where(t <= SETTLE_SECONDS + 1.0 + 1e-9, target + 0.02, target))
+    m = make_task(EnvConfig(task="track")).metrics({"t": t, "x": np.cumsum(u * 0.05)[:, None],
+                                                    "step_speed": u[:, None],
+                                                    "target_speed": np.array([target])})
+    np.testing.assert_allclose(m["rms_speed_error_m_s"], [0.02 * np.sqrt(20.0 / 100.0)], rtol=1e-12)
