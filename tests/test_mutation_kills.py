@@ -282,17 +282,20 @@ def test_a_spherical_free_hull_is_accepted_with_lambs_sphere_added_mass():
 
     data = tomllib.loads((Path(__file__).resolve().parent.parent / "assets" / "prototypes"
                           / "prototype1.toml").read_text(encoding="utf-8"))
-    radius = data["section"][0]["radius_mm"] * 1e-3
-    data["shell"]["length_mm"] = 2e3 * radius
-    hull = FreeHull.from_prototype(prototype_from_mapping(data))
-    assert hull.semi_axes == pytest.approx((radius,) * 3, rel=1e-15)
+    radius_mm = data["section"][0]["radius_mm"]
+    data["shell"]["length_mm"] = 2.0 * radius_mm  # exact: a and b are then the same float
+    p = prototype_from_mapping(data)
+    radius = p.sections[0].radius
+    assert 0.5 * p.shell_length == radius
+    hull = FreeHull.from_prototype(p)
+    assert hull.semi_axes == (radius,) * 3
     half_sphere = 0.5 * RHO_WATER * 4.0 / 3.0 * np.pi * radius ** 3
     assert hull.added_mass[1] == pytest.approx(half_sphere, rel=1e-12)
     assert hull.added_mass[2] == pytest.approx(half_sphere, rel=1e-12)
     # (a / b is 1 to rounding: k' ~ e^4 / 6 is ~1e-32, not exactly 0)
     assert abs(hull.added_mass[4]) < 1e-12 * half_sphere * radius ** 2 and hull.added_mass[5] == hull.added_mass[4]
     # a shorter shell is oblate: refused by the length key
-    data["shell"]["length_mm"] = 1.9e3 * radius
+    data["shell"]["length_mm"] = 1.9 * radius_mm
     with pytest.raises(ParameterError) as err:
         FreeHull.from_prototype(prototype_from_mapping(data))
     assert err.value.key == "shell.length_mm"
@@ -327,3 +330,29 @@ def test_track_metrics_count_every_step_after_the_settling_time():
                                                     "step_speed": u[:, None],
                                                     "target_speed": np.array([target])})
     np.testing.assert_allclose(m["rms_speed_error_m_s"], [0.02 * np.sqrt(20.0 / 100.0)], rtol=1e-12)
+
+
+def test_a_release_in_the_last_half_step_anchors_the_refill_at_full_contraction():
+    # the N = 1 path keeps the release anchor (eps_r, t_r) of an interval's end node. Ideal motor,
+    # P3's C_tau: from alpha = 0 the loaded crank reaches pi at t1 = pi / (C_tau omega); omega is
+    # chosen so that t1 falls 0.25 ms before the end of a 500-step interval, after its last step's
+    # midpoint. Then eps_r = eps_max = 2 C_s l (the first pulse), and in the next interval the
+    # shell refills along eps_r - V_e (t - t1)^2 (eq 8c) wherever that exceeds the crank's eps_c
+    from softjet_env.physics.actuator import Actuator
+
+    p = load_prototype("prototype3")
+    act = Actuator(p, 1, motor_time_constant=0.0)
+    c_tau, top, v_e = act.c_tau.item(), act.eps_max.item(), act.v_e.item()
+    dt, n, lead = 1e-3, 500, 2.5e-4
+    omega = np.pi / (c_tau * (n * dt - lead))
+    act.advance(omega, dt, n)
+    assert act.pulses.item() == 1
+    assert act.release_eps.item() == top
+    assert act.time_since_release.item() == pytest.approx(lead, rel=1e-9)
+    res = act.advance(omega, dt, 100)
+    s = lead + (np.arange(100) + 0.5) * dt  # since the release, at the step midpoints
+    free = top - v_e * s ** 2
+    crank = top * np.sin(0.5 * (np.pi + omega * s))  # RELEASE: the crank turns at omega
+    assert np.all(free > crank)  # this P3 shell refills more slowly than the crank lets go
+    assert not res.taut[:, 0].any()
+    np.testing.assert_allclose(res.eps[:, 0], free, rtol=1e-12)
