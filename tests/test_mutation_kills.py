@@ -356,3 +356,33 @@ def test_a_release_in_the_last_half_step_anchors_the_refill_at_full_contraction(
     assert np.all(free > crank)  # this P3 shell refills more slowly than the crank lets go
     assert not res.taut[:, 0].any()
     np.testing.assert_allclose(res.eps[:, 0], free, rtol=1e-12)
+
+
+def test_uniform_cubic_reproduces_a_cubic_with_its_derivative():
+    # a not-a-knot spline is exact for a cubic: on any uniform grid of at least 4 nodes the table
+    # of f(x) = x^3 - 2 x^2 + 0.5 x + 3 gives f and f' = 3 x^2 - 4 x + 0.5 to rounding, between
+    # the nodes too, and clamps arguments outside [x0, x1] to the ends. Built here, not at import
+    # (a prototype's tables predate a mutant under mutmut's forked workers: docs/TESTING.md).
+    from softjet_env.physics.lookup_tables import UniformCubic
+
+    def f(x):
+        return ((x - 2.0) * x + 0.5) * x + 3.0
+
+    def df(x):
+        return (3.0 * x - 4.0) * x + 0.5
+
+    x0, x1 = -0.5, 2.5
+    table = UniformCubic(x0, x1, f(np.linspace(x0, x1, 13)))
+    x = np.linspace(x0, x1, 301)
+    np.testing.assert_allclose(table(x), f(x), rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(table.derivative(x), df(x), rtol=0.0, atol=1e-11)
+    value, slope = table.value_and_derivative(x)
+    np.testing.assert_allclose(value, f(x), rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(slope, df(x), rtol=0.0, atol=1e-11)
+    outside = np.array([-3.0, 7.0])
+    np.testing.assert_allclose(table(outside), f(np.array([x0, x1])), rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(table.derivative(outside), df(np.array([x0, x1])), rtol=0.0, atol=1e-11)
+    with pytest.raises(ValueError):
+        UniformCubic(0.0, 1.0, [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError):
+        UniformCubic(1.0, 1.0, np.ones(5))
