@@ -242,6 +242,9 @@ def test_cli_curves_writes_only_under_out(two_curves, tmp_path, monkeypatch, cap
     summary = json.loads(capsys.readouterr().out)
     assert summary["final"]["mean"] == 27.5 and summary["baselines"] == {"constant": 10.0, "optimized law": 40.0}
     assert summary["final_mean_over_baseline"] == {"constant": 2.75, "optimized law": 0.6875}
+    # A repeated --baseline adds to the earlier ones instead of replacing them.
+    assert main(["curves", str(a), str(b), "--baseline", "constant=10", "--baseline", "optimized law=40"]) == 0
+    assert json.loads(capsys.readouterr().out)["baselines"] == {"constant": 10.0, "optimized law": 40.0}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]  # nothing written without --out
     assert main(["curves", str(a), str(b / "curve.json"), "--out", "res", "--name", "ppo_x",
                  "--baseline", "constant=10"]) == 0

@@ -191,7 +191,7 @@ def _register_optimize_export(sub) -> None:
     p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="run folders of softjet train (or curve.json files)")
     p.add_argument("--out", metavar="DIR", help="write <name>.json and <name>.png there (default: nothing)")
     p.add_argument("--name", help="file stem inside --out (default: curves)")
-    p.add_argument("--baseline", nargs="*", metavar="LABEL=VALUE",
+    p.add_argument("--baseline", nargs="*", action="extend", metavar="LABEL=VALUE",
                    help="horizontal reference lines (returns), e.g. optimized=407.6")
     p.add_argument("--no-plots", action="store_true", help="with --out, write the JSON only")
 
