@@ -71,10 +71,14 @@ def _heading_controller(env_kwargs: dict):
         env.close()
 
 
+_YARDSTICKS: dict = {}
+
+
 def _one_dof(env_kwargs: dict, policies: list, optimized, held_out: list[int], validation: list[int], grid: int,
              two_grid: int) -> tuple[list[dict], dict]:
-    """Policies and yardsticks on SoftJet-v0 in two batches: the open-loop grids on the validation seeds
-    (choosing the best constant and two-speed schedules), then every controller on the held-out seeds."""
+    """Policies and yardsticks on SoftJet-v0: the open-loop grids on the validation seeds choose the best
+    constant and two-speed schedules, then every controller runs on the held-out seeds in one batch. The
+    yardsticks of one condition are measured once and reused by every row of the same task."""
     from softjet_env.rl.baselines import (
         ConstantSchedule,
         PolicyController,
@@ -84,26 +88,36 @@ def _one_dof(env_kwargs: dict, policies: list, optimized, held_out: list[int], v
     )
     from softjet_env.rl.rollouts import episode_spec, rollout_stacked
 
+    key = (json.dumps(env_kwargs, sort_keys=True), len(held_out), getattr(optimized, "_source", id(optimized)))
     rng = episode_spec(env_kwargs).crank_speed_range
-    nv, nh = len(validation), len(held_out)
-    speeds = constant_speeds(grid, rng)
-    _, taut, slack = two_speed_grid(two_grid, rng)
-    const, two = rollout_stacked(
-        [ConstantSchedule(np.repeat(speeds, nv), rng), TwoSpeedSchedule(np.repeat(taut, nv), np.repeat(slack, nv), rng)],
-        seeds=validation * (speeds.size + taut.size), env_kwargs=env_kwargs, record=False)
-    best_c = float(speeds[int(np.argmax(const["episode_return"].reshape(speeds.size, nv).mean(axis=1)))])
-    k = int(np.argmax(two["episode_return"].reshape(taut.size, nv).mean(axis=1)))
-    best_t, best_s = float(taut[k]), float(slack[k])
-    parts = [ConstantSchedule(np.full(nh, best_c), rng),
-             TwoSpeedSchedule(np.full(nh, best_t), np.full(nh, best_s), rng)]
-    parts += [PolicyController(p, nh) for p in ([optimized] if optimized is not None else []) + list(policies)]
+    nh = len(held_out)
+    parts = [PolicyController(p, nh) for p in policies]
+    if key not in _YARDSTICKS:
+        nv = len(validation)
+        speeds = constant_speeds(grid, rng)
+        _, taut, slack = two_speed_grid(two_grid, rng)
+        const, two = rollout_stacked(
+            [ConstantSchedule(np.repeat(speeds, nv), rng),
+             TwoSpeedSchedule(np.repeat(taut, nv), np.repeat(slack, nv), rng)],
+            seeds=validation * (speeds.size + taut.size), env_kwargs=env_kwargs, record=False)
+        best_c = float(speeds[int(np.argmax(const["episode_return"].reshape(speeds.size, nv).mean(axis=1)))])
+        k = int(np.argmax(two["episode_return"].reshape(taut.size, nv).mean(axis=1)))
+        best_t, best_s = float(taut[k]), float(slack[k])
+        yard_parts = [ConstantSchedule(np.full(nh, best_c), rng),
+                      TwoSpeedSchedule(np.full(nh, best_t), np.full(nh, best_s), rng)]
+        if optimized is not None:
+            yard_parts.append(PolicyController(optimized, nh))
+        res = rollout_stacked(yard_parts + parts, seeds=held_out * (len(yard_parts) + len(parts)),
+                              env_kwargs=env_kwargs, record=False)
+        yard = {"constant": {"describe": f"{best_c:.2f} rad/s", **_stats(res[0]["episode_return"])},
+                "two_speed": {"describe": f"{best_t:.2f} taut / {best_s:.2f} slack rad/s",
+                              **_stats(res[1]["episode_return"])}}
+        if optimized is not None:
+            yard["optimized"] = _stats(res[2]["episode_return"])
+        _YARDSTICKS[key] = yard
+        return [_stats(r["episode_return"]) for r in res[len(yard_parts):]], yard
     res = rollout_stacked(parts, seeds=held_out * len(parts), env_kwargs=env_kwargs, record=False)
-    yard = {"constant": {"describe": f"{best_c:.2f} rad/s", **_stats(res[0]["episode_return"])},
-            "two_speed": {"describe": f"{best_t:.2f} taut / {best_s:.2f} slack rad/s",
-                          **_stats(res[1]["episode_return"])}}
-    if optimized is not None:
-        yard["optimized"] = _stats(res[2]["episode_return"])
-    return [_stats(r["episode_return"]) for r in res[len(parts) - len(policies):]], yard
+    return [_stats(r["episode_return"]) for r in res], _YARDSTICKS[key]
 
 
 def _stats(r) -> dict:
@@ -132,6 +146,8 @@ def measure_row(row: dict, *, vehicles: int, validation: int, prototypes: list[s
     held_out, val = _seeds(HELD_OUT, vehicles), _seeds(VALIDATION, validation)
     policies = [load_policy(p) for p in row["policies"]]
     optimized = load_policy(row["optimized"]) if row.get("optimized") else None
+    if optimized is not None:
+        optimized._source = str(Path(row["optimized"]).resolve())
     result = {"task": task, "env_id": env_id, "label": row.get("label", ""), "policies": list(row["policies"]),
               "training": [_run_info(p) for p in row["policies"]], "conditions": {}}
     conditions = [("nominal", row.get("prototype", "prototype3"), False),
@@ -252,13 +268,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--manifest", required=True, type=Path, help="YAML or JSON with a 'rows' list")
     ap.add_argument("--vehicles", type=int, default=100, help="held-out vehicles (seeds 10000 + i) (default: 100)")
-    ap.add_argument("--validation", type=int, default=8,
-                    help="validation vehicles (seeds 20000 + i) choosing the open-loop yardsticks (default: 8)")
+    ap.add_argument("--validation", type=int, default=4,
+                    help="validation vehicles (seeds 20000 + i) choosing the open-loop yardsticks (default: 4)")
     ap.add_argument("--prototypes", nargs="*", default=["prototype1", "prototype2"],
                     help="other prototypes for the transfer table (default: prototype1 prototype2)")
     ap.add_argument("--transfer-vehicles", type=int, help="held-out vehicles on the other prototypes (default: --vehicles)")
-    ap.add_argument("--grid", type=int, default=21, help="constant speeds searched (default: 21)")
-    ap.add_argument("--two-speed-grid", type=int, default=8, help="points per axis of the two-speed grid (default: 8)")
+    ap.add_argument("--grid", type=int, default=11, help="constant speeds searched (default: 11)")
+    ap.add_argument("--two-speed-grid", type=int, default=6,
+                    help="points per axis of the two-speed grid (default: 6)")
     ap.add_argument("--only", nargs="*", help="measure only the rows with these tasks")
     ap.add_argument("--out", type=Path, help="write <name>.json/.md/.png here (default: print only)")
     ap.add_argument("--name", default="controllers")
