@@ -138,7 +138,7 @@ def _run_info(policy_path: str) -> dict:
 
 
 def measure_row(row: dict, *, vehicles: int, validation: int, prototypes: list[str], grid: int, two_grid: int,
-                transfer_vehicles: int | None = None, progress=None) -> dict:
+                transfer_vehicles: int | None = None, nominal_vehicles: int | None = None, progress=None) -> dict:
     from softjet_env.rl.policies import load_policy
 
     env_id = row.get("env_id", "SoftJet-v0")
@@ -155,7 +155,8 @@ def measure_row(row: dict, *, vehicles: int, validation: int, prototypes: list[s
     conditions += [(f"nominal_{p}", p, False) for p in prototypes]
     for name, proto, dr in conditions:
         kw = {"task": task, "prototype": proto, "domain_randomization": dr}
-        held_out = _seeds(HELD_OUT, vehicles if name in ("nominal", "randomized") else (transfer_vehicles or vehicles))
+        n_veh = {"nominal": nominal_vehicles or vehicles, "randomized": vehicles}.get(name, transfer_vehicles or vehicles)
+        held_out = _seeds(HELD_OUT, n_veh)
         if env_id == ENV_3D:
             per_seed = [_stats(_policy_returns(pol, env_id, kw, held_out)) for pol in policies]
             yard = {"heading_controller": _stats(_policy_returns(_heading_controller(kw), env_id, kw, held_out))}
@@ -272,6 +273,9 @@ def main(argv=None) -> int:
                     help="validation vehicles (seeds 20000 + i) choosing the open-loop yardsticks (default: 4)")
     ap.add_argument("--prototypes", nargs="*", default=["prototype1", "prototype2"],
                     help="other prototypes for the transfer table (default: prototype1 prototype2)")
+    ap.add_argument("--nominal-vehicles", type=int,
+                    help="held-out vehicles on the nominal vehicle (default: --vehicles; 1 suffices where the task "
+                         "draws nothing per episode, as cruise and efficient_cruise)")
     ap.add_argument("--transfer-vehicles", type=int, help="held-out vehicles on the other prototypes (default: --vehicles)")
     ap.add_argument("--grid", type=int, default=11, help="constant speeds searched (default: 11)")
     ap.add_argument("--two-speed-grid", type=int, default=6,
@@ -293,14 +297,16 @@ def main(argv=None) -> int:
         for row in rows:
             results.append(measure_row(row, vehicles=args.vehicles, validation=args.validation,
                                        prototypes=args.prototypes, grid=args.grid, two_grid=args.two_speed_grid,
-                                       transfer_vehicles=args.transfer_vehicles, progress=bar))
+                                       transfer_vehicles=args.transfer_vehicles,
+                                       nominal_vehicles=args.nominal_vehicles, progress=bar))
     md = table_markdown(results)
     print(md)
     if args.out is not None:
         from softjet_env.atomic_files import atomic_write_json, atomic_write_text
 
         args.out.mkdir(parents=True, exist_ok=True)
-        meta = {"vehicles": args.vehicles, "transfer_vehicles": args.transfer_vehicles or args.vehicles, "held_out_seeds": [HELD_OUT, HELD_OUT + args.vehicles - 1],
+        meta = {"vehicles": args.vehicles, "transfer_vehicles": args.transfer_vehicles or args.vehicles,
+                "nominal_vehicles": args.nominal_vehicles or args.vehicles, "held_out_seeds": [HELD_OUT, HELD_OUT + args.vehicles - 1],
                 "validation_seeds": [VALIDATION, VALIDATION + args.validation - 1],
                 "wall_time_s": time.perf_counter() - t0, "manifest": str(args.manifest)}
         atomic_write_json(args.out / f"{args.name}.json", {"settings": meta, "rows": results})
