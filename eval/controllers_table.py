@@ -159,7 +159,11 @@ def measure_row(row: dict, *, vehicles: int, validation: int, prototypes: list[s
         held_out = _seeds(HELD_OUT, n_veh)
         if env_id == ENV_3D:
             per_seed = [_stats(_policy_returns(pol, env_id, kw, held_out)) for pol in policies]
-            yard = {"heading_controller": _stats(_policy_returns(_heading_controller(kw), env_id, kw, held_out))}
+            key = ("3d", json.dumps(kw, sort_keys=True), len(held_out))
+            if key not in _YARDSTICKS:  # shared by the rows of a task
+                _YARDSTICKS[key] = {"heading_controller": _stats(
+                    _policy_returns(_heading_controller(kw), env_id, kw, held_out))}
+            yard = _YARDSTICKS[key]
         else:
             per_seed, yard = _one_dof(kw, policies, optimized, held_out, val, grid, two_grid)
         means = np.array([s["mean"] for s in per_seed])
