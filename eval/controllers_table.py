@@ -128,9 +128,11 @@ def _stats(r) -> dict:
 
 
 def _run_info(policy_path: str) -> dict:
+    """Seed, steps and wall time of the run that trained a policy (its run folder's run_info.json)."""
     from softjet_env.rl.policies import run_info_path_for
 
-    f = run_info_path_for(policy_path)
+    p = Path(policy_path)
+    f = p.parent / "run_info.json" if (p.parent / "run_info.json").is_file() else run_info_path_for(p)
     if f is None:
         return {}
     info = json.loads(Path(f).read_text(encoding="utf-8"))
@@ -271,7 +273,7 @@ def _read_manifest(path: Path) -> list[dict]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--manifest", required=True, type=Path, help="YAML or JSON with a 'rows' list")
+    ap.add_argument("--manifest", type=Path, help="YAML or JSON with a 'rows' list")
     ap.add_argument("--vehicles", type=int, default=100, help="held-out vehicles (seeds 10000 + i) (default: 100)")
     ap.add_argument("--validation", type=int, default=4,
                     help="validation vehicles (seeds 20000 + i) choosing the open-loop yardsticks (default: 4)")
@@ -287,9 +289,18 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="*", help="measure only the rows with these tasks")
     ap.add_argument("--out", type=Path, help="write <name>.json/.md/.png here (default: print only)")
     ap.add_argument("--name", default="controllers")
+    ap.add_argument("--from-json", type=Path, help="re-render the table of an earlier run's JSON (measures nothing)")
     args = ap.parse_args(argv)
+    if args.from_json is None and args.manifest is None:
+        raise SystemExit("error: --manifest is required (or --from-json)")
     if args.vehicles < 1 or args.validation < 1:
         raise SystemExit("error: --vehicles and --validation must be at least 1")
+    if args.from_json is not None:
+        results = json.loads(args.from_json.read_text(encoding="utf-8"))["rows"]
+        for r in results:
+            r["training"] = [_run_info(p) for p in r["policies"]]
+        print(table_markdown(results))
+        return 0
     rows = _read_manifest(args.manifest)
     if args.only:
         rows = [r for r in rows if r["task"] in args.only]
