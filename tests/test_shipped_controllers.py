@@ -1,0 +1,53 @@
+"""The residual controllers shipped in assets/policies (issue 16): their numpy exports equal the
+zips, and the efficient_cruise controller beats its yardstick on the nominal vehicle.
+
+Independent parts: the yardstick's return comes from the optimized law alone (no network), run in
+the same batch; the numpy export is compared with stable-baselines3's own ``predict``. The return
+of the shipped policy itself is a labelled pin (docs/TRAINING.md, "Results").
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from softjet_env.rl.export import check_observations  # noqa: E402
+from softjet_env.rl.numpy_policy import NumpyPolicy  # noqa: E402
+from softjet_env.rl.policies import load_policy  # noqa: E402
+from softjet_env.rl.residual import ResidualPolicy  # noqa: E402
+
+POLICIES = Path(__file__).resolve().parents[1] / "assets" / "policies"
+SHIPPED_RESIDUAL = sorted(p.stem for p in POLICIES.glob("*_residual.zip"))
+
+
+def test_the_residual_controllers_are_shipped():
+    assert "sac_efficient_cruise_residual" in SHIPPED_RESIDUAL
+
+
+@pytest.mark.parametrize("name", SHIPPED_RESIDUAL)
+def test_shipped_residual_npz_equals_its_zip_on_1000_observations(name):
+    pol = load_policy(POLICIES / f"{name}.zip")
+    assert isinstance(pol, ResidualPolicy)
+    npol = NumpyPolicy.load(POLICIES / f"{name}.npz")
+    assert npol.residual == pol.spec
+    obs = check_observations(pol, 1000, seed=11)
+    np.testing.assert_allclose(npol.predict(obs)[0], pol.predict(obs, deterministic=True)[0], rtol=0, atol=1e-5)
+
+
+def test_shipped_efficient_cruise_controller_beats_the_optimized_law_it_starts_from():
+    from softjet_env.rl.baselines import PolicyController
+    from softjet_env.rl.rollouts import rollout_stacked
+
+    pol = load_policy(POLICIES / "sac_efficient_cruise_residual.zip")
+    law = load_policy(POLICIES / "optimized_efficient_cruise.json")
+    ours, base = rollout_stacked([PolicyController(pol, 1), PolicyController(law, 1)], seeds=[10000, 10000],
+                                 env_kwargs={"task": "efficient_cruise"}, record=False)
+    # The law alone scores what `softjet optimize` recorded for it (its JSON's best_return).
+    assert base["episode_return"][0] == pytest.approx(407.6246, abs=1e-3)
+    # Pin: the shipped controller's nominal return, measured by eval/controllers_table.py (423.2).
+    assert ours["episode_return"][0] == pytest.approx(423.2, abs=0.5)
+    assert ours["episode_return"][0] > 1.03 * base["episode_return"][0]
