@@ -10,6 +10,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from subprocess_env import package_pythonpath
 
 from softjet_env.cli import main
 
@@ -87,14 +88,15 @@ def test_every_command_is_listed_and_every_option_has_help_with_its_default():
                 assert f"(default: {a.default})" in text, f"softjet {name} {a.option_strings[0]}: default not shown"
 
 
-def test_help_of_softjet_and_of_every_command_prints(capsys):
+def test_help_of_softjet_and_of_every_command_prints(capsys, tmp_path):
     for argv in [["--help"]] + [[name, "--help"] for name in _subparsers()]:
         with pytest.raises(SystemExit) as exc:
             main(argv)
         assert exc.value.code == 0, argv
         assert "usage: softjet" in capsys.readouterr().out
+    # From outside the checkout, so that under `make test` the installed wheel is what runs.
     out = subprocess.run([sys.executable, "-m", "softjet_env", "--help"], capture_output=True, text=True,
-                         cwd=ROOT, check=True).stdout
+                         cwd=tmp_path, check=True, env={**os.environ, "PYTHONPATH": package_pythonpath()}).stdout
     assert "calibrate-branch" in out and "with 95% intervals" in out
 
 
@@ -143,7 +145,7 @@ def test_rl_commands_without_the_train_extra_say_which_extra_to_install(tmp_path
     # checks that, and that evaluating a zip with no export beside it gives this same message)
     for argv in (["export", "--policy", "ppo_cruise", "--out", "x"], ["train", "--config", "ppo_cruise"]):
         r = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True,
-                           cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)})
+                           cwd=tmp_path, env={**os.environ, "PYTHONPATH": package_pythonpath()})
         assert r.returncode == 2, r.stderr
         assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
         assert r.stderr.startswith(f"softjet {argv[0]}: error: this command needs the train extra")
@@ -157,7 +159,7 @@ def test_optimize_without_cma_says_which_extra_to_install(tmp_path):
             "from softjet_env.cli import main\n"
             "sys.exit(main(sys.argv[1:]))\n")
     r = subprocess.run([sys.executable, "-c", code, "optimize", "--iterations", "1"], capture_output=True,
-                       text=True, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)})
+                       text=True, cwd=tmp_path, env={**os.environ, "PYTHONPATH": package_pythonpath()})
     assert r.returncode == 2, r.stderr
     assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
     assert r.stderr.startswith("softjet optimize: error: this command needs the optimize extra (cma is not installed)")
@@ -170,7 +172,7 @@ def test_export_without_onnx_says_which_extra_to_install_and_writes_nothing(tmp_
             "from softjet_env.cli import main\n"
             "sys.exit(main(sys.argv[1:]))\n")
     r = subprocess.run([sys.executable, "-c", code, "export", "--policy", "ppo_cruise", "--out", "p"],
-                       capture_output=True, text=True, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)})
+                       capture_output=True, text=True, cwd=tmp_path, env={**os.environ, "PYTHONPATH": package_pythonpath()})
     assert r.returncode == 2, r.stderr
     assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
     assert r.stderr.startswith("softjet export: error: this command needs the export extra (onnx is not installed)")

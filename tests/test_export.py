@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from subprocess_env import package_pythonpath
 
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("yaml")
@@ -80,13 +81,13 @@ def test_numpy_and_onnx_equal_sb3_predict_on_1000_observations(algo, sac_run, tm
         assert npol.output == "squash" and np.all(np.abs(a_np) <= 1.0)
 
 
-def test_numpy_policy_imports_no_torch():
+def test_numpy_policy_imports_no_torch(tmp_path):
     code = ("import sys; sys.modules['torch'] = None; sys.modules['stable_baselines3'] = None\n"
             "from softjet_env.rl.numpy_policy import NumpyPolicy\n"
             f"p = NumpyPolicy.load({str(ROOT / 'assets' / 'policies' / 'ppo_cruise.npz')!r})\n"
             "import numpy as np; print(float(p.predict(np.zeros(7))[0][0]))")
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120,
-                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                         env={**os.environ, "PYTHONPATH": package_pythonpath()})
     assert out.returncode == 0, out.stderr
     ref = load_policy(ROOT / "assets" / "policies" / "ppo_cruise.zip").predict(np.zeros(7, np.float32),
                                                                                deterministic=True)[0]
@@ -109,7 +110,7 @@ def test_evaluate_without_torch_uses_the_numpy_policy(tmp_path):
     shim.mkdir()
     (shim / "sitecustomize.py").write_text("import sys\nsys.modules['torch'] = None\n"
                                            "sys.modules['stable_baselines3'] = None\n")
-    env = {**os.environ, "PYTHONPATH": f"{shim}{os.pathsep}{ROOT}", "MUJOCO_GL": "egl"}
+    env = {**os.environ, "PYTHONPATH": package_pythonpath(shim), "MUJOCO_GL": "egl"}
     args = ["evaluate", "--policy", "ppo_cruise", "--episodes", "1", "--grid", "3", "--two-speed-grid", "2",
             "--json"]
     code = ("import sys; assert sys.modules['torch'] is None\nfrom softjet_env.cli import main\n"

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import pytest
+from subprocess_env import package_pythonpath
 
 import softjet_env  # noqa: F401
 from softjet_env import ParameterError
@@ -71,7 +72,7 @@ def test_rgb_array_without_mujoco_gl_and_display_renders_headless():
     """In a fresh interpreter without MUJOCO_GL, DISPLAY or WAYLAND_DISPLAY (as a user's script)."""
     env = {k: v for k, v in os.environ.items()
            if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY")}
-    env["PYTHONPATH"] = str(ROOT)
+    env["PYTHONPATH"] = package_pythonpath()
     script = (
         "import gymnasium as gym, numpy as np, os, softjet_env\n"
         "e = gym.make('SoftJet-v0', render_mode='rgb_array', width=80, height=60)\n"
