@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import sys
 
+from ..resources import available
 from . import CommandError, add_command
 
 
@@ -207,11 +208,11 @@ def _register_optimize_export(sub) -> None:
 
 def register_commands(sub) -> None:
     _register_optimize_export(sub)
-    p = add_command(sub, "train", "train PPO, SAC or TD3 on SoftJet-v0 (stable-baselines3, batched vehicles)",
+    p = add_command(sub, "train", "train PPO, SAC or TD3 on SoftJet-v0 or SoftJet3D-v0 (stable-baselines3, batched vehicles)",
                     _cmd_train)
     p.add_argument("--config", metavar="NAME|FILE",
-                   help="rl-zoo3 hyper-parameter file, or a shipped config by name: ppo_cruise, ppo_track,"
-                   " sac_cruise, sac_track, td3_cruise, td3_track (required unless --resume finds one)")
+                   help="rl-zoo3 hyper-parameter file, or a shipped config by name: "
+                   + ", ".join(available("config")) + " (required unless --resume finds one)")
     p.add_argument("--algo", choices=["ppo", "sac", "td3"], help="algorithm (default: from the config's name)")
     p.add_argument("--out", metavar="DIR", help="run folder (default: runs/<algo>_<config>_s<seed>)")
     p.add_argument("--resume", metavar="ZIP", help="model zip (checkpoint or final) of a run to continue")
