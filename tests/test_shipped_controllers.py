@@ -51,3 +51,12 @@ def test_shipped_efficient_cruise_controller_beats_the_optimized_law_it_starts_f
     # Pin: the shipped controller's nominal return, measured by eval/controllers_table.py (423.2).
     assert ours["episode_return"][0] == pytest.approx(423.2, abs=0.5)
     assert ours["episode_return"][0] > 1.03 * base["episode_return"][0]
+
+
+def test_evaluate_refuses_a_softjet3d_policy_by_name():
+    from softjet_env.errors import ParameterError
+    from softjet_env.rl.evaluation import evaluate
+
+    with pytest.raises(ParameterError, match="trained on SoftJet3D-v0") as err:
+        evaluate("ppo_heading_residual", episodes=1, grid=2, two_speed_grid_points=2)
+    assert err.value.key == "policy"

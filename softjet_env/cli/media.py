@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 
+from ..resources import available
 from . import add_command
 
 
@@ -32,7 +33,7 @@ def register_commands(sub) -> None:
     p.add_argument("--crank-speed", type=float, default=7.65, metavar="RAD_S",
                    help="constant crank speed (rad/s), unless --policy drives the crank")
     p.add_argument("--policy", metavar="ZIP",
-                   help="a shipped policy by name (ppo_cruise, ppo_track) or an SB3 model zip")
+                   help="a shipped policy by name (" + ", ".join(available("policy")) + ") or an SB3 model zip")
     p.add_argument("--width", type=int, default=640, help="frame width (pixels)")
     p.add_argument("--height", type=int, default=480, help="frame height (pixels)")
     p.add_argument("--fps", type=int, default=20, help="frames per second of the video")

@@ -237,7 +237,7 @@ def register_commands(sub) -> None:
     p = add_command(sub, "evaluate",
                     "compare a policy with the best constant and two-speed crank schedules", _cmd_evaluate)
     p.add_argument("--policy", required=True, metavar="NAME|ZIP",
-                   help="a shipped policy by name (ppo_cruise, ppo_track), an SB3 model zip (its"
+                   help="a shipped policy by name (" + ", ".join(available("policy")) + "), an SB3 model zip (its"
                    " normalization from a sibling *vecnormalize*.pkl; without torch, its exported .npz),"
                    " a numpy policy .npz or an optimized law .json (softjet optimize), required")
     p.add_argument("--episodes", type=int, default=5, help="policy episodes (episode i seeded seed + i)")
