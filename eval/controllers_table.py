@@ -74,8 +74,8 @@ def _heading_controller(env_kwargs: dict):
 _YARDSTICKS: dict = {}
 
 
-def _one_dof(env_kwargs: dict, policies: list, optimized, held_out: list[int], validation: list[int], grid: int,
-             two_grid: int) -> tuple[list[dict], dict]:
+def _one_dof(env_kwargs: dict, policies: list, optimized, optimized_path: str | None, held_out: list[int],
+             validation: list[int], grid: int, two_grid: int) -> tuple[list[dict], dict]:
     """Policies and yardsticks on SoftJet-v0: the open-loop grids on the validation seeds choose the best
     constant and two-speed schedules, then every controller runs on the held-out seeds in one batch. The
     yardsticks of one condition are measured once and reused by every row of the same task."""
@@ -88,7 +88,7 @@ def _one_dof(env_kwargs: dict, policies: list, optimized, held_out: list[int], v
     )
     from softjet_env.rl.rollouts import episode_spec, rollout_stacked
 
-    key = (json.dumps(env_kwargs, sort_keys=True), len(held_out), getattr(optimized, "_source", id(optimized)))
+    key = (json.dumps(env_kwargs, sort_keys=True), len(held_out), optimized_path)
     rng = episode_spec(env_kwargs).crank_speed_range
     nh = len(held_out)
     parts = [PolicyController(p, nh) for p in policies]
@@ -121,10 +121,11 @@ def _one_dof(env_kwargs: dict, policies: list, optimized, held_out: list[int], v
 
 
 def _stats(r) -> dict:
-    r = np.asarray(r, dtype=np.float64)
+    from softjet_env.rl.returns import summary
+
     if not np.all(np.isfinite(r)):
         raise RuntimeError("a non-finite return")
-    return {"mean": float(r.mean()), "std": float(r.std()), "min": float(r.min()), "max": float(r.max()), "n": int(r.size)}
+    return summary(r)
 
 
 def _run_info(policy_path: str) -> dict:
@@ -145,11 +146,10 @@ def measure_row(row: dict, *, vehicles: int, validation: int, prototypes: list[s
 
     env_id = row.get("env_id", "SoftJet-v0")
     task = row["task"]
-    held_out, val = _seeds(HELD_OUT, vehicles), _seeds(VALIDATION, validation)
+    val = _seeds(VALIDATION, validation)
     policies = [load_policy(p) for p in row["policies"]]
-    optimized = load_policy(row["optimized"]) if row.get("optimized") else None
-    if optimized is not None:
-        optimized._source = str(Path(row["optimized"]).resolve())
+    optimized_path = str(Path(row["optimized"]).resolve()) if row.get("optimized") else None
+    optimized = load_policy(optimized_path) if optimized_path else None
     result = {"task": task, "env_id": env_id, "label": row.get("label", ""), "policies": list(row["policies"]),
               "training": [_run_info(p) for p in row["policies"]], "conditions": {}}
     conditions = [("nominal", row.get("prototype", "prototype3"), False),
@@ -167,7 +167,7 @@ def measure_row(row: dict, *, vehicles: int, validation: int, prototypes: list[s
                     _policy_returns(_heading_controller(kw), env_id, kw, held_out))}
             yard = _YARDSTICKS[key]
         else:
-            per_seed, yard = _one_dof(kw, policies, optimized, held_out, val, grid, two_grid)
+            per_seed, yard = _one_dof(kw, policies, optimized, optimized_path, held_out, val, grid, two_grid)
         means = np.array([s["mean"] for s in per_seed])
         cond = {"prototype": proto, "domain_randomization": dr, "policy_per_seed": per_seed,
                 "policy": {"mean": float(means.mean()), "std_over_seeds": float(means.std()),

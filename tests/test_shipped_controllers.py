@@ -25,7 +25,7 @@ SHIPPED_RESIDUAL = sorted(p.stem for p in POLICIES.glob("*_residual.zip"))
 
 
 def test_the_residual_controllers_are_shipped():
-    assert "sac_efficient_cruise_residual" in SHIPPED_RESIDUAL
+    assert {"sac_efficient_cruise_residual", "ppo_heading_residual"} <= set(SHIPPED_RESIDUAL)
 
 
 @pytest.mark.parametrize("name", SHIPPED_RESIDUAL)

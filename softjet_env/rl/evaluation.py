@@ -237,26 +237,6 @@ class Evaluation:
     rollouts: dict[str, Any]
 
 
-def _refuse_3d(policy_path) -> None:
-    """A SoftJet3D-v0 policy has no crank schedules to be compared with: say so, not an unknown task."""
-    import json
-
-    from .policies import run_info_path_for
-
-    f = run_info_path_for(policy_path)
-    if f is None:
-        return
-    try:
-        env_id = json.loads(f.read_text(encoding="utf-8")).get("env_id")
-    except (OSError, ValueError):
-        return
-    if env_id == "SoftJet3D-v0":
-        raise ParameterError("policy", f"{policy_path} was trained on SoftJet3D-v0; this evaluation compares "
-                             "SoftJet-v0 policies with crank schedules (for SoftJet3D-v0 policies use "
-                             "softjet_env.rl.returns.episode_returns against the heading controller, "
-                             "docs/TRAINING.md)")
-
-
 def evaluate(policy=None, *, task: str | None = None, episodes: int = 5, prototype="prototype3",
              seed: int = 0, grid: int = 41, two_speed_grid_points: int = 12,
              env_kwargs: dict[str, Any] | None = None, policy_path: str | os.PathLike | None = None,
@@ -275,10 +255,15 @@ def evaluate(policy=None, *, task: str | None = None, episodes: int = 5, prototy
             raise ParameterError(key, f"a baseline grid needs at least 2 points per axis, got {g!r}")
     if policy is not None and not hasattr(policy, "predict"):
         from ..resources import resolve
-        from .policies import load_policy, policy_env_kwargs
+        from .policies import load_policy, policy_env_id, policy_env_kwargs
 
         policy_path = resolve("policy", policy, key="policy")
-        _refuse_3d(policy_path)
+        if policy_env_id(policy_path) == "SoftJet3D-v0":
+            # no crank schedules to compare a 3-D policy with: say so, not "unknown task"
+            raise ParameterError("policy", f"{policy_path} was trained on SoftJet3D-v0; this evaluation compares "
+                                 "SoftJet-v0 policies with crank schedules (for SoftJet3D-v0 policies use "
+                                 "softjet_env.rl.returns.episode_returns against the heading controller, "
+                                 "docs/TRAINING.md)")
         trained_kwargs = policy_env_kwargs(policy_path)
         policy = load_policy(policy_path)
     elif policy_path is not None:

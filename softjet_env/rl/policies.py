@@ -113,17 +113,32 @@ def policy_env_kwargs(model_path: str | os.PathLike) -> dict[str, Any] | None:
 
     if is_law_file(model_path):
         return law_env_kwargs(model_path)
-    f = run_info_path_for(model_path)
-    if f is None:
+    info, f = _run_info(model_path)
+    if info is None:
         return None
-    try:
-        info = json.loads(f.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ParameterError("policy", f"cannot read the run information {f}: {exc}") from None
     kwargs = info.get("env_kwargs")
     if not isinstance(kwargs, dict):
         raise ParameterError("policy", f"{f} has no env_kwargs table")
     return dict(kwargs)
+
+
+def policy_env_id(model_path: str | os.PathLike) -> str:
+    """The environment id a policy was trained on (its run information's ``env_id``; SoftJet-v0
+    when it has none, as runs from before SoftJet3D-v0 and optimized laws)."""
+    from .optimize import is_law_file
+
+    info = None if is_law_file(model_path) else _run_info(model_path)[0]
+    return str((info or {}).get("env_id") or ENV_ID)
+
+
+def _run_info(model_path) -> tuple[dict[str, Any] | None, Path | None]:
+    f = run_info_path_for(model_path)
+    if f is None:
+        return None, None
+    try:
+        return json.loads(f.read_text(encoding="utf-8")), f
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ParameterError("policy", f"cannot read the run information {f}: {exc}") from None
 
 
 
