@@ -41,6 +41,7 @@ from bisect import bisect_left
 
 import numpy as np
 
+from .. import compiled
 from ..errors import ParameterError
 from ..limits import MAX_CRANK_SPEED, check_crank_speed
 from . import jet
@@ -458,6 +459,19 @@ def _evaluate(tq_col, alpha_q, mode_q, rel_t_q, rel_e_q, kappa_q, wq, top, v_e, 
     return np.where(taut, eps_c, eps_f), np.where(taut, deps_c, deps_f), taut
 
 
+_KERNEL = None
+
+
+def _kernel():
+    """physics/actuator_kernel.py (numba), imported on first use: it imports this module."""
+    global _KERNEL
+    if _KERNEL is None:
+        from . import actuator_kernel
+
+        _KERNEL = actuator_kernel
+    return _KERNEL
+
+
 #: The readings of the paper this model offers (docs/MODEL.md, section 3); the first is the default.
 READINGS = {
     "reengagement": ("profile", "ratchet"),
@@ -714,7 +728,11 @@ class Actuator:
         if not (dt > 0.0 and math.isfinite(dt)) or int(n_steps) < 1:
             raise ParameterError("dt", f"need dt > 0 and n_steps >= 1, got dt={dt!r}, n_steps={n_steps!r}")
         n_steps = int(n_steps)
-        tq, tq_col, decay, omd, ideal, Tsafe, all_ideal = self._time_grid(dt, n_steps)
+        grid = self._time_grid(dt, n_steps)
+        if compiled.enabled() and _kernel().covers(self):  # the compiled fast path, tested equal
+            return _kernel().advance(self, np.full(1, w) if self.n == 1 else np.array(w_c, dtype=float),
+                                     dt, n_steps, grid)
+        tq, tq_col, decay, omd, ideal, Tsafe, all_ideal = grid
         t_end = n_steps * dt
         if self.n == 1:
             return self._advance_one(w, dt, n_steps, tq, tq_col, decay, omd, ideal, Tsafe, all_ideal,

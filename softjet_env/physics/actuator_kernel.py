@@ -1,0 +1,452 @@
+"""The compiled fast path of :meth:`Actuator.advance <softjet_env.physics.actuator.Actuator.advance>`
+(numba; docs/SCALING.md, "Speed").
+
+One kernel, :func:`interval`, computes a whole control interval for N vehicles: the motor's
+closed forms at the query nodes, the mode events of each vehicle (a loop over vehicles, each
+walking its events on floats like the N = 1 path of physics/actuator.py: ``_walk``,
+``_motor_angle_time``, ``_tightening_time`` and ``_newton`` with ``_Py``), the evaluation of
+every node (``_evaluate``, eqs 6-8), the volume lookup (``np.interp``'s formula on the prototype's
+``volume_lookup`` grid, eq 5), the jet thrust (physics/jet.py ``jet_thrust``, eqs 10-13) and the
+end state. It is a transcription of the numpy code, operation for operation, which stays the
+reference: tests/test_actuator_kernel.py checks the two equal on every output. Where the numpy
+code calls numpy's own ``exp``/``log`` (the N-vehicle walk, the drop reading's switch time) the
+kernel calls the C library's, which can differ in the last bit; everything else is the same
+arithmetic in the same order.
+
+Covered: the readings ``reengagement`` "profile" and "ratchet", ``refill`` "held" and "free",
+``loaded_speed`` "ratio" and "drop" (:func:`covers`). ``loaded_speed="motor"`` stays on the numpy
+path. Nothing here is defined without numba (``softjet_env.compiled``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import compiled
+from ..errors import ParameterError
+from .actuator import _MAX_ITER, _PI, _TWO_PI, LOADED, RELEASE, SLACK, IntervalResult
+from .constants import RHO_WATER
+
+# flags of the kernel (one int: fewer arguments, less dispatch cost)
+RATCHET, HELD, DROP, ONE, SLOPES_OK = 1, 2, 4, 8, 16
+_INF = math.inf
+
+
+def covers(actuator) -> bool:
+    """True when the kernel computes this actuator's readings (all but ``loaded_speed="motor"``)."""
+    return actuator.loaded_speed in ("ratio", "drop")
+
+
+_CONSTANTS: dict = {}
+
+
+def _constants(actuator):
+    """The prototype's tables (grid, dV, its slopes, d dV/deps, its slopes) as one (5, G) array
+    and the scalars of the kernel, cached per prototype and speed drop."""
+    p, d = actuator.prototype, actuator.speed_drop
+    key = (id(p), d)
+    c = _CONSTANTS.get(key)
+    if c is not None and c[0] is p:
+        return c[1], c[2]
+    grid, values, slopes = (np.asarray(a, dtype=float) for a in p.volume_lookup)
+    dx = grid[1:] - grid[:-1]
+    tables = np.zeros((5, grid.size))
+    tables[0], tables[1], tables[3] = grid, values, slopes
+    # np.interp's own slopes (it precomputes them the same way when there are fewer nodes than
+    # samples, and computes the same quotient per sample otherwise)
+    tables[2, :-1] = (values[1:] - values[:-1]) / dx
+    tables[4, :-1] = (slopes[1:] - slopes[:-1]) / dx
+    span = grid[-1] - grid[0]
+    inv_h = (grid.size - 1) / span if span > 0.0 else 0.0  # only the search's first guess
+    pc = np.array([p.nozzle_area, p.c_f_out, p.c_f_in, RHO_WATER, p.v_max, inv_h, d])
+    for a in (tables, pc):
+        a.flags.writeable = False
+    if len(_CONSTANTS) >= 16:
+        _CONSTANTS.clear()
+    _CONSTANTS[key] = (p, tables, pc)
+    return tables, pc
+
+
+def advance(actuator, w_c, dt: float, n_steps: int, grid) -> IntervalResult:
+    """:meth:`Actuator.advance` on the kernel: the same result and the same committed state.
+
+    ``w_c`` is the validated command (N,) (rad/s), ``grid`` the actuator's ``_time_grid``.
+    """
+    a = actuator
+    tq, _, decay, omd, _, t_safe, _ = grid
+    tables, pc = _constants(a)
+    flags = ((RATCHET if a._ratchet else 0) | (HELD if a._held else 0) | (DROP if a._drop else 0)
+             | (ONE if a.n == 1 else 0) | SLOPES_OK)
+    if not np.all(tables[3] >= 0.0):
+        flags ^= SLOPES_OK
+    t_end = n_steps * dt
+    blk, taut, st, mode, pulses, status = interval(
+        tq, decay, omd, t_safe, a.motor_time_constant, w_c, a.motor_speed, a.alpha, a.mode,
+        a.release_eps, a.time_since_release, a.pulses, a.idle_time, a.time, a._top, a.v_e,
+        a.c_tau, tables, pc, t_end, flags)
+    if status:  # pragma: no cover - the bound counts every event a revolution can have
+        raise ParameterError("n_steps", "more crank events in one interval than its revolutions allow")
+    n = n_steps
+    res = IntervalResult(dt=dt, eps=blk[0, :n], eps_rate=blk[1, :n], alpha=blk[2, :n],
+                         crank_speed=blk[3, :n], taut=taut[:n], flow=blk[4, :n], thrust=blk[5, :n],
+                         water_volume=blk[6, :n], ejected_volume=blk[7, :n],
+                         end_ejected_volume=blk[7, n])
+    # the end state, fresh arrays (callers may keep the old ones)
+    (a.alpha, a.release_eps, a.time_since_release, a.idle_time, a.time, a.motor_speed, a.eps,
+     a.eps_rate, a.last_command) = st
+    a.mode, a.pulses = mode, pulses
+    return res
+
+
+if compiled.available():
+    _njit = compiled.njit(nogil=True)  # threads of one process (the Fig 21 sweep) run it in parallel
+
+    @_njit
+    def _max(a, b):  # Python's max(a, b) and np.maximum, for numbers that are not NaN
+        return b if b > a else a
+
+    @_njit
+    def _min(a, b):
+        return b if b < a else a
+
+    @_njit
+    def _motor(t, w, dw, T, ideal):
+        """(phi, omega_m) of physics/actuator.py's ``_Motor.phi_omega`` (T = 1 where ideal)."""
+        d = 0.0 if ideal else math.exp(-t / T)
+        return w * t + (0.0 if ideal else dw * T) * (1.0 - d), w + dw * d
+
+    @_njit
+    def _drop_switch(w, dw, T, ideal, d):
+        """``_DropMotor._switch``: (ends_up, c), the time c where omega_m crosses the drop d."""
+        u_inf = w - d
+        u0 = u_inf if ideal else w + dw - d
+        ends_up = u_inf >= 0.0
+        change = (u0 < 0.0) == ends_up
+        ratio = -u_inf / (dw if dw != 0.0 else 1.0) if change else 1.0
+        c = -T * math.log(_max(ratio, 1e-300)) if change else 0.0
+        return ends_up, c
+
+    @_njit
+    def _drop(t, w, dw, T, ideal, d, ends_up, c):
+        """(Psi, d Psi/dt) of ``_DropMotor.phi_omega``."""
+        phi, om = _motor(t, w, dw, T, ideal)
+        tc = _min(t, c)
+        phi_c = _motor(tc, w, dw, T, ideal)[0] - d * tc
+        psi = (phi - d * t) - phi_c if ends_up else phi_c
+        return psi, _max(om - d, 0.0)
+
+    # the three functions whose roots the walk finds (Newton's ``f_df``)
+    _ANGLE, _DROP_ANGLE, _TIGHT = 0, 1, 2
+
+    @_njit
+    def _f_df(kind, t, target, w, dw, T, ideal, d, ends_up, c, als, phis, rel_t, rel_e, top, v_e):
+        if kind == _ANGLE:
+            phi, om = _motor(t, w, dw, T, ideal)
+            return phi - target, om
+        if kind == _DROP_ANGLE:
+            psi, om = _drop(t, w, dw, T, ideal, d, ends_up, c)
+            return psi - target, om
+        phi, om = _motor(t, w, dw, T, ideal)
+        a = _min(als + (phi - phis), _PI)
+        tau = t - rel_t
+        g = top * math.sin(0.5 * a) - _max(rel_e - v_e * tau * tau, 0.0)
+        inflating = rel_e - v_e * tau * tau > 0.0
+        return g, 0.5 * top * math.cos(0.5 * a) * om + (2.0 * v_e * tau if inflating else 0.0)
+
+    @_njit
+    def _newton(kind, lo, hi, t, tol, target, w, dw, T, ideal, d, ends_up, c, als, phis, rel_t,
+                rel_e, top, v_e):
+        """``_newton``: root of f in [lo, hi] by bracketed Newton from t."""
+        for _ in range(_MAX_ITER):
+            f, df = _f_df(kind, t, target, w, dw, T, ideal, d, ends_up, c, als, phis, rel_t, rel_e,
+                          top, v_e)
+            if f >= 0.0:
+                hi = t
+            if f < 0.0:
+                lo = t
+            step = f / (df if df > 0.0 else _INF)
+            t_new = t - step
+            converged = (f == 0.0) or (df > 0.0 and abs(step) <= tol)
+            if not (converged or (t_new > lo and t_new < hi)):
+                t_new = 0.5 * (lo + hi)
+            t = t_new
+            if converged or hi - lo <= tol:
+                break
+        return t
+
+    @_njit
+    def _angle_time(kind, target, ts, tq, nodes, tol, w, dw, T, ideal, d, ends_up, c):
+        """``_motor_angle_time``: the time >= ts where the angle (nodes at tq) reaches target."""
+        j = 0
+        for k in range(nodes.size):  # a count, like np.count_nonzero
+            if nodes[k] < target:
+                j += 1
+        t1, p1 = tq[j], nodes[j]
+        t0 = 0.0 if j == 0 else tq[j - 1]
+        p0 = 0.0 if j == 0 else nodes[j - 1]
+        lo, hi = _max(t0, ts), t1
+        t = t0 + (t1 - t0) * (target - p0) / (p1 - p0 if p1 > p0 else _INF)
+        if not (t > lo and t < hi):
+            t = 0.5 * (lo + hi)
+        return _newton(kind, lo, hi, t, tol, target, w, dw, T, ideal, d, ends_up, c, 0.0, 0.0, 0.0,
+                       0.0, 0.0, 0.0)
+
+    @_njit
+    def _tightening_time(ts, phis, als, rel_t, rel_e, top, v_e, tq, phiq, tol, w, dw, T, ideal):
+        """``_tightening_time``: the first time >= ts where eps_c >= eps_free (inf if none)."""
+        tau = ts - rel_t
+        g_ts = top * math.sin(0.5 * _min(als + (phis - phis), _PI)) - _max(rel_e - v_e * tau * tau, 0.0)
+        if g_ts >= 0.0:
+            return ts
+        j = -1
+        g_prev = g_hi = 0.0
+        for k in range(tq.size):
+            tau = tq[k] - rel_t
+            g = top * math.sin(0.5 * _min(als + (phiq[k] - phis), _PI)) - _max(rel_e - v_e * tau * tau, 0.0)
+            if g >= 0.0 and tq[k] > ts:
+                j, g_hi = k, g
+                break
+            g_prev = g
+        if j < 0:
+            return _INF
+        first = j == 0
+        t_before = tq[j - 1] if j > 0 else tq[tq.size - 1]
+        t_lo = ts if first else _max(t_before, ts)
+        g_lo = g_ts if (first or t_before <= ts) else g_prev
+        t_hi = tq[j]
+        t = t_lo + (t_hi - t_lo) * (-g_lo) / (g_hi - g_lo if g_hi > g_lo else _INF)
+        if not (t > t_lo and t < t_hi):
+            t = 0.5 * (t_lo + t_hi)
+        te = _newton(_TIGHT, t_lo, t_hi, t, tol, 0.0, w, dw, T, ideal, 0.0, False, 0.0, als, phis,
+                     rel_t, rel_e, top, v_e)
+        return _max(te, ts)
+
+    @_njit
+    def _bisect_left(tq, x):
+        lo, hi = 0, tq.size
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if tq[mid] < x:
+                lo = mid + 1
+            else:
+                hi = mid
+        return lo
+
+    @_njit
+    def _walk(tq, phiq, psiq, w, dw, T, ideal, d, ends_up, c, alpha, mode, rel_t, rel_e, pulses,
+              idle, c_tau, top, v_e, t_end, ratchet, drop, a_q, m_q, rt_q, re_q, k_q):
+        """``_walk`` for one vehicle: fills the per-node crank angle, mode, release anchor and speed
+        factor; returns (pulses, idle, ok)."""
+        nq = tq.size
+        tol = 1e-15 * _max(t_end, 1.0)
+        ts = phis = psis = 0.0
+        psi_end = psiq[nq - 1]
+        phi_end = phiq[nq - 1]
+        als = alpha
+        max_events = 8 + 3 * int(phi_end / (_TWO_PI * _min(c_tau, 1.0)) + 2)
+        for _ in range(max_events):
+            kappa = c_tau if mode == LOADED else 1.0
+            phie = phis + ((_PI if mode == LOADED else _TWO_PI) - als) / kappa
+            refilled = False
+            if ratchet:
+                tau = ts - rel_t
+                refilled = _max(rel_e - v_e * tau * tau, 0.0) <= 0.0 and als == 0.0
+            slack = mode == SLACK
+            on_psi = drop and mode == LOADED
+            if slack and ratchet and refilled:
+                te = ts
+            elif slack and not ratchet:
+                te = _tightening_time(ts, phis, als, rel_t, rel_e, top, v_e, tq, phiq, tol, w, dw, T,
+                                      ideal)
+            elif on_psi:
+                psie = psis + (_PI - als)
+                te = (_angle_time(_DROP_ANGLE, psie, ts, tq, psiq, tol, w, dw, T, ideal, d, ends_up, c)
+                      if psi_end >= psie else _INF)
+            else:
+                te = (_angle_time(_ANGLE, phie, ts, tq, phiq, tol, w, dw, T, ideal, d, ends_up, c)
+                      if phi_end >= phie else _INF)
+            for k in range(_bisect_left(tq, ts), _bisect_left(tq, te)):
+                a_q[k] = als + (psiq[k] - psis) if on_psi else als + kappa * (phiq[k] - phis)
+                m_q[k] = mode
+                rt_q[k] = rel_t
+                re_q[k] = rel_e
+                k_q[k] = kappa
+            ev = te < _INF
+            idle = idle + (_max(_min(te, t_end) - ts, 0.0) if slack else 0.0)
+            if not ev:
+                return pulses, idle, True
+            # the event: LOADED -> RELEASE sets the release anchor and counts a pulse
+            phi_e = _motor(te, w, dw, T, ideal)[0]
+            if drop:
+                psis = _drop(te, w, dw, T, ideal, d, ends_up, c)[0]
+            if mode == LOADED:
+                rel_t, rel_e = te, top
+                pulses += 1
+            turned = ratchet and slack and not refilled  # a ratchet's free revolution ended
+            if slack:
+                als = 0.0 if turned else als + (phi_e - phis)
+            else:
+                als = _PI if mode == LOADED else 0.0
+            if not turned:
+                mode = LOADED if mode == SLACK else (RELEASE if mode == LOADED else SLACK)
+            phis = phi_e
+            ts = te
+        return pulses, idle, False
+
+    @_njit
+    def _interp(x, grid, f, s, inv_h):
+        """np.interp(x, grid, f) by its own formula, s the slopes (f[j+1] - f[j]) / (x[j+1] - x[j])
+        and the cell found from a first guess on the (nearly) uniform grid."""
+        last = grid.size - 1
+        if x != x:
+            return x
+        if x > grid[last]:
+            return f[last]
+        if x < grid[0]:
+            return f[0]
+        j = int((x - grid[0]) * inv_h)
+        j = 0 if j < 0 else (last if j > last else j)
+        while grid[j] > x:
+            j -= 1
+        while j < last and grid[j + 1] <= x:
+            j += 1
+        if j == last or grid[j] == x:
+            return f[j]
+        r = s[j] * (x - grid[j]) + f[j]
+        if r != r:  # np.interp's fallback from the other end of the cell
+            r = s[j] * (x - grid[j + 1]) + f[j + 1]
+            if r != r and f[j] == f[j + 1]:
+                r = f[j]
+        return r
+
+    @_njit
+    def interval(tq, decay, omd, t_safe, t_motor, w_c, w0, alpha, mode, rel_e, tsr, pulses, idle,
+                 time, top, v_e, c_tau, tables, pc, t_end, flags):
+        """One control interval of N vehicles (physics/actuator.py ``Actuator.advance``).
+
+        Inputs as the actuator holds them: the query nodes tq (nq,) (step midpoints, then the end)
+        with the motor's decay and 1 - decay there (nq, N), the time constants (safe and as set),
+        the command, the state and the coefficients (N,), the prototype's tables and constants
+        (:func:`_constants`), t_end (s) and the flags. Returns the per-node outputs (8, nq, N)
+        (eps, eps_rate, alpha, crank speed, flow, thrust, water volume, dV), taut (nq, N), the
+        float end state (9, N) (alpha, eps_r, time since release, idle time, time, motor speed,
+        eps, eps_rate, command), the mode, the pulse count and 1 when a walk overran its bound.
+        """
+        nq, n = tq.size, w_c.size
+        ratchet, held, drop = (flags & RATCHET) != 0, (flags & HELD) != 0, (flags & DROP) != 0
+        one, slopes_ok = (flags & ONE) != 0, (flags & SLOPES_OK) != 0
+        grid, f_dv, s_dv, f_sl, s_sl = tables[0], tables[1], tables[2], tables[3], tables[4]
+        area, c_out, c_in, rho, v_max, inv_h, d = pc[0], pc[1], pc[2], pc[3], pc[4], pc[5], pc[6]
+        rho_out, rho_in = rho * c_out, rho * c_in
+        blk = np.empty((8, nq, n))
+        taut = np.empty((nq, n), dtype=np.bool_)
+        st = np.empty((9, n))
+        mode_end = np.empty(n, dtype=np.int8)
+        pulses_end = np.empty(n, dtype=np.int64)
+        phiq, wq, psiq = np.empty(nq), np.empty(nq), np.zeros(nq)
+        a_q, rt_q, re_q, k_q = np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq)
+        m_q = np.empty(nq, dtype=np.int64)
+        status = 0
+        for i in range(n):
+            w = w_c[i]
+            dw = w0[i] - w
+            tm, T = t_motor[i], t_safe[i]
+            ideal = tm <= 0.0
+            for k in range(nq):  # the motor's closed forms at the nodes
+                wq[k] = dw * decay[k, i] + w
+                phiq[k] = tq[k] * w + (dw * tm) * omd[k, i]
+            phi_end = phiq[nq - 1]
+            top_i, ve_i = top[i], v_e[i]
+            ct = 1.0 if drop else c_tau[i]
+            m0, a0, re0, ts0 = int(mode[i]), alpha[i], rel_e[i], tsr[i]
+            rt0 = -ts0
+            kappa = ct if m0 == LOADED else 1.0
+            # Is there a mode event in the interval? Usually not: then one segment.
+            if m0 == SLACK:
+                if ratchet:
+                    refilled = _max(re0 - ve_i * ts0 * ts0, 0.0) <= 0.0 and a0 == 0.0
+                    event = refilled or phi_end - (_TWO_PI - a0) >= 0.0
+                else:
+                    tau = t_end - rt0
+                    event = (top_i * math.sin(0.5 * _min(a0 + phi_end, _PI))
+                             - _max(re0 - ve_i * tau * tau, 0.0)) >= 0.0
+            else:
+                event = phi_end * kappa >= (_PI if m0 == LOADED else _TWO_PI) - a0
+            ends_up, c = False, 0.0
+            if drop:
+                ends_up, c = _drop_switch(w, dw, T, ideal, d)
+                for k in range(nq):
+                    tc = _min(tq[k], c)
+                    phi_c = _motor(tc, w, dw, T, ideal)[0] - d * tc
+                    psiq[k] = (phiq[k] - d * tq[k]) - phi_c if ends_up else phi_c
+                if m0 == LOADED:
+                    event = psiq[nq - 1] >= _PI - a0
+            p_end, idle_end = pulses[i], idle[i]
+            if not event:
+                on_psi = drop and m0 == LOADED
+                for k in range(nq):
+                    a_q[k] = a0 + psiq[k] if on_psi else kappa * phiq[k] + a0
+                    m_q[k] = m0
+                    rt_q[k] = rt0
+                    re_q[k] = re0
+                    k_q[k] = kappa
+                idle_end = idle_end + (t_end if m0 == SLACK else 0.0)
+            else:
+                p_end, idle_end, ok = _walk(tq, phiq, psiq, w, dw, T, ideal, d, ends_up, c, a0, m0,
+                                            rt0, re0, p_end, idle_end, ct, top_i, ve_i, t_end,
+                                            ratchet, drop, a_q, m_q, rt_q, re_q, k_q)
+                if not ok:
+                    status = 1
+            # The flow's sign is known in one mode (the N = 1 path's shortcut, the same numbers).
+            sign = 0
+            if one and not event and slopes_ok and w0[i] >= 0.0 and rt0 <= 0.0:
+                sign = 1 if m0 == LOADED else -1
+            half_top = 0.5 * top_i
+            m2 = -2.0 * ve_i
+            for k in range(nq):  # every node (eqs 6-8, 5, 10-13)
+                a, m, kap = a_q[k], m_q[k], k_q[k]
+                wk = _max(wq[k] - d, 0.0) if (drop and m == LOADED) else wq[k]
+                eps_c = top_i * math.sin(0.5 * a)
+                deps_c = math.cos(0.5 * a) * half_top * kap * wk
+                tau = tq[k] - rt_q[k]
+                eps_f = _max(re_q[k] - ve_i * tau * tau, 0.0)
+                deps_f = m2 * tau * (1.0 if eps_f > 0.0 else 0.0)
+                tt = m == LOADED or (held and m == RELEASE and eps_c >= eps_f)
+                eps = eps_c if tt else eps_f
+                rate = deps_c if tt else deps_f
+                dv = _interp(eps, grid, f_dv, s_dv, inv_h)
+                flow = _interp(eps, grid, f_sl, s_sl, inv_h) * rate
+                if sign == 0:
+                    thrust = (rho_out if flow > 0.0 else rho_in) * flow * abs(flow) / area
+                elif sign > 0:
+                    thrust = rho_out * flow * flow / area
+                else:
+                    thrust = rho_in * flow * flow / -area
+                am = a % _TWO_PI  # numba's float modulo is Python's and numpy's (fmod, then the sign)
+                blk[0, k, i] = eps
+                blk[1, k, i] = rate
+                blk[2, k, i] = am
+                blk[3, k, i] = kap * wk
+                blk[4, k, i] = flow
+                blk[5, k, i] = thrust
+                blk[6, k, i] = v_max - dv
+                blk[7, k, i] = dv
+                taut[k, i] = tt
+            last = nq - 1
+            st[0, i] = blk[2, last, i]
+            st[1, i] = re_q[last]
+            st[2, i] = t_end - rt_q[last]
+            st[3, i] = idle_end
+            st[4, i] = time[i] + t_end
+            st[5, i] = wq[last]
+            st[6, i] = blk[0, last, i]
+            st[7, i] = blk[1, last, i]
+            st[8, i] = w
+            mode_end[i] = m_q[last]
+            pulses_end[i] = p_end
+        return blk, taut, st, mode_end, pulses_end, status
+
+
+__all__ = ["advance", "covers"]
