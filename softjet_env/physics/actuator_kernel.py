@@ -31,6 +31,7 @@ from .constants import RHO_WATER
 
 # flags of the kernel (one int: fewer arguments, less dispatch cost)
 RATCHET, HELD, DROP, ONE, SLOPES_OK = 1, 2, 4, 8, 16
+_CHUNK = 16  # vehicles evaluated together (two cache lines of each output row)
 _INF = math.inf
 
 
@@ -296,30 +297,31 @@ if compiled.available():
         return pulses, idle, False
 
     @_njit
-    def _interp(x, grid, f, s, inv_h):
-        """np.interp(x, grid, f) by its own formula, s the slopes (f[j+1] - f[j]) / (x[j+1] - x[j])
-        and the cell found from a first guess on the (nearly) uniform grid."""
+    def _cell(x, grid, inv_h):
+        """np.interp's cell of x: the last j with grid[j] <= x (-1 below the grid, also for NaN,
+        which the state never holds; np.interp would give NaN), from a first guess on the
+        (nearly) uniform grid."""
         last = grid.size - 1
-        if x != x:
-            return x
-        if x > grid[last]:
-            return f[last]
-        if x < grid[0]:
-            return f[0]
-        j = int((x - grid[0]) * inv_h)
-        j = 0 if j < 0 else (last if j > last else j)
+        if not (x >= grid[0]):
+            return -1
+        if x >= grid[last]:
+            return last
+        g = (x - grid[0]) * inv_h
+        j = int(g) if g < last else last - 1
         while grid[j] > x:
             j -= 1
-        while j < last and grid[j + 1] <= x:
+        while grid[j + 1] <= x:
             j += 1
-        if j == last or grid[j] == x:
+        return j
+
+    @_njit
+    def _lookup(j, x, grid, f, s):
+        """np.interp(x, grid, f) in cell j by its own formula, s[j] = (f[j+1] - f[j]) / (x[j+1] - x[j])."""
+        if j < 0:
+            return f[0]
+        if j == grid.size - 1 or grid[j] == x:
             return f[j]
-        r = s[j] * (x - grid[j]) + f[j]
-        if r != r:  # np.interp's fallback from the other end of the cell
-            r = s[j] * (x - grid[j + 1]) + f[j + 1]
-            if r != r and f[j] == f[j + 1]:
-                r = f[j]
-        return r
+        return s[j] * (x - grid[j]) + f[j]
 
     @_njit
     def interval(tq, decay, omd, t_safe, t_motor, w_c, w0, alpha, mode, rel_e, tsr, pulses, idle,
@@ -345,107 +347,135 @@ if compiled.available():
         st = np.empty((9, n))
         mode_end = np.empty(n, dtype=np.int8)
         pulses_end = np.empty(n, dtype=np.int64)
-        phiq, wq, psiq = np.empty(nq), np.empty(nq), np.zeros(nq)
-        a_q, rt_q, re_q, k_q = np.empty(nq), np.empty(nq), np.empty(nq), np.empty(nq)
-        m_q = np.empty(nq, dtype=np.int64)
+        # Vehicles in chunks: each vehicle's walk fills its rows of the chunk's node states, then
+        # the chunk's nodes are evaluated step by step, so that the outputs (nq, N) are written
+        # along their rows (a vehicle at a time would stride through all of them).
+        ch = _CHUNK if n > _CHUNK else n
+        phiq, wq, psiq = np.empty((ch, nq)), np.empty((ch, nq)), np.zeros((ch, nq))
+        a_q, rt_q, re_q, k_q = (np.empty((ch, nq)), np.empty((ch, nq)), np.empty((ch, nq)),
+                                np.empty((ch, nq)))
+        m_q = np.empty((ch, nq), dtype=np.int64)
+        signs = np.zeros(ch, dtype=np.int64)
         status = 0
-        for i in range(n):
-            w = w_c[i]
-            dw = w0[i] - w
-            tm, T = t_motor[i], t_safe[i]
-            ideal = tm <= 0.0
+        for i0 in range(0, n, ch):
+            i1 = min(i0 + ch, n)
             for k in range(nq):  # the motor's closed forms at the nodes
-                wq[k] = dw * decay[k, i] + w
-                phiq[k] = tq[k] * w + (dw * tm) * omd[k, i]
-            phi_end = phiq[nq - 1]
-            top_i, ve_i = top[i], v_e[i]
-            ct = 1.0 if drop else c_tau[i]
-            m0, a0, re0, ts0 = int(mode[i]), alpha[i], rel_e[i], tsr[i]
-            rt0 = -ts0
-            kappa = ct if m0 == LOADED else 1.0
-            # Is there a mode event in the interval? Usually not: then one segment.
-            if m0 == SLACK:
-                if ratchet:
-                    refilled = _max(re0 - ve_i * ts0 * ts0, 0.0) <= 0.0 and a0 == 0.0
-                    event = refilled or phi_end - (_TWO_PI - a0) >= 0.0
+                for i in range(i0, i1):
+                    w = w_c[i]
+                    dw = w0[i] - w
+                    wq[i - i0, k] = dw * decay[k, i] + w
+                    phiq[i - i0, k] = tq[k] * w + (dw * t_motor[i]) * omd[k, i]
+            for i in range(i0, i1):
+                c = i - i0
+                w = w_c[i]
+                dw = w0[i] - w
+                T = t_safe[i]
+                ideal = t_motor[i] <= 0.0
+                phi_end = phiq[c, nq - 1]
+                top_i, ve_i = top[i], v_e[i]
+                ct = 1.0 if drop else c_tau[i]
+                m0, a0, re0, ts0 = int(mode[i]), alpha[i], rel_e[i], tsr[i]
+                rt0 = -ts0
+                kappa = ct if m0 == LOADED else 1.0
+                # Is there a mode event in the interval? Usually not: then one segment.
+                if m0 == SLACK:
+                    if ratchet:
+                        refilled = _max(re0 - ve_i * ts0 * ts0, 0.0) <= 0.0 and a0 == 0.0
+                        event = refilled or phi_end - (_TWO_PI - a0) >= 0.0
+                    else:
+                        tau = t_end - rt0
+                        event = (top_i * math.sin(0.5 * _min(a0 + phi_end, _PI))
+                                 - _max(re0 - ve_i * tau * tau, 0.0)) >= 0.0
                 else:
-                    tau = t_end - rt0
-                    event = (top_i * math.sin(0.5 * _min(a0 + phi_end, _PI))
-                             - _max(re0 - ve_i * tau * tau, 0.0)) >= 0.0
-            else:
-                event = phi_end * kappa >= (_PI if m0 == LOADED else _TWO_PI) - a0
-            ends_up, c = False, 0.0
-            if drop:
-                ends_up, c = _drop_switch(w, dw, T, ideal, d)
-                for k in range(nq):
-                    tc = _min(tq[k], c)
-                    phi_c = _motor(tc, w, dw, T, ideal)[0] - d * tc
-                    psiq[k] = (phiq[k] - d * tq[k]) - phi_c if ends_up else phi_c
-                if m0 == LOADED:
-                    event = psiq[nq - 1] >= _PI - a0
-            p_end, idle_end = pulses[i], idle[i]
-            if not event:
-                on_psi = drop and m0 == LOADED
-                for k in range(nq):
-                    a_q[k] = a0 + psiq[k] if on_psi else kappa * phiq[k] + a0
-                    m_q[k] = m0
-                    rt_q[k] = rt0
-                    re_q[k] = re0
-                    k_q[k] = kappa
-                idle_end = idle_end + (t_end if m0 == SLACK else 0.0)
-            else:
-                p_end, idle_end, ok = _walk(tq, phiq, psiq, w, dw, T, ideal, d, ends_up, c, a0, m0,
-                                            rt0, re0, p_end, idle_end, ct, top_i, ve_i, t_end,
-                                            ratchet, drop, a_q, m_q, rt_q, re_q, k_q)
-                if not ok:
-                    status = 1
-            # The flow's sign is known in one mode (the N = 1 path's shortcut, the same numbers).
-            sign = 0
-            if one and not event and slopes_ok and w0[i] >= 0.0 and rt0 <= 0.0:
-                sign = 1 if m0 == LOADED else -1
-            half_top = 0.5 * top_i
-            m2 = -2.0 * ve_i
-            for k in range(nq):  # every node (eqs 6-8, 5, 10-13)
-                a, m, kap = a_q[k], m_q[k], k_q[k]
-                wk = _max(wq[k] - d, 0.0) if (drop and m == LOADED) else wq[k]
-                eps_c = top_i * math.sin(0.5 * a)
-                deps_c = math.cos(0.5 * a) * half_top * kap * wk
-                tau = tq[k] - rt_q[k]
-                eps_f = _max(re_q[k] - ve_i * tau * tau, 0.0)
-                deps_f = m2 * tau * (1.0 if eps_f > 0.0 else 0.0)
-                tt = m == LOADED or (held and m == RELEASE and eps_c >= eps_f)
-                eps = eps_c if tt else eps_f
-                rate = deps_c if tt else deps_f
-                dv = _interp(eps, grid, f_dv, s_dv, inv_h)
-                flow = _interp(eps, grid, f_sl, s_sl, inv_h) * rate
-                if sign == 0:
-                    thrust = (rho_out if flow > 0.0 else rho_in) * flow * abs(flow) / area
-                elif sign > 0:
-                    thrust = rho_out * flow * flow / area
+                    event = phi_end * kappa >= (_PI if m0 == LOADED else _TWO_PI) - a0
+                ends_up, sw = False, 0.0
+                if drop:
+                    ends_up, sw = _drop_switch(w, dw, T, ideal, d)
+                    for k in range(nq):
+                        tc = _min(tq[k], sw)
+                        phi_c = _motor(tc, w, dw, T, ideal)[0] - d * tc
+                        psiq[c, k] = (phiq[c, k] - d * tq[k]) - phi_c if ends_up else phi_c
+                    if m0 == LOADED:
+                        event = psiq[c, nq - 1] >= _PI - a0
+                p_end, idle_end = pulses[i], idle[i]
+                if not event:
+                    on_psi = drop and m0 == LOADED
+                    for k in range(nq):
+                        a_q[c, k] = a0 + psiq[c, k] if on_psi else kappa * phiq[c, k] + a0
+                        m_q[c, k] = m0
+                        rt_q[c, k] = rt0
+                        re_q[c, k] = re0
+                        k_q[c, k] = kappa
+                    idle_end = idle_end + (t_end if m0 == SLACK else 0.0)
                 else:
-                    thrust = rho_in * flow * flow / -area
-                am = a % _TWO_PI  # numba's float modulo is Python's and numpy's (fmod, then the sign)
-                blk[0, k, i] = eps
-                blk[1, k, i] = rate
-                blk[2, k, i] = am
-                blk[3, k, i] = kap * wk
-                blk[4, k, i] = flow
-                blk[5, k, i] = thrust
-                blk[6, k, i] = v_max - dv
-                blk[7, k, i] = dv
-                taut[k, i] = tt
-            last = nq - 1
-            st[0, i] = blk[2, last, i]
-            st[1, i] = re_q[last]
-            st[2, i] = t_end - rt_q[last]
-            st[3, i] = idle_end
-            st[4, i] = time[i] + t_end
-            st[5, i] = wq[last]
-            st[6, i] = blk[0, last, i]
-            st[7, i] = blk[1, last, i]
-            st[8, i] = w
-            mode_end[i] = m_q[last]
-            pulses_end[i] = p_end
+                    p_end, idle_end, ok = _walk(tq, phiq[c], psiq[c], w, dw, T, ideal, d, ends_up, sw,
+                                                a0, m0, rt0, re0, p_end, idle_end, ct, top_i, ve_i,
+                                                t_end, ratchet, drop, a_q[c], m_q[c], rt_q[c], re_q[c],
+                                                k_q[c])
+                    if not ok:
+                        status = 1
+                # The flow's sign is known in one mode (the N = 1 path's shortcut, the same numbers).
+                signs[c] = 0
+                if one and not event and slopes_ok and w0[i] >= 0.0 and rt0 <= 0.0:
+                    signs[c] = 1 if m0 == LOADED else -1
+                last = nq - 1
+                st[1, i] = re_q[c, last]
+                st[2, i] = t_end - rt_q[c, last]
+                st[3, i] = idle_end
+                st[4, i] = time[i] + t_end
+                st[5, i] = wq[c, last]
+                st[8, i] = w
+                mode_end[i] = m_q[c, last]
+                pulses_end[i] = p_end
+            for k in range(nq):  # every node (eqs 6-8, 5, 10-13); only the terms the mode uses
+                for i in range(i0, i1):
+                    c = i - i0
+                    a, m, kap = a_q[c, k], m_q[c, k], k_q[c, k]
+                    wk = wq[c, k]
+                    top_i = top[i]
+                    if m == LOADED:
+                        if drop:
+                            wk = _max(wk - d, 0.0)
+                        tt = True
+                        eps = top_i * math.sin(0.5 * a)
+                        rate = math.cos(0.5 * a) * (0.5 * top_i) * kap * wk
+                    else:
+                        ve_i = v_e[i]
+                        tau = tq[k] - rt_q[c, k]
+                        eps = _max(re_q[c, k] - ve_i * tau * tau, 0.0)
+                        rate = (-2.0 * ve_i) * tau * (1.0 if eps > 0.0 else 0.0)
+                        tt = False
+                        if held and m == RELEASE:
+                            eps_c = top_i * math.sin(0.5 * a)
+                            if eps_c >= eps:
+                                tt = True
+                                eps = eps_c
+                                rate = math.cos(0.5 * a) * (0.5 * top_i) * kap * wk
+                    j = _cell(eps, grid, inv_h)
+                    dv = _lookup(j, eps, grid, f_dv, s_dv)
+                    flow = _lookup(j, eps, grid, f_sl, s_sl) * rate
+                    sign = signs[c]
+                    if sign == 0:
+                        thrust = (rho_out if flow > 0.0 else rho_in) * flow * abs(flow) / area
+                    elif sign > 0:
+                        thrust = rho_out * flow * flow / area
+                    else:
+                        thrust = rho_in * flow * flow / -area
+                    # numba's float modulo is Python's and numpy's; a no-op inside [0, 2 pi)
+                    am = a if (a > 0.0 and a < _TWO_PI) else a % _TWO_PI
+                    blk[0, k, i] = eps
+                    blk[1, k, i] = rate
+                    blk[2, k, i] = am
+                    blk[3, k, i] = kap * wk
+                    blk[4, k, i] = flow
+                    blk[5, k, i] = thrust
+                    blk[6, k, i] = v_max - dv
+                    blk[7, k, i] = dv
+                    taut[k, i] = tt
+            for i in range(i0, i1):
+                st[0, i] = blk[2, nq - 1, i]
+                st[6, i] = blk[0, nq - 1, i]
+                st[7, i] = blk[1, nq - 1, i]
         return blk, taut, st, mode_end, pulses_end, status
 
 
