@@ -31,26 +31,28 @@ from .constants import RHO_WATER
 
 # flags of the kernel (one int: fewer arguments, less dispatch cost)
 RATCHET, HELD, DROP, ONE, SLOPES_OK = 1, 2, 4, 8, 16
+_TABLES_OK = 32  # finite tables on an increasing grid: np.interp's NaN fallbacks cannot arise
 _CHUNK = 16  # vehicles evaluated together (two cache lines of each output row)
 _INF = math.inf
 
 
 def covers(actuator) -> bool:
-    """True when the kernel computes this actuator's readings (all but ``loaded_speed="motor"``)."""
-    return actuator.loaded_speed in ("ratio", "drop")
+    """True when the kernel computes this actuator's readings (all but ``loaded_speed="motor"``)
+    on its prototype's volume tables."""
+    return actuator.loaded_speed in ("ratio", "drop") and bool(_constants(actuator)[2] & _TABLES_OK)
 
 
 _CONSTANTS: dict = {}
 
 
 def _constants(actuator):
-    """The prototype's tables (grid, dV, its slopes, d dV/deps, its slopes) as one (5, G) array
-    and the scalars of the kernel, cached per prototype and speed drop."""
+    """The prototype's tables (grid, dV, its slopes, d dV/deps, its slopes) as one (5, G) array,
+    the scalars of the kernel and the SLOPES_OK flag, cached per prototype and speed drop."""
     p, d = actuator.prototype, actuator.speed_drop
     key = (id(p), d)
     c = _CONSTANTS.get(key)
     if c is not None and c[0] is p:
-        return c[1], c[2]
+        return c[1:]
     grid, values, slopes = (np.asarray(a, dtype=float) for a in p.volume_lookup)
     dx = grid[1:] - grid[:-1]
     tables = np.zeros((5, grid.size))
@@ -64,10 +66,12 @@ def _constants(actuator):
     pc = np.array([p.nozzle_area, p.c_f_out, p.c_f_in, RHO_WATER, p.v_max, inv_h, d])
     for a in (tables, pc):
         a.flags.writeable = False
+    flags = (SLOPES_OK if np.all(slopes >= 0.0) else 0) | (
+        _TABLES_OK if np.all(np.isfinite(tables)) and np.all(dx > 0.0) else 0)
     if len(_CONSTANTS) >= 16:
         _CONSTANTS.clear()
-    _CONSTANTS[key] = (p, tables, pc)
-    return tables, pc
+    _CONSTANTS[key] = (p, tables, pc, flags)
+    return tables, pc, flags
 
 
 def advance(actuator, w_c, dt: float, n_steps: int, grid) -> IntervalResult:
@@ -77,26 +81,20 @@ def advance(actuator, w_c, dt: float, n_steps: int, grid) -> IntervalResult:
     """
     a = actuator
     tq, _, decay, omd, _, t_safe, _ = grid
-    tables, pc = _constants(a)
-    flags = ((RATCHET if a._ratchet else 0) | (HELD if a._held else 0) | (DROP if a._drop else 0)
-             | (ONE if a.n == 1 else 0) | SLOPES_OK)
-    if not np.all(tables[3] >= 0.0):
-        flags ^= SLOPES_OK
-    t_end = n_steps * dt
+    tables, pc, flags = _constants(a)
+    flags |= (RATCHET if a._ratchet else 0) | (HELD if a._held else 0) | (DROP if a._drop else 0) | (
+        ONE if a.n == 1 else 0)
     blk, taut, st, mode, pulses, status = interval(
         tq, decay, omd, t_safe, a.motor_time_constant, w_c, a.motor_speed, a.alpha, a.mode,
         a.release_eps, a.time_since_release, a.pulses, a.idle_time, a.time, a._top, a.v_e,
-        a.c_tau, tables, pc, t_end, flags)
+        a.c_tau, tables, pc, n_steps * dt, flags)
     if status:  # pragma: no cover - the bound counts every event a revolution can have
         raise ParameterError("n_steps", "more crank events in one interval than its revolutions allow")
-    n = n_steps
-    res = IntervalResult(dt=dt, eps=blk[0, :n], eps_rate=blk[1, :n], alpha=blk[2, :n],
-                         crank_speed=blk[3, :n], taut=taut[:n], flow=blk[4, :n], thrust=blk[5, :n],
-                         water_volume=blk[6, :n], ejected_volume=blk[7, :n],
-                         end_ejected_volume=blk[7, n])
+    eps, eps_rate, alpha, crank_speed, flow, thrust, water, dv = blk
+    res = IntervalResult(dt, eps, eps_rate, alpha, crank_speed, taut, flow, thrust, water, dv, st[9])
     # the end state, fresh arrays (callers may keep the old ones)
     (a.alpha, a.release_eps, a.time_since_release, a.idle_time, a.time, a.motor_speed, a.eps,
-     a.eps_rate, a.last_command) = st
+     a.eps_rate, a.last_command, _) = st
     a.mode, a.pulses = mode, pulses
     return res
 
@@ -331,10 +329,10 @@ if compiled.available():
         Inputs as the actuator holds them: the query nodes tq (nq,) (step midpoints, then the end)
         with the motor's decay and 1 - decay there (nq, N), the time constants (safe and as set),
         the command, the state and the coefficients (N,), the prototype's tables and constants
-        (:func:`_constants`), t_end (s) and the flags. Returns the per-node outputs (8, nq, N)
-        (eps, eps_rate, alpha, crank speed, flow, thrust, water volume, dV), taut (nq, N), the
-        float end state (9, N) (alpha, eps_r, time since release, idle time, time, motor speed,
-        eps, eps_rate, command), the mode, the pulse count and 1 when a walk overran its bound.
+        (:func:`_constants`), t_end (s) and the flags. Returns the per-step outputs (8, nq - 1, N)
+        (eps, eps_rate, alpha, crank speed, flow, thrust, water volume, dV), taut (nq - 1, N), the
+        float end state (10, N) (alpha, eps_r, time since release, idle time, time, motor speed,
+        eps, eps_rate, command, dV), the mode, the pulse count and 1 when a walk overran its bound.
         """
         nq, n = tq.size, w_c.size
         ratchet, held, drop = (flags & RATCHET) != 0, (flags & HELD) != 0, (flags & DROP) != 0
@@ -342,18 +340,18 @@ if compiled.available():
         grid, f_dv, s_dv, f_sl, s_sl = tables[0], tables[1], tables[2], tables[3], tables[4]
         area, c_out, c_in, rho, v_max, inv_h, d = pc[0], pc[1], pc[2], pc[3], pc[4], pc[5], pc[6]
         rho_out, rho_in = rho * c_out, rho * c_in
-        blk = np.empty((8, nq, n))
-        taut = np.empty((nq, n), dtype=np.bool_)
-        st = np.empty((9, n))
+        blk = np.empty((8, nq - 1, n))
+        taut = np.empty((nq - 1, n), dtype=np.bool_)
+        st = np.empty((10, n))
         mode_end = np.empty(n, dtype=np.int8)
         pulses_end = np.empty(n, dtype=np.int64)
         # Vehicles in chunks: each vehicle's walk fills its rows of the chunk's node states, then
         # the chunk's nodes are evaluated step by step, so that the outputs (nq, N) are written
         # along their rows (a vehicle at a time would stride through all of them).
         ch = _CHUNK if n > _CHUNK else n
-        phiq, wq, psiq = np.empty((ch, nq)), np.empty((ch, nq)), np.zeros((ch, nq))
-        a_q, rt_q, re_q, k_q = (np.empty((ch, nq)), np.empty((ch, nq)), np.empty((ch, nq)),
-                                np.empty((ch, nq)))
+        scratch = np.zeros((8, ch, nq))
+        phiq, wq, psiq, a_q, rt_q, re_q, k_q = (scratch[0], scratch[1], scratch[2], scratch[3],
+                                                scratch[4], scratch[5], scratch[6])
         m_q = np.empty((ch, nq), dtype=np.int64)
         signs = np.zeros(ch, dtype=np.int64)
         status = 0
@@ -463,19 +461,21 @@ if compiled.available():
                         thrust = rho_in * flow * flow / -area
                     # numba's float modulo is Python's and numpy's; a no-op inside [0, 2 pi)
                     am = a if (a > 0.0 and a < _TWO_PI) else a % _TWO_PI
-                    blk[0, k, i] = eps
-                    blk[1, k, i] = rate
-                    blk[2, k, i] = am
-                    blk[3, k, i] = kap * wk
-                    blk[4, k, i] = flow
-                    blk[5, k, i] = thrust
-                    blk[6, k, i] = v_max - dv
-                    blk[7, k, i] = dv
-                    taut[k, i] = tt
-            for i in range(i0, i1):
-                st[0, i] = blk[2, nq - 1, i]
-                st[6, i] = blk[0, nq - 1, i]
-                st[7, i] = blk[1, nq - 1, i]
+                    if k < nq - 1:
+                        blk[0, k, i] = eps
+                        blk[1, k, i] = rate
+                        blk[2, k, i] = am
+                        blk[3, k, i] = kap * wk
+                        blk[4, k, i] = flow
+                        blk[5, k, i] = thrust
+                        blk[6, k, i] = v_max - dv
+                        blk[7, k, i] = dv
+                        taut[k, i] = tt
+                    else:  # the interval's end: the state
+                        st[0, i] = am
+                        st[6, i] = eps
+                        st[7, i] = rate
+                        st[9, i] = dv
         return blk, taut, st, mode_end, pulses_end, status
 
 
