@@ -193,7 +193,8 @@ if compiled.available():
                        0.0, 0.0, 0.0)
 
     @_njit
-    def _tightening_time(ts, phis, als, rel_t, rel_e, top, v_e, tq, phiq, tol, w, dw, T, ideal):
+    def _tightening_time(ts, phis, als, rel_t, rel_e, top, v_e, tq, phiq, tol, w, dw, T, ideal, d,
+                         ends_up, c):
         """``_tightening_time``: the first time >= ts where eps_c >= eps_free (inf if none)."""
         tau = ts - rel_t
         g_ts = top * math.sin(0.5 * _min(als + (phis - phis), _PI)) - _max(rel_e - v_e * tau * tau, 0.0)
@@ -218,8 +219,8 @@ if compiled.available():
         t = t_lo + (t_hi - t_lo) * (-g_lo) / (g_hi - g_lo if g_hi > g_lo else _INF)
         if not (t > t_lo and t < t_hi):
             t = 0.5 * (t_lo + t_hi)
-        te = _newton(_TIGHT, t_lo, t_hi, t, tol, 0.0, w, dw, T, ideal, 0.0, False, 0.0, als, phis,
-                     rel_t, rel_e, top, v_e)
+        te = _newton(np.int64(_TIGHT), t_lo, t_hi, t, tol, 0.0, w, dw, T, ideal, d, ends_up, c, als,
+                     phis, rel_t, rel_e, top, v_e)
         return _max(te, ts)
 
     @_njit
@@ -258,14 +259,15 @@ if compiled.available():
                 te = ts
             elif slack and not ratchet:
                 te = _tightening_time(ts, phis, als, rel_t, rel_e, top, v_e, tq, phiq, tol, w, dw, T,
-                                      ideal)
-            elif on_psi:
-                psie = psis + (_PI - als)
-                te = (_angle_time(_DROP_ANGLE, psie, ts, tq, psiq, tol, w, dw, T, ideal, d, ends_up, c)
-                      if psi_end >= psie else _INF)
-            else:
-                te = (_angle_time(_ANGLE, phie, ts, tq, phiq, tol, w, dw, T, ideal, d, ends_up, c)
-                      if phi_end >= phie else _INF)
+                                      ideal, d, ends_up, c)
+            else:  # the end of a half-turn (or of a ratchet's free revolution), on psi or phi
+                target = psis + (_PI - als) if on_psi else phie
+                if (psi_end if on_psi else phi_end) >= target:
+                    # (one call site, the kind a run-time int: one compiled Newton, not three)
+                    te = _angle_time(_DROP_ANGLE if on_psi else _ANGLE, target, ts, tq,
+                                     psiq if on_psi else phiq, tol, w, dw, T, ideal, d, ends_up, c)
+                else:
+                    te = _INF
             for k in range(_bisect_left(tq, ts), _bisect_left(tq, te)):
                 a_q[k] = als + (psiq[k] - psis) if on_psi else als + kappa * (phiq[k] - phis)
                 m_q[k] = mode
