@@ -116,9 +116,8 @@ def test_kernel_equals_numpy_path(prototype, readings, n):
     rng = np.random.default_rng(seed)
     t_m = np.where(rng.random(n) < 0.3, 0.0, rng.uniform(0.005, 0.1, n))
     ref, act = _pair(prototype, n, seed, motor_time_constant=t_m, **readings)
-    # bit for bit where both call the same functions: N = 1 (math on floats in both) and ideal
-    # motors; the drop reading's nodes call numpy's log on the numpy path
-    exact = n == 1 and readings["loaded_speed"] == "ratio"
+    # bit for bit where both call the same functions: N = 1 (math on floats in both)
+    exact = n == 1
     count = 8 if n > 1 else 24
     pulses, changed, modes = _run(ref, act, _commands(rng, n, count), exact, f"{prototype} {readings} N={n}")
     assert changed >= (3 if n == 1 else 50) and pulses > 0  # crank events fell inside the intervals
@@ -146,7 +145,7 @@ def test_edge_commands_and_intervals(n, t_m):
     rng = np.random.default_rng(3)
     for readings in (READINGS[0], READINGS[-1]):
         ref, act = _pair("prototype3", n, 5, motor_time_constant=t_m, **readings)
-        exact = n == 1 and readings["loaded_speed"] == "ratio" or t_m == 0.0
+        exact = n == 1 or t_m == 0.0
         cases = [(0.0, 1e-3, 50), (0.0, 1e-3, 50), (MAX_CRANK_SPEED, 1e-3, 50),
                  (MAX_CRANK_SPEED, 1e-3, 1), (7.65, 1e-3, 1), (np.full(n, MAX_CRANK_SPEED), 2e-4, 500),
                  (rng.uniform(0, MAX_CRANK_SPEED, n) if n > 1 else 123.0, 5e-3, 10), (0.0, 1e-3, 1)]
@@ -165,6 +164,33 @@ def test_edge_commands_and_intervals(n, t_m):
     r = a.advance(0.0, 1e-3, 50)
     assert np.all(r.thrust == 0.0) and np.all(r.alpha == 0.0) and np.all(r.eps == 0.0)
     assert np.all(a.mode == LOADED) and np.all(a.idle_time == 0.0) and np.all(a.pulses == 0)
+
+
+@pytest.mark.parametrize("n", [1, 64])
+def test_drop_reading_stalled_crank(n):
+    """loaded_speed="drop" from rest: the loaded crank stands still (its angle exactly what it was,
+    not 2 pi less a rounding) until the spinning-up motor exceeds the drop d, then turns by
+    Psi = int (omega_m - d) dt; a motor commanded below d never gets there."""
+    p = softjet_env.load_prototype("prototype3")
+    T, d, a0, t_end = 0.3, 1.5, 0.5, 0.4
+    acts = [Actuator(p, n, motor_time_constant=T, loaded_speed="drop", speed_drop=d) for _ in range(2)]
+    for a in acts:
+        a.reset(alpha=a0, motor_speed=0.0)
+    w = np.linspace(1.0, 8.0, n) if n > 1 else 6.0
+    _run(*acts, [w] * 8, n == 1, f"stall N={n}", n_steps=50)
+    w = np.atleast_1d(w)
+    t_star = np.where(w > d, -T * np.log(np.maximum(1.0 - d / w, 1e-300)), t_end)
+
+    def phi_u(t):
+        return w * t - w * T * (1.0 - np.exp(-t / T)) - d * t
+
+    moving = t_star < t_end
+    psi = np.where(moving, phi_u(t_end) - phi_u(np.minimum(t_star, t_end)), 0.0)
+    assert np.all(a0 + psi < np.pi)  # still loaded: the closed form holds to the end
+    np.testing.assert_allclose(acts[1].alpha, a0 + psi, rtol=0, atol=1e-9)
+    assert np.all(acts[1].alpha[~moving] == a0) and np.all(acts[1].pulses == 0)
+    # w (1 - e^(-t_end / T)) > d: w = 6; of the 64, those from w = 2.04 on (54)
+    assert moving.sum() == (1 if n == 1 else 54)
 
 
 def test_the_end_state_is_fresh_arrays_and_stays_writable():

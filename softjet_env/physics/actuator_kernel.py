@@ -391,9 +391,12 @@ if compiled.available():
                 ends_up, sw = False, 0.0
                 if drop:
                     ends_up, sw = _drop_switch(w, dw, T, ideal, d)
+                    phi_sw = _motor(sw, w, dw, T, ideal)[0] - d * sw
                     for k in range(nq):
-                        tc = _min(tq[k], sw)
-                        phi_c = _motor(tc, w, dw, T, ideal)[0] - d * tc
+                        # phi(min(t, c)) - d min(t, c); before the switch phi(t) is the node's own
+                        # value (numpy's exp of the same time), so that a stalled crank's angle
+                        # cancels to 0 exactly, as on the numpy path
+                        phi_c = phiq[c, k] - d * tq[k] if tq[k] <= sw else phi_sw
                         psiq[c, k] = (phiq[c, k] - d * tq[k]) - phi_c if ends_up else phi_c
                     if m0 == LOADED:
                         event = psiq[c, nq - 1] >= _PI - a0
