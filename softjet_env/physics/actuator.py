@@ -730,7 +730,7 @@ class Actuator:
         n_steps = int(n_steps)
         grid = self._time_grid(dt, n_steps)
         if compiled.enabled() and _kernel().covers(self):  # the compiled fast path, tested equal
-            return _kernel().advance(self, np.full(1, w) if self.n == 1 else np.array(w_c, dtype=float),
+            return _kernel().advance(self, np.array((w,)) if self.n == 1 else np.array(w_c, dtype=float),
                                      dt, n_steps, grid)
         tq, tq_col, decay, omd, ideal, Tsafe, all_ideal = grid
         t_end = n_steps * dt

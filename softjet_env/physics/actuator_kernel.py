@@ -39,7 +39,7 @@ _INF = math.inf
 def covers(actuator) -> bool:
     """True when the kernel computes this actuator's readings (all but ``loaded_speed="motor"``)
     on its prototype's volume tables."""
-    return actuator.loaded_speed in ("ratio", "drop") and bool(_constants(actuator)[2] & _TABLES_OK)
+    return not actuator._motor and bool(_constants(actuator)[2] & _TABLES_OK)
 
 
 _CONSTANTS: dict = {}
@@ -47,9 +47,10 @@ _CONSTANTS: dict = {}
 
 def _constants(actuator):
     """The prototype's tables (grid, dV, its slopes, d dV/deps, its slopes) as one (5, G) array,
-    the scalars of the kernel and the SLOPES_OK flag, cached per prototype and speed drop."""
-    p, d = actuator.prototype, actuator.speed_drop
-    key = (id(p), d)
+    the scalars of the kernel and its flags, cached per prototype, speed drop and readings."""
+    a = actuator
+    p, d = a.prototype, a.speed_drop
+    key = (id(p), d, a._ratchet, a._held, a._drop, a.n == 1)
     c = _CONSTANTS.get(key)
     if c is not None and c[0] is p:
         return c[1:]
@@ -64,10 +65,12 @@ def _constants(actuator):
     span = grid[-1] - grid[0]
     inv_h = (grid.size - 1) / span if span > 0.0 else 0.0  # only the search's first guess
     pc = np.array([p.nozzle_area, p.c_f_out, p.c_f_in, RHO_WATER, p.v_max, inv_h, d])
-    for a in (tables, pc):
-        a.flags.writeable = False
-    flags = (SLOPES_OK if np.all(slopes >= 0.0) else 0) | (
-        _TABLES_OK if np.all(np.isfinite(tables)) and np.all(dx > 0.0) else 0)
+    for arr in (tables, pc):
+        arr.flags.writeable = False
+    flags = ((SLOPES_OK if np.all(slopes >= 0.0) else 0)
+             | (_TABLES_OK if np.all(np.isfinite(tables)) and np.all(dx > 0.0) else 0)
+             | (RATCHET if a._ratchet else 0) | (HELD if a._held else 0) | (DROP if a._drop else 0)
+             | (ONE if a.n == 1 else 0))
     if len(_CONSTANTS) >= 16:
         _CONSTANTS.clear()
     _CONSTANTS[key] = (p, tables, pc, flags)
@@ -82,12 +85,14 @@ def advance(actuator, w_c, dt: float, n_steps: int, grid) -> IntervalResult:
     a = actuator
     tq, _, decay, omd, _, t_safe, _ = grid
     tables, pc, flags = _constants(a)
-    flags |= (RATCHET if a._ratchet else 0) | (HELD if a._held else 0) | (DROP if a._drop else 0) | (
-        ONE if a.n == 1 else 0)
-    blk, taut, st, mode, pulses, status = interval(
-        tq, decay, omd, t_safe, a.motor_time_constant, w_c, a.motor_speed, a.alpha, a.mode,
-        a.release_eps, a.time_since_release, a.pulses, a.idle_time, a.time, a._top, a.v_e,
-        a.c_tau, tables, pc, n_steps * dt, flags)
+    # the outputs, allocated here: arrays a kernel returns cost more to hand back than these
+    n = a.n
+    blk, taut, st = np.empty((8, n_steps, n)), np.empty((n_steps, n), dtype=bool), np.empty((10, n))
+    mode, pulses = np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64)
+    status = interval(tq, decay, omd, t_safe, a.motor_time_constant, w_c, a.motor_speed, a.alpha,
+                      a.mode, a.release_eps, a.time_since_release, a.pulses, a.idle_time, a.time,
+                      a._top, a.v_e, a.c_tau, tables, pc, n_steps * dt, flags, blk, taut, st, mode,
+                      pulses)
     if status:  # pragma: no cover - the bound counts every event a revolution can have
         raise ParameterError("n_steps", "more crank events in one interval than its revolutions allow")
     eps, eps_rate, alpha, crank_speed, flow, thrust, water, dv = blk
@@ -325,16 +330,17 @@ if compiled.available():
 
     @_njit
     def interval(tq, decay, omd, t_safe, t_motor, w_c, w0, alpha, mode, rel_e, tsr, pulses, idle,
-                 time, top, v_e, c_tau, tables, pc, t_end, flags):
+                 time, top, v_e, c_tau, tables, pc, t_end, flags, blk, taut, st, mode_end, pulses_end):
         """One control interval of N vehicles (physics/actuator.py ``Actuator.advance``).
 
         Inputs as the actuator holds them: the query nodes tq (nq,) (step midpoints, then the end)
         with the motor's decay and 1 - decay there (nq, N), the time constants (safe and as set),
         the command, the state and the coefficients (N,), the prototype's tables and constants
-        (:func:`_constants`), t_end (s) and the flags. Returns the per-step outputs (8, nq - 1, N)
+        (:func:`_constants`), t_end (s) and the flags. Fills the per-step outputs (8, nq - 1, N)
         (eps, eps_rate, alpha, crank speed, flow, thrust, water volume, dV), taut (nq - 1, N), the
         float end state (10, N) (alpha, eps_r, time since release, idle time, time, motor speed,
-        eps, eps_rate, command, dV), the mode, the pulse count and 1 when a walk overran its bound.
+        eps, eps_rate, command, dV), the mode and the pulse count (N,); returns 1 when a walk
+        overran its bound, else 0.
         """
         nq, n = tq.size, w_c.size
         ratchet, held, drop = (flags & RATCHET) != 0, (flags & HELD) != 0, (flags & DROP) != 0
@@ -342,11 +348,6 @@ if compiled.available():
         grid, f_dv, s_dv, f_sl, s_sl = tables[0], tables[1], tables[2], tables[3], tables[4]
         area, c_out, c_in, rho, v_max, inv_h, d = pc[0], pc[1], pc[2], pc[3], pc[4], pc[5], pc[6]
         rho_out, rho_in = rho * c_out, rho * c_in
-        blk = np.empty((8, nq - 1, n))
-        taut = np.empty((nq - 1, n), dtype=np.bool_)
-        st = np.empty((10, n))
-        mode_end = np.empty(n, dtype=np.int8)
-        pulses_end = np.empty(n, dtype=np.int64)
         # Vehicles in chunks: each vehicle's walk fills its rows of the chunk's node states, then
         # the chunk's nodes are evaluated step by step, so that the outputs (nq, N) are written
         # along their rows (a vehicle at a time would stride through all of them).
@@ -481,7 +482,7 @@ if compiled.available():
                         st[6, i] = eps
                         st[7, i] = rate
                         st[9, i] = dv
-        return blk, taut, st, mode_end, pulses_end, status
+        return status
 
 
 __all__ = ["advance", "covers"]
