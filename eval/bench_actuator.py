@@ -30,38 +30,42 @@ from softjet_env.atomic_files import atomic_write_json
 from softjet_env.physics.actuator import Actuator
 
 
-def _run(prototype, n: int, commands: np.ndarray, steps: int, on: bool) -> tuple[float, int]:
-    """Seconds per interval over ``commands`` (intervals, n), and the pulses counted."""
+def _run(prototype, n: int, commands: np.ndarray, steps: int, on: bool) -> tuple[float, float, int]:
+    """Wall and CPU seconds per interval over ``commands`` (intervals, n), and the pulses counted."""
     previous = compiled.set_enabled(on)
     try:
         act = Actuator(prototype, n)
         act.reset(alpha=np.linspace(0.0, 3.0, n), motor_speed=5.0)
         act.advance(commands[0], 1e-3, steps)  # warm: grids, tables, the kernel's dispatch
         advance = act.advance
-        t0 = time.perf_counter()
-        for w in commands:
-            advance(w if n > 1 else float(w[0]), 1e-3, steps)
-        dt = time.perf_counter() - t0
-        return dt / len(commands), int(act.pulses.sum())
+        ws = list(commands) if n > 1 else [float(w[0]) for w in commands]
+        c0, t0 = time.process_time(), time.perf_counter()
+        for w in ws:
+            advance(w, 1e-3, steps)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        return wall / len(ws), cpu / len(ws), int(act.pulses.sum())
     finally:
         compiled.set_enabled(previous)
 
 
 def time_sizes(sizes, prototype_name: str, intervals: int, steps: int, repeats: int, seed: int = 0):
-    """{N: (numpy s, kernel s, pulses)} per interval, the best of ``repeats`` interleaved runs."""
+    """{N: (numpy s, kernel s, numpy CPU s, kernel CPU s, pulses)} per interval, each the best of
+    ``repeats`` interleaved runs."""
     p = softjet_env.load_prototype(prototype_name)
     out = {}
     for n in sizes:
         commands = np.random.default_rng(seed).uniform(0.0, 20.0, size=(intervals, n))
         runs = {False: [], True: []}
+        cpus = {False: [], True: []}
         pulses = {}
         for _ in range(repeats):
             for on in (False, True):
-                t, pulses[on] = _run(p, n, commands, steps, on)
+                t, c, pulses[on] = _run(p, n, commands, steps, on)
                 runs[on].append(t)
+                cpus[on].append(c)
         if pulses[False] != pulses[True]:
             raise RuntimeError(f"N = {n}: the two paths counted {pulses[False]} and {pulses[True]} pulses")
-        out[n] = (min(runs[False]), min(runs[True]), pulses[True])
+        out[n] = (min(runs[False]), min(runs[True]), min(cpus[False]), min(cpus[True]), pulses[True])
     return out
 
 
@@ -112,7 +116,7 @@ def main(argv=None) -> dict:
     table = {}
     for n in sizes:
         k = max(5, args.intervals // max(1, n // 64)) if n > 64 else args.intervals
-        table.update(time_sizes([n], args.prototype, k, args.steps, args.repeats))
+        table[n] = (k, time_sizes([n], args.prototype, k, args.steps, args.repeats)[n])
     result = {
         "machine": platform.processor() or platform.machine(),
         "python": platform.python_version(),
@@ -121,14 +125,17 @@ def main(argv=None) -> dict:
         "softjet_env": softjet_env.__version__,
         "prototype": args.prototype,
         "steps_per_interval": args.steps,
-        "cases": [{"n": n, "numpy_us_per_interval": a * 1e6, "kernel_us_per_interval": b * 1e6,
-                   "ratio_numpy_to_kernel": a / b, "pulses": pulses}
-                  for n, (a, b, pulses) in table.items()],
+        "cases": [{"n": n, "intervals": k, "numpy_us_per_interval": a * 1e6,
+                   "kernel_us_per_interval": b * 1e6, "ratio_numpy_to_kernel": a / b,
+                   "numpy_cpu_us_per_interval": ca * 1e6, "kernel_cpu_us_per_interval": cb * 1e6,
+                   "ratio_numpy_to_kernel_cpu": ca / cb, "pulses": pulses}
+                  for n, (k, (a, b, ca, cb, pulses)) in table.items()],
     }
-    print(f"{'N':>6}{'numpy us/interval':>20}{'kernel us/interval':>20}{'numpy/kernel':>14}")
+    print(f"{'N':>6}{'numpy us/interval':>19}{'kernel us/interval':>20}{'numpy/kernel':>14}"
+          f"{'(CPU time)':>12}")
     for c in result["cases"]:
-        print(f"{c['n']:>6}{c['numpy_us_per_interval']:>20.1f}{c['kernel_us_per_interval']:>20.1f}"
-              f"{c['ratio_numpy_to_kernel']:>14.2f}")
+        print(f"{c['n']:>6}{c['numpy_us_per_interval']:>19.1f}{c['kernel_us_per_interval']:>20.1f}"
+              f"{c['ratio_numpy_to_kernel']:>14.2f}{c['ratio_numpy_to_kernel_cpu']:>12.2f}")
     if args.compile_time:
         result["first_call"] = time_first_call()
         f = result["first_call"]
