@@ -4,16 +4,22 @@ MuJoCo carries the hull's side of eq 9 (the model is built by :mod:`softjet_env.
 thrust from :mod:`softjet_env.physics.actuator` is written to the joint's generalized force before
 every step: a force along the hull axis at the nozzle has exactly that generalized force on a
 surge-only hull and no moment about it. The hot loop writes two floats and calls ``mj_step`` per
-physics step, nothing else.
+physics step, nothing else; with numba installed (:mod:`softjet_env.compiled`) one compiled call
+runs the interval's steps (:class:`_CompiledLoop`), bit for bit the Python loop kept below.
 """
 
 from __future__ import annotations
 
+import ctypes
+import glob
+import logging
 import math
+import os
 
 import mujoco
 import numpy as np
 
+from .. import compiled
 from ..errors import ParameterError
 from ..physics.actuator import Actuator, IntervalResult
 from ..physics.hull import SurgeHull
@@ -24,6 +30,177 @@ from .mjcf import _FLUID_BLUNT, build_mjcf, hull_only_model, route_mujoco_warnin
 # keeps integrating after them instead of resetting the data).
 _BAD_STATE_WARNINGS = (int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQPOS),
                        int(mujoco.mjtWarning.mjWARN_BADQVEL))
+
+
+_log = logging.getLogger(__name__)
+
+# -- the compiled loop ------------------------------------------------------------------------------
+# The Python binding's ``mujoco.mj_step`` costs ~0.6-1 us per call on top of the physics (~3 us a
+# step here, docs/SCALING.md, "Speed"); a numba loop calls MuJoCo's C ``mj_step`` directly, with
+# the raw mjModel*/mjData* pointers, and writes the per-step inputs into numpy views of the same
+# C arrays the Python loop writes.
+#
+# What calling C directly gives up, and why it is safe here:
+# - The GIL stays held (no ``nogil``): MuJoCo's warning callback (sim/mjcf.route_mujoco_warnings)
+#   is Python and runs inside the loop as it does inside the binding's call; the bad-state
+#   counters in ``data.warning`` are MuJoCo's own either way (is_unstable reads them).
+# - MuJoCo *errors* (mju_error) are not caught: the binding turns them into mujoco.FatalError by
+#   installing a thread-local handler around each of its calls; outside such a call MuJoCo's
+#   default handler appends to MUJOCO_LOG.TXT in the current folder and exits the process
+#   (checked with MuJoCo 4.0.1 and an invalid integrator). mj_step raises errors only for the
+#   model's structure (integrator, arena size, plugins) and for running out of arena memory. The
+#   arena use of a step depends on the state only through contacts and constraints, and the loop is
+#   bound only to models with both stages disabled (skip_unused_stages does so for the hull) and
+#   after one probe step of the same model through the binding (_CompiledLoop.bind): a model that
+#   would raise steps in Python and raises FatalError as before. The values the loop writes (mass,
+#   force, damping) and any state reach MuJoCo as numbers: NaN, inf, 1e300, zero or negative
+#   masses only raise warnings (BADQACC, BADQVEL, BADQPOS, INERTIA) and never an error
+#   (tests/test_single_loop.py runs them in a subprocess). NaN commands are refused upstream anyway
+#   (Actuator.advance, EnvCore).
+
+
+def _mujoco_library():
+    """MuJoCo's shared library as loaded by the Python binding (ctypes), or None.
+
+    The same file as the binding's: dlopen returns the process's existing copy, so MuJoCo's global
+    state (the warning callback) is the binding's; checked through ``mju_user_warning``.
+    """
+    folder = os.path.dirname(mujoco.__file__)
+    names = sorted(glob.glob(os.path.join(folder, "libmujoco.so*"))
+                   + glob.glob(os.path.join(folder, "libmujoco*.dylib"))
+                   + glob.glob(os.path.join(folder, "mujoco.dll")))
+    if not names:
+        _log.debug("compiled loop off: no MuJoCo library in %s", folder)
+        return None
+    lib = ctypes.CDLL(names[0])
+    if (mujoco.get_mju_user_warning() is not None
+            and not ctypes.c_void_p.in_dll(lib, "mju_user_warning").value):
+        _log.debug("compiled loop off: %s is not the copy of MuJoCo the binding uses", names[0])
+        return None
+    return lib
+
+
+if compiled.available():
+    from llvmlite import ir as _ir
+    from numba import types as _nb_types
+    from numba.extending import intrinsic as _intrinsic
+
+    @_intrinsic
+    def _call_pp(typingctx, fn, a, b):
+        """Call the C function at address ``fn`` as ``void fn(void*, void*)`` on addresses ``a, b``.
+
+        The address is a run-time argument, not a constant of the compiled code (as a ctypes
+        function object would be), so the kernels can be cached to disk across processes.
+        """
+        if not all(isinstance(t, _nb_types.Integer) for t in (fn, a, b)):
+            return None
+
+        def codegen(context, builder, signature, args):
+            vp = _ir.IntType(8).as_pointer()
+            fnty = _ir.FunctionType(_ir.VoidType(), [vp, vp])
+            f = builder.inttoptr(args[0], fnty.as_pointer())
+            builder.call(f, [builder.inttoptr(args[1], vp), builder.inttoptr(args[2], vp)])
+            return context.get_dummy_value()
+
+        return _nb_types.void(fn, a, b), codegen
+
+    @compiled.njit
+    def _steps_constant(fn, m, d, m0, qfrc, qvel, thrust, mass, speeds):  # pragma: no cover - compiled
+        # the Python loop of MujocoSimulator.step's constant branch, step for step
+        for i in range(thrust.size):
+            m0[0] = mass[i]
+            qfrc[0] = thrust[i]
+            _call_pp(fn, m, d)
+            speeds[i] = qvel[0]
+
+    @compiled.njit
+    def _steps_shape(fn, m, d, m0, qfrc, qvel, damping, thrust, mass, half, d0,
+                     speeds):  # pragma: no cover - compiled
+        # the Python loop of MujocoSimulator.step's shape branch, step for step
+        for i in range(thrust.size):
+            m0[0] = mass[i]
+            c = half[i]
+            qfrc[0] = thrust[i] + c * qvel[0]
+            damping[0] = d0 - c
+            _call_pp(fn, m, d)
+            speeds[i] = qvel[0]
+        damping[0] = d0
+
+_MJ_STEP: dict = {}  # "address": int or None, found once per process; "fn": keeps the library loaded
+
+
+def _mj_step_address() -> int | None:
+    """The address of MuJoCo's C ``mj_step``, with both kernels compiled, or None (logged at
+    debug level) if anything of that fails: then the Python loop runs."""
+    if "address" not in _MJ_STEP:
+        address = None
+        try:
+            lib = _mujoco_library()
+            if lib is not None:
+                fn = lib.mj_step
+                fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+                fn.restype = None
+                # compile (or load from numba's cache) both kernels now, on zero steps, so that a
+                # failure turns the loop off here and not in the middle of an interval
+                empty, one = np.empty(0), np.zeros(1)
+                fn_address = ctypes.cast(fn, ctypes.c_void_p).value
+                _steps_constant(fn_address, 0, 0, one, one, one, empty, empty, empty)
+                _steps_shape(fn_address, 0, 0, one, one, one, one, empty, empty, empty, 0.0, empty)
+                _MJ_STEP["fn"] = fn
+                address = fn_address
+        except Exception as exc:  # noqa: BLE001 - whatever fails here, the Python loop runs
+            _log.debug("compiled loop off: %r", exc)
+        _MJ_STEP["address"] = address
+    return _MJ_STEP["address"]
+
+
+class _CompiledLoop:
+    """The physics steps of one control interval in one compiled call, for one model and data.
+
+    Bit for bit :meth:`MujocoSimulator.step`'s Python loop (tests/test_single_loop.py). Holds the
+    model and data (so their pointers stay valid) and numpy views of the fields the loop writes.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, address: int):
+        self.model, self.data = model, data
+        self._args = (address, model._address, data._address, model.dof_M0, data.qfrc_applied,
+                      data.qvel)
+        self._damping = model.dof_damping
+
+    @classmethod
+    def bind(cls, model: mujoco.MjModel, data: mujoco.MjData) -> _CompiledLoop | None:
+        """The loop for ``model`` and ``data``, or None where the Python loop must run (numba or
+        the library missing, a model other than one slide joint, a stage that allocates per state
+        left on, a model whose step raises)."""
+        address = _mj_step_address() if compiled.available() else None
+        if address is None:
+            return None
+        skipped = int(mujoco.mjtDisableBit.mjDSBL_CONTACT) | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+        if (model.nv != 1 or getattr(model, "dof_M0", None) is None
+                or model.opt.disableflags & skipped != skipped):
+            _log.debug("compiled loop off for this model (nv=%d, disableflags=%d)", model.nv,
+                       model.opt.disableflags)
+            return None
+        try:  # a structural error (mju_error) must surface as FatalError in the Python loop
+            mujoco.mj_step(model, mujoco.MjData(model))
+        except mujoco.FatalError as exc:
+            _log.debug("compiled loop off: the model's step raises %s", exc)
+            return None
+        return cls(model, data, address)
+
+    def constant(self, thrust: np.ndarray, mass: np.ndarray) -> np.ndarray:
+        """Step with dof_M0 = ``mass`` (kg) and force ``thrust`` (N) per step; U (m/s) at each end."""
+        speeds = np.empty(thrust.size)
+        _steps_constant(*self._args, thrust, mass, speeds)
+        return speeds
+
+    def shape(self, thrust: np.ndarray, mass: np.ndarray, half: np.ndarray, d0: float) -> np.ndarray:
+        """The shape added-mass law's steps: also the force ``half`` U and the damping d0 - ``half``
+        (kg/s) per step (MujocoSimulator.step), the damping d0 restored after."""
+        speeds = np.empty(thrust.size)
+        a = self._args
+        _steps_shape(*a[:6], self._damping, thrust, mass, half, d0, speeds)
+        return speeds
 
 
 def skip_unused_stages(model: mujoco.MjModel) -> mujoco.MjModel:
@@ -106,6 +283,15 @@ class MujocoSimulator:
         self._qfrc_mv = memoryview(self._qfrc)
         self._m0_mv = None if self._dof_m0 is None else memoryview(self._dof_m0)
         self._qvel_mv = memoryview(self._qvel)
+        self._loop: tuple | None = None  # (model, data, _CompiledLoop or None), bound at first use
+
+    def _compiled_loop(self) -> _CompiledLoop | None:
+        """The compiled loop for this model and data, bound once (pointers are per model and
+        data: a copied or unpickled simulator binds its own), or None for the Python loop."""
+        bound = self._loop
+        if bound is None or bound[0] is not self.model or bound[1] is not self.data:
+            bound = self._loop = (self.model, self.data, _CompiledLoop.bind(self.model, self.data))
+        return bound[2]
 
     # -- coefficients ---------------------------------------------------------------------------
     def set_coefficients(self, index=None, *, c_s=None, v_e=None, c_tau=None, c_d=None,
@@ -175,14 +361,18 @@ class MujocoSimulator:
         """Advance ``n_steps`` physics steps at the commanded crank speed (rad/s)."""
         res = self.actuator.advance(omega_command, self.physics_dt, n_steps)
         water = res.water_volume[:, 0]
-        thrust = res.thrust[:, 0].tolist()
+        thrust_arr = np.ascontiguousarray(res.thrust[:, 0])
         m, d = self.model, self.data
         qf = self._qfrc_mv
         step = mujoco.mj_step
         m0 = self._m0_mv
-        speeds: list[float] = []
+        # the compiled loop where numba is installed and switched on, else the Python loop (the
+        # reference; both branches below have one of each, step for step the same)
+        loop = self._compiled_loop() if compiled.enabled() else None
+        speeds: list[float] | np.ndarray = []
         if m0 is None:  # MuJoCo 3: the mass matrix is rebuilt from body_mass every step
             bm, b = self._body_mass, self.hull_body
+            thrust = thrust_arr.tolist()
             for f, mb in zip(thrust, (RHO_WATER * water + self.hull.mass).tolist(), strict=True):
                 bm[b] = mb
                 qf[0] = f
@@ -191,31 +381,38 @@ class MujocoSimulator:
         elif self.hull.added_mass_law != "constant":  # X_AM s(V) and the force -U dm_a/dt
             scale, slope = self.hull.added_mass_scale(water)
             x_am = self.hull.added_mass
-            m0_all = (RHO_WATER * water + self.hull.mass + x_am * scale).tolist()
-            half = (0.5 * x_am * slope * res.flow[:, 0]).tolist()  # -dm_a/dt / 2 (kg/s)
+            m0_all = RHO_WATER * water + self.hull.mass + x_am * scale
+            half = 0.5 * x_am * slope * res.flow[:, 0]  # -dm_a/dt / 2 (kg/s)
             # trapezoidal: half the force at the step's start velocity (applied), half at its end
             # (a negative damping, which implicitfast integrates implicitly)
-            qv, damping, d0 = self._qvel_mv, m.dof_damping, -self.hull.stokes_damping
-            for f, mm, c in zip(thrust, m0_all, half, strict=True):
-                m0[0] = mm
-                qf[0] = f + c * qv[0]
-                damping[0] = d0 - c
-                step(m, d)
-                speeds.append(qv[0])
-            damping[0] = d0
+            d0 = -self.hull.stokes_damping
+            if loop is not None:
+                speeds = loop.shape(thrust_arr, m0_all, np.ascontiguousarray(half), d0)
+            else:
+                qv, damping = self._qvel_mv, m.dof_damping
+                for f, mm, c in zip(thrust_arr.tolist(), m0_all.tolist(), half.tolist(), strict=True):
+                    m0[0] = mm
+                    qf[0] = f + c * qv[0]
+                    damping[0] = d0 - c
+                    step(m, d)
+                    speeds.append(qv[0])
+                damping[0] = d0
             self._body_mass[self.hull_body] = self.hull.mass + RHO_WATER * water[-1]
         else:  # MuJoCo 4: a simple body's mass matrix is dof_M0; body_mass is kept in step below
             offset = self.hull.mass + m.dof_armature.item(0)  # dof_M0 = body mass + armature
-            qv = self._qvel_mv
-            for f, mm in zip(thrust, (RHO_WATER * water + offset).tolist(), strict=True):
-                m0[0] = mm
-                qf[0] = f
-                step(m, d)
-                speeds.append(qv[0])
+            if loop is not None:
+                speeds = loop.constant(thrust_arr, RHO_WATER * water + offset)
+            else:
+                qv = self._qvel_mv
+                for f, mm in zip(thrust_arr.tolist(), (RHO_WATER * water + offset).tolist(), strict=True):
+                    m0[0] = mm
+                    qf[0] = f
+                    step(m, d)
+                    speeds.append(qv[0])
             self._body_mass[self.hull_body] = self.hull.mass + RHO_WATER * water[-1]
         # U at every step's end, for the energy accounting (tau U, k |U|^3): one read of a float
         # per physics step (about 1 % of the step's cost, eval/bench_step.py).
-        res.hull_speed = np.array(speeds)[:, None]
+        res.hull_speed = np.asarray(speeds, dtype=float)[:, None]
         self.last = res
         return res
 
