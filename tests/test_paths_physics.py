@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 import softjet_env  # noqa: F401  (registers SoftJet-v0)
-from softjet_env import load_prototype
+from softjet_env import compiled, load_prototype
 from softjet_env.physics.actuator import Actuator
 
 RHO = 1000.0
@@ -176,12 +176,18 @@ def _check_mass(rec, p, x_am):
 @pytest.mark.parametrize("name", ["prototype1", "prototype3"])
 def test_single_env_holds_the_water_mass_at_every_physics_step(monkeypatch, name):
     p = load_prototype(name)
-    env = gym.make("SoftJet-v0", prototype=name)
-    env.reset(seed=0)
-    rec = _Recorder(monkeypatch)
-    rec.wrap_mj_step()
-    for k in range(60):
-        env.step(np.array([0.6 if k < 30 else -0.2], dtype=np.float32))
+    # the recorder wraps the binding's mujoco.mj_step, which the Python loop (the reference) calls;
+    # the compiled loop writes the same mass and force per step (tests/test_single_loop.py)
+    previous = compiled.set_enabled(False)
+    try:
+        env = gym.make("SoftJet-v0", prototype=name)
+        env.reset(seed=0)
+        rec = _Recorder(monkeypatch)
+        rec.wrap_mj_step()
+        for k in range(60):
+            env.step(np.array([0.6 if k < 30 else -0.2], dtype=np.float32))
+    finally:
+        compiled.set_enabled(previous)
     _check_mass(rec, p, p.added_mass)
 
 

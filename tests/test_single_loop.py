@@ -1,0 +1,319 @@
+"""The compiled physics loop of MujocoSimulator.step against its Python loop, bit for bit.
+
+INDEPENDENT: the Python loop (``compiled.set_enabled(False)``) calls MuJoCo through its Python
+binding, one ``mujoco.mj_step`` per physics step, as before the compiled loop existed; the compiled
+loop calls the C function directly from numba. Both must give the same floats (assert_array_equal,
+no tolerance), the same MuJoCo warning counters and the same logged warnings. The compiled path must
+really run (no binding mj_step is called during its intervals), survive any numbers MuJoCo gets
+(a subprocess, since an uncaught MuJoCo error would end the process), and fall back to the Python
+loop where MuJoCo would raise.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import os
+import pickle
+import subprocess
+import sys
+import textwrap
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+from subprocess_env import package_pythonpath
+
+pytest.importorskip("numba")
+
+import softjet_env  # noqa: E402
+from softjet_env import compiled  # noqa: E402
+from softjet_env.sim.single import MujocoSimulator  # noqa: E402
+
+NAMES = ("prototype1", "prototype2", "prototype3")
+BAD = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+       mujoco.mjtWarning.mjWARN_BADQVEL)
+
+
+@pytest.fixture(autouse=True)
+def _restore_switch():
+    previous = compiled.enabled()
+    yield
+    compiled.set_enabled(previous)
+
+
+def _warnings(sim):
+    return np.array([[w.number, w.lastinfo] for w in sim.data.warning])
+
+
+def _step(sim, on: bool, omega, n):
+    compiled.set_enabled(on)
+    return sim.step(omega, n)
+
+
+def _assert_same(a, b):
+    np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
+    np.testing.assert_array_equal(a.data.qvel, b.data.qvel)
+    assert a.data.time == b.data.time
+    np.testing.assert_array_equal(_warnings(a), _warnings(b))
+    np.testing.assert_array_equal(a.model.dof_M0, b.model.dof_M0)
+    np.testing.assert_array_equal(a.model.dof_damping, b.model.dof_damping)
+    assert a.model.body_mass[a.hull_body] == b.model.body_mass[b.hull_body]
+
+
+def _count_binding_steps(monkeypatch):
+    calls = []
+    real = mujoco.mj_step
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(mujoco, "mj_step", counted)
+    return calls
+
+
+@pytest.mark.parametrize("law", ["constant", "shape"])
+@pytest.mark.parametrize("name", NAMES)
+def test_compiled_loop_equals_the_python_loop(name, law, monkeypatch):
+    p = softjet_env.load_prototype(name)
+    rng = np.random.default_rng([NAMES.index(name), ("constant", "shape").index(law)])
+    coeffs = dict(c_s=0.8 * p.c_s, v_e=1.3 * p.v_e, c_tau=0.9 * p.c_tau, c_d=1.4 * p.c_d,
+                  added_mass=1.7 * p.added_mass, motor_time_constant=0.08)
+    fast, ref = (MujocoSimulator(p, added_mass_law=law) for _ in range(2))
+    for sim in (fast, ref):
+        sim.set_coefficients(**coeffs)
+        sim.reset(alpha0=1.1, u0=0.02)
+    calls = _count_binding_steps(monkeypatch)
+    _step(fast, True, 1.0, 1)  # binds the loop (its set-up probes one step through the binding)
+    _step(ref, False, 1.0, 1)
+    assert fast._compiled_loop() is not None
+    moved = 0.0
+    for _ in range(20):
+        omega, n = float(rng.uniform(0.0, 14.0)), int(rng.integers(1, 121))
+        before = len(calls)
+        r_fast = _step(fast, True, omega, n)
+        assert len(calls) == before  # the compiled loop ran: no binding mj_step
+        r_ref = _step(ref, False, omega, n)
+        assert len(calls) == before + n  # the Python loop: one binding mj_step per physics step
+        assert r_fast.hull_speed.shape == r_ref.hull_speed.shape == (n, 1)
+        assert r_fast.hull_speed.dtype == r_ref.hull_speed.dtype == np.float64
+        np.testing.assert_array_equal(r_fast.hull_speed, r_ref.hull_speed)
+        np.testing.assert_array_equal(r_fast.hull_speed[-1], fast.data.qvel)
+        _assert_same(fast, ref)
+        moved = max(moved, float(np.ptp(r_ref.hull_speed)))
+    assert not fast.is_unstable() and not ref.is_unstable()
+    assert moved > 1e-3  # the hull really accelerated within an interval (m/s)
+    if law == "shape":  # the damping is restored after the interval in both paths
+        assert fast.model.dof_damping[0] == -fast.hull.stokes_damping
+
+
+def test_copied_and_unpickled_simulators_bind_their_own_loop(monkeypatch):
+    p = softjet_env.load_prototype("prototype2")
+    a = MujocoSimulator(p, added_mass_law="shape")
+    a.reset(alpha0=0.5)
+    for w in (6.0, 9.0, 3.0):
+        _step(a, True, w, 50)
+    b, c = copy.deepcopy(a), pickle.loads(pickle.dumps(a))
+    compiled.set_enabled(False)
+    ref = copy.deepcopy(a)
+    before = (a.data.qpos.copy(), a.data.qvel.copy(), a.data.time)
+    calls = _count_binding_steps(monkeypatch)
+    results = {}
+    for key, sim in (("b", b), ("c", c)):
+        first = _step(sim, True, 11.0, 5)  # binds; then steps without the binding
+        before_calls = len(calls)
+        rest = [_step(sim, True, w, 50).hull_speed for w in (11.0, 2.0, 7.5)]
+        assert len(calls) == before_calls
+        loop = sim._compiled_loop()
+        assert loop.model is sim.model and loop.data is sim.data
+        results[key] = np.concatenate([first.hull_speed, *rest])
+    # stepping the copies wrote into their own data, not the original's
+    assert a.data.time == before[2]
+    np.testing.assert_array_equal(a.data.qpos, before[0])
+    np.testing.assert_array_equal(a.data.qvel, before[1])
+    expected = np.concatenate([_step(ref, False, w, n).hull_speed
+                               for w, n in ((11.0, 5), (11.0, 50), (2.0, 50), (7.5, 50))])
+    for key, sim in (("b", b), ("c", c)):
+        np.testing.assert_array_equal(results[key], expected)
+        _assert_same(sim, ref)
+    # and the original still steps on its own pointers, as the reference does from there
+    _step(a, True, 4.0, 50)
+    again = copy.deepcopy(a)
+    np.testing.assert_array_equal(_step(a, True, 8.0, 30).hull_speed,
+                                  _step(again, False, 8.0, 30).hull_speed)
+
+
+@pytest.mark.parametrize("law", ["constant", "shape"])
+@pytest.mark.parametrize("u0", [1e11, 1e8])
+def test_a_diverging_state_is_flagged_alike(u0, law, caplog):
+    """A speed beyond MuJoCo's bound (1e10 m/s) or one whose drag overflows the acceleration:
+    MuJoCo warns from inside the loop; the counters, the logged messages and the state match."""
+    p = softjet_env.load_prototype("prototype3")
+    logs = {}
+    sims = {}
+    for on in (True, False):
+        sim = MujocoSimulator(p, added_mass_law=law)
+        sim.reset(u0=u0)
+        assert not sim.is_unstable()
+        caplog.clear()
+        with caplog.at_level(logging.WARNING, logger="softjet_env.mujoco"):
+            res = _step(sim, on, 5.0, 50)
+        logs[on] = [r.getMessage() for r in caplog.records if r.name == "softjet_env.mujoco"]
+        sims[on] = (sim, res)
+        assert sim.is_unstable()
+        assert sum(sim.data.warning[int(w)].number for w in BAD) > 0
+    (a, ra), (b, rb) = sims[True], sims[False]
+    _assert_same(a, b)
+    np.testing.assert_array_equal(ra.hull_speed, rb.hull_speed)
+    assert logs[True] == logs[False] and logs[True]
+    assert all("unstable" in m for m in logs[True])
+
+
+def test_softjet_env_trajectories_equal_with_the_switch_on_and_off():
+    runs = {}
+    for on in (True, False):
+        compiled.set_enabled(on)
+        env = gym.make("SoftJet-v0", prototype="prototype1")
+        obs, _ = env.reset(seed=7)
+        acts = np.random.default_rng(3).uniform(-1, 1, size=(200, 1)).astype(np.float32)
+        rows = [obs]
+        rewards, ends, infos = [], [], []
+        for a in acts:
+            obs, r, term, trunc, info = env.step(a)
+            rows.append(obs)
+            rewards.append(r)
+            ends.append((term, trunc))
+            infos.append({k: v for k, v in info.items() if np.isscalar(v) or isinstance(v, np.ndarray)})
+            if term or trunc:
+                rows.append(env.reset()[0])
+        sim = env.unwrapped.core.simulator
+        runs[on] = (np.array(rows), np.array(rewards), ends, infos, sim)
+        env.close()
+    (o1, r1, e1, i1, s1), (o2, r2, e2, i2, s2) = runs[True], runs[False]
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(r1, r2)
+    assert e1 == e2
+    assert [sorted(i) for i in i1] == [sorted(i) for i in i2]
+    for a, b in zip(i1, i2, strict=True):
+        for k in a:
+            np.testing.assert_array_equal(a[k], b[k])
+    assert np.ptp(o1[:, 0]) > 0  # the observation moved
+    assert s1._loop[2] is not None and s2._loop is None  # each ran its own path
+
+
+_NASTY = textwrap.dedent("""
+    import itertools, math, os
+    import mujoco, numpy as np, softjet_env
+    from softjet_env import compiled
+    from softjet_env.sim.single import MujocoSimulator
+
+    assert compiled.enabled()
+    p = softjet_env.load_prototype("prototype3")
+    fast, ref = MujocoSimulator(p), MujocoSimulator(p)
+    loop = fast._compiled_loop()
+    assert loop is not None
+    vals = [0.0, -1.0, 1e300, -1e300, math.inf, -math.inf, math.nan, 1e-300]
+    cases = 0
+    for qpos, qvel, f, mass, half in itertools.product(
+            [0.0, math.nan], [0.0, math.nan, 1e11], vals, vals, [0.0, 1e300, math.nan]):
+        for sim in (fast, ref):
+            mujoco.mj_resetData(sim.model, sim.data)
+            sim.data.qpos[0], sim.data.qvel[0] = qpos, qvel
+        d0 = float(fast.model.dof_damping[0])
+        thrust, m0, h = np.full(3, f), np.full(3, mass), np.full(3, half)
+        got = loop.shape(thrust, m0, h, d0) if half else loop.constant(thrust, m0)
+        want = []
+        m, d = ref.model, ref.data
+        for k in range(3):  # the Python loop's writes, through the binding
+            m.dof_M0[0] = m0[k]
+            d.qfrc_applied[0] = thrust[k] + h[k] * d.qvel[0] if half else thrust[k]
+            if half:
+                m.dof_damping[0] = d0 - h[k]
+            mujoco.mj_step(m, d)
+            want.append(d.qvel[0])
+        m.dof_damping[0] = d0
+        np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(fast.data.qpos, ref.data.qpos)
+        assert [w.number for w in fast.data.warning] == [w.number for w in ref.data.warning]
+        cases += 1
+    # a model whose step raises a MuJoCo error gets no compiled loop: FatalError, as before
+    broken = MujocoSimulator(p)
+    broken.reset()
+    broken.model.opt.integrator = 99
+    try:
+        broken.step(5.0, 10)
+    except mujoco.FatalError as exc:
+        print("fatal:", exc)
+    print("cases", cases, "log file", os.path.exists("MUJOCO_LOG.TXT"))
+""")
+
+
+def test_no_number_ends_the_process_and_a_failing_model_raises(tmp_path):
+    """NaN, inf, huge, zero and negative masses, forces, dampings and states through the compiled
+    loop: MuJoCo only warns (as through the binding, bit for bit); a model MuJoCo refuses to step
+    keeps the Python loop and raises mujoco.FatalError instead of ending the process."""
+    env = dict(os.environ, PYTHONPATH=package_pythonpath(), SOFTJET_COMPILED="1")
+    out = subprocess.run([sys.executable, "-c", _NASTY], capture_output=True, text=True,
+                         timeout=600, cwd=tmp_path, env=env)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    lines = out.stdout.strip().splitlines()
+    assert lines[-2] == "fatal: mj_step: invalid integrator"
+    assert lines[-1] == f"cases {2 * 3 * 8 * 8 * 3} log file False"
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_switch_off_or_a_multi_dof_model_uses_the_python_loop(monkeypatch):
+    p = softjet_env.load_prototype("prototype3")
+    sim = MujocoSimulator(p)
+    sim.reset()
+    calls = _count_binding_steps(monkeypatch)
+    _step(sim, False, 5.0, 20)
+    assert len(calls) == 20 and sim._loop is None  # never bound while off
+    from softjet_env.sim.single import _CompiledLoop
+
+    xml = """<mujoco><worldbody><body><freejoint/><geom type="sphere" size="0.1" contype="0"
+      conaffinity="0"/></body></worldbody></mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml)
+    assert _CompiledLoop.bind(m, mujoco.MjData(m)) is None  # six DOF: not the loop's model
+    from softjet_env.sim.single import compile_model, hull_only_model
+
+    full, d_full = hull_only_model(p)  # contacts not skipped: arena use could depend on the state
+    assert _CompiledLoop.bind(full, d_full) is None
+    hull = compile_model(p, 1e-3)
+    assert _CompiledLoop.bind(hull, mujoco.MjData(hull)) is not None
+
+
+@pytest.mark.parametrize("law", ["constant", "shape"])
+def test_every_physics_step_integrates_the_same_mass_force_and_damping(law):
+    """Recorded inside each mj_step (MuJoCo's control callback, which both paths trigger): the mass
+    matrix, the applied force and the joint damping of every physics step, the same in both."""
+    p = softjet_env.load_prototype("prototype1")
+    field = "M" if hasattr(mujoco.MjData(mujoco.MjModel.from_xml_string("<mujoco/>")), "M") else "qM"
+    records = {True: [], False: []}
+    current = []
+
+    def control(m, d):
+        current.append((getattr(d, field)[0], d.qfrc_applied[0], m.dof_damping[0], d.qvel[0]))
+
+    sims = {on: MujocoSimulator(p, added_mass_law=law) for on in (True, False)}
+    for on, sim in sims.items():
+        sim.reset(alpha0=2.0)
+        _step(sim, on, 3.0, 1)  # binds the loop
+    mujoco.set_mjcb_control(control)  # after the models are built (compiling one steps too)
+    try:
+        for on, sim in sims.items():
+            current.clear()
+            for w in (9.0, 0.5, 12.0, 6.0):
+                _step(sim, on, w, 40)
+            records[on] = np.array(current)
+    finally:
+        mujoco.set_mjcb_control(None)
+    fast, ref = records[True], records[False]
+    assert fast.shape == ref.shape == (160, 4)
+    np.testing.assert_array_equal(fast, ref)
+    assert np.ptp(ref[:, 0]) > 1e-4 * ref[:, 0].max()  # the mass moved (the water)
+    assert np.ptp(ref[:, 1]) > 0  # and the force
+    if law == "shape":
+        assert np.ptp(ref[:, 2]) > 0  # the shape law's damping changes per step
