@@ -11,7 +11,9 @@
     earlier versions.
 
 Targets: (a) <= 1.3 x (b) (issue 14; issue 3 asked 1.5) and (a) < (c), per physics step. Prints the table and ratios
-and writes JSON (``--json FILE``). Timings are the best of ``--repeats`` runs.
+and writes JSON (``--json FILE``). Timings are the best of ``--repeats`` runs. SoftJet-v0 runs its
+compiled physics loop where numba is installed (softjet_env.compiled); ``--no-compiled`` switches
+it off (the Python loop); the table says which ran.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import mujoco
 import numpy as np
 
 import softjet_env
+from softjet_env import compiled
 from softjet_env.atomic_files import atomic_write_json
 from softjet_env.sim.single import hull_only_model, skip_unused_stages
 
@@ -41,6 +44,15 @@ def _time_env(env, actions) -> tuple[float, int]:
     dt = time.perf_counter() - t0
     env.close()
     return dt / (len(actions) * frame_skip), frame_skip
+
+
+def physics_loop(prototype: str) -> str:
+    """The loop SoftJet-v0's simulator steps with now: "compiled" or "python"."""
+    env = gym.make("SoftJet-v0", prototype=prototype)
+    try:
+        return env.unwrapped.core.simulator.physics_loop
+    finally:
+        env.close()
 
 
 def time_softjet(control_steps: int, prototype: str, actions: str = "random") -> tuple[float, int]:
@@ -83,7 +95,20 @@ def main(argv=None) -> dict:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--prototype", default="prototype3")
     ap.add_argument("--json", help="also write the results to this JSON file")
+    ap.add_argument("--no-compiled", action="store_true",
+                    help="SoftJet-v0 with the compiled physics loop switched off (the Python loop)")
     args = ap.parse_args(argv)
+    previous = compiled.enabled()
+    if args.no_compiled:
+        compiled.set_enabled(False)
+    try:
+        return _run(args)
+    finally:
+        compiled.set_enabled(previous)
+
+
+def _run(args) -> dict:
+    loop = physics_loop(args.prototype)
 
     a_runs, a2_runs, b_runs, b2_runs, c_runs = [], [], [], [], []
     frame_skip = swim_skip = 0
@@ -104,6 +129,7 @@ def main(argv=None) -> dict:
         "mujoco": mujoco.__version__,
         "softjet_env": softjet_env.__version__,
         "prototype": args.prototype,
+        "physics_loop": loop,
         "softjet_us_per_physics_step": a * 1e6,
         "softjet_constant_action_us_per_physics_step": a2 * 1e6,
         "ratio_softjet_constant_action_to_bare": a2 / b,
@@ -119,6 +145,7 @@ def main(argv=None) -> dict:
         "meets_bare_target": a / b <= 1.3,
         "meets_swimmer_target": a < c,
     }
+    print(f"SoftJet-v0 physics loop: {loop}")
     print(f"{'case':<36}{'us / physics step':>18}")
     print(f"{'(a) SoftJet-v0 env.step, random':<36}{a * 1e6:>18.3f}")
     print(f"{'    SoftJet-v0 env.step, constant':<36}{a2 * 1e6:>18.3f}")

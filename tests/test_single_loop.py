@@ -317,3 +317,20 @@ def test_every_physics_step_integrates_the_same_mass_force_and_damping(law):
     assert np.ptp(ref[:, 1]) > 0  # and the force
     if law == "shape":
         assert np.ptp(ref[:, 2]) > 0  # the shape law's damping changes per step
+
+
+def test_bench_step_runs_either_loop_and_says_which(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "eval" / "bench_step.py"
+    spec = importlib.util.spec_from_file_location("bench_step", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    compiled.set_enabled(True)
+    for flags, loop in (([], "compiled"), (["--no-compiled"], "python")):
+        r = mod.main(["--control-steps", "4", "--repeats", "1", *flags])
+        assert r["physics_loop"] == loop
+        assert f"SoftJet-v0 physics loop: {loop}" in capsys.readouterr().out
+        assert compiled.enabled()  # the switch is restored after the run
+    assert list(tmp_path.iterdir()) == []

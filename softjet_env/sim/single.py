@@ -293,6 +293,14 @@ class MujocoSimulator:
             bound = self._loop = (self.model, self.data, _CompiledLoop.bind(self.model, self.data))
         return bound[2]
 
+    @property
+    def physics_loop(self) -> str:
+        """Which loop :meth:`step` runs: "compiled" (numba, :mod:`softjet_env.compiled` on) or
+        "python" (the reference; without numba, with the switch off, or where the compiled loop
+        cannot be set up)."""
+        on = compiled.enabled() and self._m0_mv is not None and self._compiled_loop() is not None
+        return "compiled" if on else "python"
+
     # -- coefficients ---------------------------------------------------------------------------
     def set_coefficients(self, index=None, *, c_s=None, v_e=None, c_tau=None, c_d=None,
                          added_mass=None, motor_time_constant=None) -> None:
