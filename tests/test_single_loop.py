@@ -319,7 +319,7 @@ def test_every_physics_step_integrates_the_same_mass_force_and_damping(law):
         assert np.ptp(ref[:, 2]) > 0  # the shape law's damping changes per step
 
 
-def test_bench_step_runs_either_loop_and_says_which(tmp_path, capsys):
+def test_bench_step_runs_either_loop_and_says_which(tmp_path, capsys, monkeypatch):
     import importlib.util
     from pathlib import Path
 
@@ -327,6 +327,7 @@ def test_bench_step_runs_either_loop_and_says_which(tmp_path, capsys):
     spec = importlib.util.spec_from_file_location("bench_step", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
+    monkeypatch.chdir(tmp_path)
     compiled.set_enabled(True)
     for flags, loop in (([], "compiled"), (["--no-compiled"], "python")):
         r = mod.main(["--control-steps", "4", "--repeats", "1", *flags])
