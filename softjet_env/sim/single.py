@@ -126,6 +126,7 @@ if compiled.available():
             speeds[i] = qvel[0]
         damping[0] = d0
 
+
 _MJ_STEP: dict = {}  # "address": int or None, found once per process; "fn": keeps the library loaded
 
 
@@ -183,8 +184,8 @@ class _CompiledLoop:
             return None
         try:  # a structural error (mju_error) must surface as FatalError in the Python loop
             mujoco.mj_step(model, mujoco.MjData(model))
-        except mujoco.FatalError as exc:
-            _log.debug("compiled loop off: the model's step raises %s", exc)
+        except Exception as exc:  # noqa: BLE001 - mujoco.FatalError, or MjData's allocation
+            _log.debug("compiled loop off: the model's step raises %r", exc)
             return None
         return cls(model, data, address)
 
