@@ -100,6 +100,33 @@ def test_waypoint_reward_formula_and_the_controller_reaches_goals():
     assert reached_at[0] < 600  # within the 40 s episode, well before its end
 
 
+def test_waypoint_time_cost_charges_every_step_and_nothing_else():
+    """The same course swum with w = 0 and w = 7 /s: the same trajectory (the reward does not act on
+    the vehicle), every step costs w dt = 0.35 more, and the returns differ by w dt times the
+    steps."""
+    runs = {}
+    for w in (0.0, 7.0):
+        env = _make(prototype="prototype1", task="waypoint", waypoint_count=2, waypoint_time_cost=w)
+        ctrl = HeadingController.for_env(env)
+        obs, info = env.reset(seed=3)
+        rewards, times, positions = [], [], []
+        for _ in range(800):
+            obs, r, term, trunc, info = env.step(ctrl(obs))
+            rewards.append(r)
+            times.append(info["reward_time"])
+            positions.append(info["position"])
+            if term or trunc:
+                break
+        assert term and info["task_done"]
+        runs[w] = (np.array(rewards), np.array(times), np.array(positions))
+    (r0, t0, p0), (r7, t7, p7) = runs[0.0], runs[7.0]
+    np.testing.assert_array_equal(p0, p7)
+    np.testing.assert_array_equal(t0, 0.0)
+    np.testing.assert_allclose(t7, -7.0 * 0.05, rtol=1e-15)
+    np.testing.assert_allclose(r7, r0 - 0.35, rtol=1e-12, atol=1e-12)
+    assert r7.sum() == pytest.approx(r0.sum() - 0.35 * r0.size, rel=1e-12)
+
+
 def test_heading_reward_formula_and_the_controller_holds_heading():
     env = _make(prototype="prototype2", task="heading", heading_range=1.0, depth_range=0.2)
     ctrl = HeadingController.for_env(env)
@@ -223,6 +250,8 @@ def test_bad_inputs_raise():
         _make(current=(0.0, math.nan, 0.0))
     with pytest.raises(ParameterError, match="waypoint_distance_range"):
         _make(waypoint_distance_range=(0.5, 0.1))
+    with pytest.raises(ParameterError, match=r"waypoint_time_cost.*reward units per second.*-1"):
+        _make(waypoint_time_cost=-1.0)
 
 
 def test_instability_terminates_with_info():

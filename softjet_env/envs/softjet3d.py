@@ -86,6 +86,7 @@ class SoftJet3DConfig(EnvConfig):
     waypoint_angle: float = math.pi / 4
     waypoint_radius: float = 0.15
     waypoint_bonus: float = 10.0
+    waypoint_time_cost: float = 0.0
     heading_range: float = math.pi / 2
     depth_range: float = 0.3
 
@@ -136,6 +137,8 @@ class SoftJet3DConfig(EnvConfig):
         set_(self, "waypoint_angle", _nonneg("waypoint_angle", self.waypoint_angle, "rad", upper=math.pi))
         set_(self, "waypoint_radius", _nonneg("waypoint_radius", self.waypoint_radius, "m", positive=True, upper=100))
         set_(self, "waypoint_bonus", _nonneg("waypoint_bonus", self.waypoint_bonus, "reward units"))
+        set_(self, "waypoint_time_cost", _nonneg("waypoint_time_cost", self.waypoint_time_cost,
+                                                 "reward units per second", upper=1e3))
         set_(self, "heading_range", _nonneg("heading_range", self.heading_range, "rad", upper=math.pi))
         set_(self, "depth_range", _nonneg("depth_range", self.depth_range, "m", upper=1e3))
         p = self.loaded_prototype
@@ -417,8 +420,8 @@ class SoftJet3DEnv(CoreEnvAdapter):
     * ``cruise``: (p1 - p0) . h0 / (0.1 dt) - c |a - a_prev|^2, h0 the initial heading: the step's
       mean speed along it in units of 0.1 m/s.
     * ``waypoint``: (d0 - d1) / (0.1 dt) + ``waypoint_bonus`` on reaching the current goal
-      (d1 < ``waypoint_radius``) - c |a - a_prev|^2, d0, d1 the distances of O from the current goal
-      before and after the step; the next goal then becomes current.
+      (d1 < ``waypoint_radius``) - w dt - c |a - a_prev|^2, d0, d1 the distances of O from the current
+      goal before and after the step, w = ``waypoint_time_cost``; the next goal then becomes current.
     * ``heading``: (p1 - p0) . e(psi*) / (0.1 dt) - |wrap(psi* - psi)| / pi - |z* - depth| / 0.1
       - c |a - a_prev|^2.
 
@@ -478,6 +481,7 @@ class SoftJet3DEnv(CoreEnvAdapter):
     | ``waypoint_angle`` | float | ``pi / 4`` | bearing spread between legs (rad) |
     | ``waypoint_radius`` | float | ``0.15`` | a goal is reached within this distance (m) |
     | ``waypoint_bonus`` | float | ``10.0`` | reward on reaching a goal |
+    | ``waypoint_time_cost`` | float | ``0.0`` | w: the ``waypoint`` reward's cost per second until the course is done (reward units/s) |
     | ``heading_range`` | float | ``pi / 2`` | ``heading``: commanded heading spread (rad) |
     | ``depth_range`` | float | ``0.3`` | ``heading``: commanded depth spread (m) |
     | ``render_mode`` | str or None | ``None`` | ``"rgb_array"`` (headless: EGL) or ``"human"`` |

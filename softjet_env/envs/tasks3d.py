@@ -6,9 +6,12 @@ step summary), but over the 3-D state, numpy-vectorized over N vehicles. SI unit
 up; depth = -z.
 
 * ``cruise``: r = (p1 - p0) . h0 / (0.1 dt) - c |a - a_prev|^2, h0 the body x axis at reset.
-* ``waypoint``: K goals drawn per episode; r = (d0 - d1) / (0.1 dt) + B [d1 < radius] - c |a - a_prev|^2,
-  d the distance from the hull's centre O to the current goal before (d0) and after (d1) the step;
-  on reaching a goal the next one becomes current; the episode terminates when all K are reached.
+* ``waypoint``: K goals drawn per episode; r = (d0 - d1) / (0.1 dt) + B [d1 < radius] - w dt
+  - c |a - a_prev|^2, d the distance from the hull's centre O to the current goal before (d0) and
+  after (d1) the step, w = ``waypoint_time_cost`` (per second, default 0); on reaching a goal the
+  next one becomes current; the episode terminates when all K are reached. The progress terms sum
+  to the distances closed whatever the time taken, so with w = 0 the return hardly depends on how
+  fast the course is swum; w > 0 makes time count (docs/TRAINING.md, "The waypoint return").
 * ``heading``: a commanded heading psi* and depth z* per episode; r = (p1 - p0) . e(psi*) / (0.1 dt)
   - |wrap(psi* - psi)| / pi - |z* - depth| / 0.1 - c |a - a_prev|^2, e(psi*) the horizontal unit
   vector of the commanded heading.
@@ -122,11 +125,12 @@ class Waypoint3D(Task3D):
         ObservationEntry("goal_y", "vector to the current goal, body y", "-", "m"),
         ObservationEntry("goal_z", "vector to the current goal, body z", "-", "m"),
     )
-    reward_terms = ("reward_progress", "reward_bonus", "reward_command_change")
+    reward_terms = ("reward_progress", "reward_bonus", "reward_time", "reward_command_change")
 
     def __init__(self, config, n):
         super().__init__(config, n)
         self.count = config.waypoint_count
+        self.time_cost = config.waypoint_time_cost
         self.distance_range = config.waypoint_distance_range
         self.angle = config.waypoint_angle
         self.radius = config.waypoint_radius
@@ -165,8 +169,11 @@ class Waypoint3D(Task3D):
         bonus = np.where(reached, self.bonus, 0.0)
         self.index = self.index + reached
         cost = self.command_cost(s)
-        terms = {"reward_progress": progress, "reward_bonus": bonus, "reward_command_change": -cost}
-        return progress + bonus - cost, terms, self.index >= self.count
+        # every step until the course is done costs w dt (none with w = 0, the default)
+        time = np.full(progress.shape, -self.time_cost * s.control_dt)
+        terms = {"reward_progress": progress, "reward_bonus": bonus, "reward_time": time,
+                 "reward_command_change": -cost}
+        return progress + bonus + time - cost, terms, self.index >= self.count
 
     def columns(self, p, R):
         rel = np.einsum("nji,nj->ni", R, self.current_goal() - p)  # R^T (g - p): body axes
