@@ -3,7 +3,10 @@
 Target (issue 14): under 4 s on the project's 2-core machine (issue 5 asked for 15 s). Each prototype's 41 runs are the
 vehicles of one BatchSimulator; the three batches run side by side on threads of this process
 (softjet_env.paper.performance_profile.profile_many; mujoco.batch releases the GIL while it
-steps). Prints the measured wall time and the result as JSON on stdout (not a timed test); writes the JSON to a file only with ``--json FILE``
+steps). The baseline, measured in the same process: raw mujoco.batch stepping the same three
+hull models (softjet_env.sim.single.compile_model) for the same vehicles and physics steps with a
+constant qfrc_applied and no shell model, one thread per prototype as the sweep runs: the floor
+of this machine, whose ratio to the sweep does not depend on how fast the machine is today. Prints the measured wall time and the result as JSON on stdout (not a timed test); writes the JSON to a file only with ``--json FILE``
 (the tracked eval/results/bench_profile.json is regenerated on purpose with
 ``--json eval/results/bench_profile.json``).
 
@@ -17,11 +20,16 @@ import json
 import os
 import platform
 import resource
+import threading
 import time
+
+from mujoco.batch import Batch
 
 from softjet_env.atomic_files import atomic_write_json
 from softjet_env.paper.performance_profile import profile_many
 from softjet_env.paper.protocol import PAPER_SECONDS, paper_frequencies
+from softjet_env.prototypes.schema import load_prototype
+from softjet_env.sim.single import compile_model
 
 PROTOTYPES = ("prototype1", "prototype2", "prototype3")
 TARGET_S = 4.0  # wall time of the whole sweep (s)
@@ -31,6 +39,30 @@ def _cpu() -> float:
     me = resource.getrusage(resource.RUSAGE_SELF)
     kids = resource.getrusage(resource.RUSAGE_CHILDREN)
     return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def raw_floor(n: int, steps: int, chunk: int = 250) -> float:
+    """Wall time (s) of raw mujoco.batch stepping ``n`` hulls of each prototype for ``steps`` physics
+    steps (``chunk`` per call, as the sweep), one thread per prototype: the sweep's physics alone."""
+    batches = []
+    for name in PROTOTYPES:
+        b = Batch(compile_model(load_prototype(name), 1e-3), n, nthread=1)
+        b.bind("qfrc_applied")[:, 0] = 0.05
+        batches.append(b)
+
+    def run(b):
+        for _ in range(steps // chunk):
+            b.step(nstep=chunk)
+        if steps % chunk:
+            b.step(nstep=steps % chunk)
+
+    threads = [threading.Thread(target=run, args=(b,)) for b in batches]
+    t0 = time.perf_counter()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return time.perf_counter() - t0
 
 
 def main(argv=None) -> dict:
@@ -44,23 +76,28 @@ def main(argv=None) -> dict:
                     help="also write the result to this JSON file (default: stdout only)")
     args = ap.parse_args(argv)
     freqs = paper_frequencies()
-    walls, cpus = [], []
-    for _ in range(max(1, args.repeat)):
+    walls, cpus, floors = [], [], []
+    steps = int(round(args.seconds / 1e-3))
+    for _ in range(max(1, args.repeat)):  # sweep and floor alternate, so that both see the same load
         c0 = _cpu()
         t0 = time.perf_counter()
         profs = profile_many(PROTOTYPES, freqs, args.seconds, progress=args.progress,
                              workers=args.workers)
         walls.append(time.perf_counter() - t0)
         cpus.append(_cpu() - c0)
+        floors.append(raw_floor(freqs.size, steps))
     runs = len(PROTOTYPES) * freqs.size
-    steps = int(round(args.seconds / 1e-3))
     best = min(walls)
+    floor = min(floors)
     print(f"Fig 21 sweep: {runs} runs x {args.seconds:g} s ({steps} physics steps of 1 ms each),"
           f" {os.cpu_count()} CPUs")
     for w, c in zip(walls, cpus, strict=True):
         print(f"  wall time {w:.2f} s  ({runs * steps / w / 1e6:.2f} M vehicle-steps/s);"
               f" CPU time {c:.2f} s (this process and any children)")
-    print(f"best {best:.2f} s: {'PASS' if best < TARGET_S else 'FAIL'} (target < {TARGET_S:g} s)")
+    print(f"  raw mujoco.batch, same vehicles and steps, no shell model: best {floor:.2f} s"
+          f" (of {', '.join(f'{f:.2f}' for f in floors)})")
+    print(f"best {best:.2f} s: {'PASS' if best < TARGET_S else 'FAIL'} (target < {TARGET_S:g} s);"
+          f" sweep / raw physics = {best / floor:.2f}")
     try:
         load = os.getloadavg()
     except OSError:  # pragma: no cover
@@ -70,6 +107,8 @@ def main(argv=None) -> dict:
     result = {
         "runs": runs, "seconds_per_run": args.seconds, "physics_steps_per_run": steps,
         "wall_times_s": walls, "cpu_times_s": cpus, "load_average_1min": load[0], "best_wall_time_s": best, "target_s": TARGET_S, "passed": best < TARGET_S,
+        "raw_batch_wall_times_s": floors, "best_raw_batch_wall_time_s": floor,
+        "sweep_over_raw_physics": best / floor,
         "cpus": os.cpu_count(), "platform": platform.platform(),
         "argmax_frequency_pps": {p.prototype: p.argmax_frequency for p in profs},
     }
