@@ -46,6 +46,7 @@ def test_bench_profile_prints_and_writes_json_only_when_asked(tmp_path, monkeypa
     printed = capsys.readouterr().out
     assert json.loads(printed[printed.index("{"):])["runs"] == r["runs"] == 123
     assert r["physics_steps_per_run"] == 50 and math.isfinite(r["best_wall_time_s"])
+    assert r["best_raw_batch_wall_time_s"] > 0 and r["sweep_over_raw_physics"] == r["best_wall_time_s"] / r["best_raw_batch_wall_time_s"]
     mod.main(["--seconds", "0.05", "--workers", "1", "--json", "b.json"])
     assert json.loads((tmp_path / "b.json").read_text())["seconds_per_run"] == 0.05
     assert sorted(p.name for p in tmp_path.iterdir()) == ["b.json"]
