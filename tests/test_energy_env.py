@@ -20,7 +20,19 @@ def _action(omega, hi=2.0 * np.pi * 3.2):
     return np.array([2.0 * omega / hi - 1.0], dtype=np.float32)
 
 
-def test_interval_energy_equals_the_accounting_functions():
+@pytest.fixture(params=[False, True], ids=["numpy", "compiled"])
+def kernels(request):
+    """Each test twice: on the numpy path and on the compiled kernels (numba; skipped without it)."""
+    from softjet_env import compiled
+
+    if request.param and not compiled.available():
+        pytest.skip("numba is not installed")
+    previous = compiled.set_enabled(request.param)
+    yield request.param
+    compiled.set_enabled(previous)
+
+
+def test_interval_energy_equals_the_accounting_functions(kernels):
     # the env's sums against physics/energy.py's step_powers on the same per-step arrays
     p = load_prototype("prototype1")
     cfg = EnvConfig(prototype=p, domain_randomization=True)
@@ -41,6 +53,33 @@ def test_interval_energy_equals_the_accounting_functions():
     k = 0.5 * 1000.0 * core.coefficients["c_d"] * p.a_ref
     np.testing.assert_allclose(core.energy_constants.drag_constant, k, rtol=1e-14)
     assert np.ptp(k) > 0.0
+
+
+@pytest.mark.parametrize("n", [1, 3])
+def test_compiled_interval_energy_equals_the_numpy_sums(n):
+    from softjet_env import compiled
+
+    pytest.importorskip("numba")
+    cfg = EnvConfig(prototype=load_prototype("prototype2"), domain_randomization=True)
+    core = EnvCore(cfg, num_envs=n, batched=n > 1)
+    core.seed(7)
+    core.reset()
+    sim = core.simulator
+    rng = np.random.default_rng(3)
+    for _ in range(6):  # events included: random commands up to full speed
+        u_before = sim.u.copy()
+        res = sim.step(rng.uniform(0.0, 20.0, n) if n > 1 else float(rng.uniform(0.0, 20.0)), core.frame_skip)
+        out = {}
+        for on in (False, True):
+            previous = compiled.set_enabled(on)
+            try:
+                out[on] = interval_energy(res, u_before, core.energy_constants)
+            finally:
+                compiled.set_enabled(previous)
+        for a, b in zip(out[False], out[True], strict=True):
+            assert a.shape == b.shape
+            np.testing.assert_allclose(b, a, rtol=1e-13, atol=1e-300)
+        assert np.all(out[True][0] >= 0.0) and np.any(out[True][0] > 0.0)
 
 
 def test_info_energy_against_the_reference_run():

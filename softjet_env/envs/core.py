@@ -39,6 +39,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
+from .. import compiled
 from ..physics import energy as en
 from ..physics.actuator import IntervalResult
 from ..prototypes.prototype import RHO_WATER
@@ -112,6 +113,11 @@ def interval_energy(res: IntervalResult, u_before, constants: en.EnergyConstants
     """
     u = res.hull_speed
     thrust = res.thrust
+    if compiled.enabled():
+        factors = _energy_factors(constants, thrust.shape[1])
+        if factors is not None:
+            return _interval_energy_compiled(res.flow, thrust, u,
+                                             np.asarray(u_before, dtype=float).reshape(-1), *factors)
     n = thrust.shape[0]
     jet = en.jet_power(res.flow, constants)
     u_before = np.asarray(u_before, dtype=float)
@@ -127,6 +133,49 @@ def interval_energy(res: IntervalResult, u_before, constants: en.EnergyConstants
     b = abs(u_before)
     drag = constants.drag_constant * (cube.sum(axis=0) - 0.5 * cube[-1] + 0.5 * b * b * b) / n
     return jet, useful, drag
+
+
+def _energy_factors(constants: en.EnergyConstants, n: int):
+    """(k_out, k_in, k (n,)): jet power k_out |Q|^3 out and k_in |Q|^3 in (W), drag power k |U|^3 (W)
+    per vehicle, as :func:`~softjet_env.physics.energy.jet_power` and :func:`interval_energy` form
+    them; None when a jet constant differs between vehicles (the numpy path takes those)."""
+    rho, area, c_out, c_in = constants.rho, constants.nozzle_area, constants.c_f_out, constants.c_f_in
+    if not all(isinstance(v, float | int) for v in (rho, area, c_out, c_in)):
+        return None
+    half_rho = 0.5 * rho / (area * area)
+    k = constants.drag_constant
+    if not (type(k) is np.ndarray and k.shape == (n,) and k.dtype == np.float64):  # (the usual case: as is)
+        k = np.ascontiguousarray(np.broadcast_to(np.asarray(k, dtype=float), (n,)))
+    return half_rho * c_out ** 2, half_rho * c_in ** 2, k
+
+
+if compiled.available():
+    @compiled.njit
+    def _interval_energy_compiled(flow, thrust, u, u_before, k_out, k_in, k_drag):
+        """:func:`interval_energy` in one compiled pass (tests/test_energy_env.py holds them equal
+        to rounding): the same formulas, summed in step order instead of numpy's pairwise order."""
+        n, m = flow.shape
+        jet = np.empty((n, m))
+        useful = np.empty(m)
+        drag = np.empty(m)
+        for i in range(m):
+            tu = 0.0
+            cubes = 0.0
+            prev = u_before[i]
+            for j in range(n):
+                q = flow[j, i]
+                a = abs(q)
+                jet[j, i] = (k_out if q > 0.0 else k_in) * (a * a * a)
+                uj = u[j, i]
+                tu += thrust[j, i] * (prev + uj)
+                b = abs(uj)
+                cubes += b * b * b
+                prev = uj
+            useful[i] = tu * (0.5 / n)
+            b0 = abs(u_before[i])
+            last = abs(u[n - 1, i])
+            drag[i] = k_drag[i] * (cubes - 0.5 * (last * last * last) + 0.5 * b0 * b0 * b0) / n
+        return jet, useful, drag
 
 
 def make_simulator(config: EnvConfig, num_envs: int = 1, *, nthread: int | None = None,
