@@ -31,6 +31,7 @@ Manifest::
         env_id: SoftJet3D-v0
         label: PPO, residual on the heading controller
         policies: [runs/wp_s0/best_model.zip]
+        env_kwargs: {waypoint_time_cost: 10.0}   # task options for policy and yardsticks alike
 """
 
 from __future__ import annotations
@@ -151,12 +152,14 @@ def measure_row(row: dict, *, vehicles: int, validation: int, prototypes: list[s
     optimized_path = str(Path(row["optimized"]).resolve()) if row.get("optimized") else None
     optimized = load_policy(optimized_path) if optimized_path else None
     result = {"task": task, "env_id": env_id, "label": row.get("label", ""), "policies": list(row["policies"]),
+              "env_kwargs": dict(row.get("env_kwargs", {})),
               "training": [_run_info(p) for p in row["policies"]], "conditions": {}}
     conditions = [("nominal", row.get("prototype", "prototype3"), False),
                   ("randomized", row.get("prototype", "prototype3"), True)]
     conditions += [(f"nominal_{p}", p, False) for p in prototypes]
     for name, proto, dr in conditions:
-        kw = {"task": task, "prototype": proto, "domain_randomization": dr}
+        # the row's own task options (e.g. waypoint_time_cost) for policy and yardsticks alike
+        kw = {**row.get("env_kwargs", {}), "task": task, "prototype": proto, "domain_randomization": dr}
         n_veh = {"nominal": nominal_vehicles or vehicles, "randomized": vehicles}.get(name, transfer_vehicles or vehicles)
         held_out = _seeds(HELD_OUT, n_veh)
         if env_id == ENV_3D:
@@ -204,8 +207,9 @@ def table_markdown(results: list[dict]) -> str:
         p, q = nom["policy"], ran["policy"]
         ratios = "/".join("-" if c["ratio_to_best_yardstick"] is None else f"{c['ratio_to_best_yardstick']:.3f}"
                           for c in (nom, ran))
+        opts = "".join(f", {k} {v}" for k, v in r.get("env_kwargs", {}).items())
         lines.append(
-            f"| {r['task']} ({r['env_id']}) | {r['label']} | {p['seeds']} | {p['mean']:.1f} "
+            f"| {r['task']} ({r['env_id']}{opts}) | {r['label']} | {p['seeds']} | {p['mean']:.1f} "
             f"(+- {p['std_over_seeds']:.1f}; {p['min_over_seeds']:.1f}-{p['max_over_seeds']:.1f}) | {yard} | "
             f"{q['mean']:.1f} +- {q['std_over_vehicles']:.1f} | {ran['best_yardstick']} {_fmt(by)} | {ratios} | {train} |")
     transfer = [(r, k, c) for r in results for k, c in r["conditions"].items() if k.startswith("nominal_")]
@@ -262,9 +266,11 @@ def _read_manifest(path: Path) -> list[dict]:
     for i, row in enumerate(rows):
         if not isinstance(row, dict) or "task" not in row or not row.get("policies"):
             raise SystemExit(f"error: {path}: rows[{i}] needs 'task' and a non-empty 'policies' list")
-        unknown = set(row) - {"task", "env_id", "label", "policies", "optimized", "prototype"}
+        unknown = set(row) - {"task", "env_id", "label", "policies", "optimized", "prototype", "env_kwargs"}
         if unknown:
             raise SystemExit(f"error: {path}: rows[{i}]: unknown key(s) {sorted(unknown)}")
+        if not isinstance(row.get("env_kwargs", {}), dict):
+            raise SystemExit(f"error: {path}: rows[{i}]: env_kwargs must be a mapping")
         for p in row["policies"] + ([row["optimized"]] if row.get("optimized") else []):
             if not Path(p).is_file():
                 raise SystemExit(f"error: {path}: rows[{i}]: no such file {p}")
