@@ -1,10 +1,12 @@
 """The compiled physics loop of MujocoSimulator.step against its Python loop, bit for bit.
 
-INDEPENDENT: the Python loop (``compiled.set_enabled(False)``) calls MuJoCo through its Python
-binding, one ``mujoco.mj_step`` per physics step, as before the compiled loop existed; the compiled
-loop calls the C function directly from numba. Both must give the same floats (assert_array_equal,
-no tolerance), the same MuJoCo warning counters and the same logged warnings. The compiled path must
-really run (no binding mj_step is called during its intervals), survive any numbers MuJoCo gets
+INDEPENDENT: the Python loop (``use_compiled_loop = False``, or ``compiled.set_enabled(False)``)
+calls MuJoCo through its Python binding, one ``mujoco.mj_step`` per physics step, as before the
+compiled loop existed; the compiled loop calls the C function directly from numba. The reference
+simulator switches only its loop off (``use_compiled_loop``), so that every other compiled kernel
+(the shell model, the energy accounting) runs alike in both and the comparison is of the loops.
+Both must give the same floats (assert_array_equal, no tolerance), the same MuJoCo warning counters
+and the same logged warnings. The compiled path must really run (no binding mj_step is called during its intervals), survive any numbers MuJoCo gets
 (a subprocess, since an uncaught MuJoCo error would end the process), and fall back to the Python
 loop where MuJoCo would raise.
 """
@@ -37,19 +39,21 @@ BAD = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
 
 
 @pytest.fixture(autouse=True)
-def _restore_switch():
-    previous = compiled.enabled()
+def _switch_on():
+    previous = compiled.set_enabled(True)
     yield
     compiled.set_enabled(previous)
 
 
+def _pair(p, law="constant"):
+    """(fast, ref): two simulators, the second on the Python loop."""
+    fast, ref = MujocoSimulator(p, added_mass_law=law), MujocoSimulator(p, added_mass_law=law)
+    ref.use_compiled_loop = False
+    return fast, ref
+
+
 def _warnings(sim):
     return np.array([[w.number, w.lastinfo] for w in sim.data.warning])
-
-
-def _step(sim, on: bool, omega, n):
-    compiled.set_enabled(on)
-    return sim.step(omega, n)
 
 
 def _assert_same(a, b):
@@ -81,21 +85,21 @@ def test_compiled_loop_equals_the_python_loop(name, law, monkeypatch):
     rng = np.random.default_rng([NAMES.index(name), ("constant", "shape").index(law)])
     coeffs = dict(c_s=0.8 * p.c_s, v_e=1.3 * p.v_e, c_tau=0.9 * p.c_tau, c_d=1.4 * p.c_d,
                   added_mass=1.7 * p.added_mass, motor_time_constant=0.08)
-    fast, ref = (MujocoSimulator(p, added_mass_law=law) for _ in range(2))
+    fast, ref = _pair(p, law)
     for sim in (fast, ref):
         sim.set_coefficients(**coeffs)
         sim.reset(alpha0=1.1, u0=0.02)
     calls = _count_binding_steps(monkeypatch)
-    _step(fast, True, 1.0, 1)  # binds the loop (its set-up probes one step through the binding)
-    _step(ref, False, 1.0, 1)
-    assert fast._compiled_loop() is not None
+    fast.step(1.0, 1)  # binds the loop (its set-up probes one step through the binding)
+    ref.step(1.0, 1)
+    assert fast.physics_loop == "compiled" and ref.physics_loop == "python"
     moved = 0.0
     for _ in range(20):
         omega, n = float(rng.uniform(0.0, 14.0)), int(rng.integers(1, 121))
         before = len(calls)
-        r_fast = _step(fast, True, omega, n)
+        r_fast = fast.step(omega, n)
         assert len(calls) == before  # the compiled loop ran: no binding mj_step
-        r_ref = _step(ref, False, omega, n)
+        r_ref = ref.step(omega, n)
         assert len(calls) == before + n  # the Python loop: one binding mj_step per physics step
         assert r_fast.hull_speed.shape == r_ref.hull_speed.shape == (n, 1)
         assert r_fast.hull_speed.dtype == r_ref.hull_speed.dtype == np.float64
@@ -114,35 +118,38 @@ def test_copied_and_unpickled_simulators_bind_their_own_loop(monkeypatch):
     a = MujocoSimulator(p, added_mass_law="shape")
     a.reset(alpha0=0.5)
     for w in (6.0, 9.0, 3.0):
-        _step(a, True, w, 50)
+        a.step(w, 50)
     b, c = copy.deepcopy(a), pickle.loads(pickle.dumps(a))
-    compiled.set_enabled(False)
     ref = copy.deepcopy(a)
+    ref.use_compiled_loop = False
+    assert pickle.loads(pickle.dumps(ref)).use_compiled_loop is False  # copies keep the choice
     before = (a.data.qpos.copy(), a.data.qvel.copy(), a.data.time)
     calls = _count_binding_steps(monkeypatch)
     results = {}
     for key, sim in (("b", b), ("c", c)):
-        first = _step(sim, True, 11.0, 5)  # binds; then steps without the binding
+        first = sim.step(11.0, 5)  # binds; then steps without the binding
         before_calls = len(calls)
-        rest = [_step(sim, True, w, 50).hull_speed for w in (11.0, 2.0, 7.5)]
+        rest = [sim.step(w, 50).hull_speed for w in (11.0, 2.0, 7.5)]
         assert len(calls) == before_calls
         loop = sim._compiled_loop()
         assert loop.model is sim.model and loop.data is sim.data
+        assert sim.model._address != a.model._address and sim.data._address != a.data._address
         results[key] = np.concatenate([first.hull_speed, *rest])
     # stepping the copies wrote into their own data, not the original's
     assert a.data.time == before[2]
     np.testing.assert_array_equal(a.data.qpos, before[0])
     np.testing.assert_array_equal(a.data.qvel, before[1])
-    expected = np.concatenate([_step(ref, False, w, n).hull_speed
+    expected = np.concatenate([ref.step(w, n).hull_speed
                                for w, n in ((11.0, 5), (11.0, 50), (2.0, 50), (7.5, 50))])
     for key, sim in (("b", b), ("c", c)):
         np.testing.assert_array_equal(results[key], expected)
         _assert_same(sim, ref)
     # and the original still steps on its own pointers, as the reference does from there
-    _step(a, True, 4.0, 50)
+    a.step(4.0, 50)
     again = copy.deepcopy(a)
-    np.testing.assert_array_equal(_step(a, True, 8.0, 30).hull_speed,
-                                  _step(again, False, 8.0, 30).hull_speed)
+    again.use_compiled_loop = False
+    np.testing.assert_array_equal(a.step(8.0, 30).hull_speed, again.step(8.0, 30).hull_speed)
+    assert a.physics_loop == "compiled" and again.physics_loop == "python"
 
 
 @pytest.mark.parametrize("law", ["constant", "shape"])
@@ -153,13 +160,12 @@ def test_a_diverging_state_is_flagged_alike(u0, law, caplog):
     p = softjet_env.load_prototype("prototype3")
     logs = {}
     sims = {}
-    for on in (True, False):
-        sim = MujocoSimulator(p, added_mass_law=law)
+    for on, sim in zip((True, False), _pair(p, law), strict=True):
         sim.reset(u0=u0)
         assert not sim.is_unstable()
         caplog.clear()
         with caplog.at_level(logging.WARNING, logger="softjet_env.mujoco"):
-            res = _step(sim, on, 5.0, 50)
+            res = sim.step(5.0, 50)
         logs[on] = [r.getMessage() for r in caplog.records if r.name == "softjet_env.mujoco"]
         sims[on] = (sim, res)
         assert sim.is_unstable()
@@ -171,36 +177,53 @@ def test_a_diverging_state_is_flagged_alike(u0, law, caplog):
     assert all("unstable" in m for m in logs[True])
 
 
-def test_softjet_env_trajectories_equal_with_the_switch_on_and_off():
-    runs = {}
-    for on in (True, False):
-        compiled.set_enabled(on)
-        env = gym.make("SoftJet-v0", prototype="prototype1")
-        obs, _ = env.reset(seed=7)
-        acts = np.random.default_rng(3).uniform(-1, 1, size=(200, 1)).astype(np.float32)
-        rows = [obs]
-        rewards, ends, infos = [], [], []
-        for a in acts:
-            obs, r, term, trunc, info = env.step(a)
-            rows.append(obs)
-            rewards.append(r)
-            ends.append((term, trunc))
-            infos.append({k: v for k, v in info.items() if np.isscalar(v) or isinstance(v, np.ndarray)})
-            if term or trunc:
-                rows.append(env.reset()[0])
-        sim = env.unwrapped.core.simulator
-        runs[on] = (np.array(rows), np.array(rewards), ends, infos, sim)
-        env.close()
-    (o1, r1, e1, i1, s1), (o2, r2, e2, i2, s2) = runs[True], runs[False]
-    np.testing.assert_array_equal(o1, o2)
-    np.testing.assert_array_equal(r1, r2)
+def _env_run(on: bool, loop: bool):
+    compiled.set_enabled(on)
+    env = gym.make("SoftJet-v0", prototype="prototype1")
+    sim = env.unwrapped.core.simulator
+    sim.use_compiled_loop = loop
+    obs, _ = env.reset(seed=7)
+    acts = np.random.default_rng(3).uniform(-1, 1, size=(200, 1)).astype(np.float32)
+    rows, rewards, ends, infos = [obs], [], [], []
+    for a in acts:
+        obs, r, term, trunc, info = env.step(a)
+        rows.append(obs)
+        rewards.append(r)
+        ends.append((term, trunc))
+        infos.append({k: v for k, v in info.items() if np.isscalar(v) or isinstance(v, np.ndarray)})
+        if term or trunc:
+            rows.append(env.reset()[0])
+    path = sim.physics_loop
+    env.close()
+    return np.array(rows), np.array(rewards), ends, infos, path
+
+
+def _assert_runs_equal(one, two, rtol=0.0):
+    (o1, r1, e1, i1, _), (o2, r2, e2, i2, _) = one, two
+    np.testing.assert_allclose(o1, o2, rtol=rtol, atol=0)
+    np.testing.assert_allclose(r1, r2, rtol=rtol, atol=0)
     assert e1 == e2
     assert [sorted(i) for i in i1] == [sorted(i) for i in i2]
     for a, b in zip(i1, i2, strict=True):
         for k in a:
-            np.testing.assert_array_equal(a[k], b[k])
-    assert np.ptp(o1[:, 0]) > 0  # the observation moved
-    assert s1._loop[2] is not None and s2._loop is None  # each ran its own path
+            if np.issubdtype(np.asarray(a[k]).dtype, np.floating):
+                np.testing.assert_allclose(a[k], b[k], rtol=rtol, atol=0, err_msg=k)
+            else:
+                np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    assert np.ptp(o1[:, 0]) > 0 and np.ptp(r1) > 0  # the episode moved
+
+
+def test_softjet_env_trajectories_equal_with_the_switch_on_and_off():
+    """200 SoftJet-v0 steps: the compiled loop against the Python loop with every other kernel on,
+    bit for bit; and the whole switch on against off, where the other compiled kernels (the energy
+    accounting, tests/test_energy_env.py) agree to rounding, not bit for bit."""
+    fast = _env_run(True, True)
+    python_loop = _env_run(True, False)
+    assert (fast[4], python_loop[4]) == ("compiled", "python")
+    _assert_runs_equal(fast, python_loop)
+    all_off = _env_run(False, True)
+    assert all_off[4] == "python"
+    _assert_runs_equal(fast, all_off, rtol=1e-12)
 
 
 _NASTY = textwrap.dedent("""
@@ -269,8 +292,17 @@ def test_the_switch_off_or_a_multi_dof_model_uses_the_python_loop(monkeypatch):
     sim = MujocoSimulator(p)
     sim.reset()
     calls = _count_binding_steps(monkeypatch)
-    _step(sim, False, 5.0, 20)
+    compiled.set_enabled(False)
+    sim.step(5.0, 20)
     assert len(calls) == 20 and sim._loop is None  # never bound while off
+    assert sim.physics_loop == "python"
+    compiled.set_enabled(True)
+    sim.use_compiled_loop = False
+    sim.step(5.0, 20)
+    assert len(calls) == 40 and sim._loop is None and sim.physics_loop == "python"
+    sim.use_compiled_loop = True
+    sim.step(5.0, 20)
+    assert len(calls) == 41 and sim.physics_loop == "compiled"  # one probe step, then compiled
     from softjet_env.sim.single import _CompiledLoop
 
     xml = """<mujoco><worldbody><body><freejoint/><geom type="sphere" size="0.1" contype="0"
@@ -297,16 +329,16 @@ def test_every_physics_step_integrates_the_same_mass_force_and_damping(law):
     def control(m, d):
         current.append((getattr(d, field)[0], d.qfrc_applied[0], m.dof_damping[0], d.qvel[0]))
 
-    sims = {on: MujocoSimulator(p, added_mass_law=law) for on in (True, False)}
-    for on, sim in sims.items():
+    sims = dict(zip((True, False), _pair(p, law), strict=True))
+    for sim in sims.values():
         sim.reset(alpha0=2.0)
-        _step(sim, on, 3.0, 1)  # binds the loop
+        sim.step(3.0, 1)  # binds the loop
     mujoco.set_mjcb_control(control)  # after the models are built (compiling one steps too)
     try:
         for on, sim in sims.items():
             current.clear()
             for w in (9.0, 0.5, 12.0, 6.0):
-                _step(sim, on, w, 40)
+                sim.step(w, 40)
             records[on] = np.array(current)
     finally:
         mujoco.set_mjcb_control(None)

@@ -246,6 +246,10 @@ class MujocoSimulator:
     protocol with N = 1). It knows nothing of rewards or spaces."""
 
     n = 1
+    #: False: :meth:`step` runs the Python loop (the reference) even where the compiled loop is
+    #: available and :mod:`softjet_env.compiled` is on, e.g. to compare the two with every other
+    #: compiled kernel on (per instance; copies keep it).
+    use_compiled_loop: bool = True
 
     def __init__(self, prototype: Prototype, *, physics_dt: float = 1e-3,
                  motor_time_constant: float = 0.05, reengagement: str | None = None,
@@ -297,9 +301,10 @@ class MujocoSimulator:
     @property
     def physics_loop(self) -> str:
         """Which loop :meth:`step` runs: "compiled" (numba, :mod:`softjet_env.compiled` on) or
-        "python" (the reference; without numba, with the switch off, or where the compiled loop
-        cannot be set up)."""
-        on = compiled.enabled() and self._m0_mv is not None and self._compiled_loop() is not None
+        "python" (the reference; without numba, with the switch or :attr:`use_compiled_loop` off,
+        or where the compiled loop cannot be set up)."""
+        on = (self.use_compiled_loop and compiled.enabled() and self._m0_mv is not None
+              and self._compiled_loop() is not None)
         return "compiled" if on else "python"
 
     # -- coefficients ---------------------------------------------------------------------------
@@ -377,7 +382,7 @@ class MujocoSimulator:
         m0 = self._m0_mv
         # the compiled loop where numba is installed and switched on, else the Python loop (the
         # reference; both branches below have one of each, step for step the same)
-        loop = self._compiled_loop() if compiled.enabled() else None
+        loop = self._compiled_loop() if self.use_compiled_loop and compiled.enabled() else None
         speeds: list[float] | np.ndarray = []
         if m0 is None:  # MuJoCo 3: the mass matrix is rebuilt from body_mass every step
             bm, b = self._body_mass, self.hull_body
@@ -456,13 +461,15 @@ class MujocoSimulator:
     def __getstate__(self):
         return {"prototype": self.prototype, "physics_dt": self.physics_dt,
                 "motor_time_constant": self._motor_time_constant0, "readings": self.readings,
-                "added_mass_law": self.hull.added_mass_law, "state": self.get_state()}
+                "added_mass_law": self.hull.added_mass_law, "state": self.get_state(),
+                "use_compiled_loop": self.use_compiled_loop}
 
     def __setstate__(self, snap):
         self.__init__(snap["prototype"], physics_dt=snap["physics_dt"],
                       motor_time_constant=snap["motor_time_constant"], **snap.get("readings", {}),
                       added_mass_law=snap.get("added_mass_law", "constant"))
         self.set_state(snap["state"])
+        self.use_compiled_loop = bool(snap.get("use_compiled_loop", True))
 
     # -- rendering ------------------------------------------------------------------------------
     def update_visuals(self) -> None:
