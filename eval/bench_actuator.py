@@ -7,8 +7,12 @@ motor is always in transit and crank events fall inside the intervals): control 
 ``--repeats`` runs, the two paths interleaved so that drifts in the machine's load hit both
 alike. Prints the table and the numpy / kernel ratio per N; with ``--compile-time`` it also
 measures the kernel's first call in a fresh interpreter with an empty numba cache (the compile)
-and again with that cache filled (the cached load). Writes nothing unless ``--json FILE``.
-Needs numba (``pip install "softjet-env[fast]"``).
+and again with that cache filled (the cached load). With ``--env`` it also times SoftJet-v0's
+``env.step`` per physics step against a bare ``mj_step`` loop on the same hull, in CPU time (the
+load of a shared machine inflates it least), in three configurations alternated round by round:
+every compiled kernel on; the shell model on numpy (``Actuator.use_kernel = False``), the other
+kernels on; everything off. Writes nothing unless ``--json FILE``. Needs numba
+(``pip install "softjet-env[fast]"``).
 """
 
 from __future__ import annotations
@@ -69,6 +73,63 @@ def time_sizes(sizes, prototype_name: str, intervals: int, steps: int, repeats: 
     return out
 
 
+ENV_CONFIGS = ("all compiled", "shell model on numpy", "all off")
+
+
+def _env_step_cpu(config: str, control_steps: int, prototype: str) -> float:
+    """SoftJet-v0 CPU seconds per physics step over random actions, in ``config``."""
+    import gymnasium as gym
+
+    previous = compiled.set_enabled(config != "all off")
+    try:
+        env = gym.make("SoftJet-v0", prototype=prototype)
+        env.reset(seed=0)
+        env.unwrapped.core.physics.actuator.use_kernel = config != "shell model on numpy"
+        acts = np.random.default_rng(0).uniform(-1.0, 1.0, size=(control_steps, 1)).astype(np.float32)
+        for a in acts[:20]:  # warm: the kernels, the grids
+            env.step(a)
+        c0 = time.process_time()
+        for a in acts:
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+        cpu = time.process_time() - c0
+        frame_skip = env.unwrapped.frame_skip
+        env.close()
+        return cpu / (control_steps * frame_skip)
+    finally:
+        compiled.set_enabled(previous)
+
+
+def _bare_cpu(physics_steps: int, prototype: str) -> float:
+    """CPU seconds per step of a bare mj_step loop with one qfrc_applied write (eval/bench_step.py's (b))."""
+    import mujoco
+
+    from softjet_env.sim.single import hull_only_model
+
+    model, data = hull_only_model(softjet_env.load_prototype(prototype))
+    qf = data.qfrc_applied
+    forces = np.random.default_rng(0).uniform(-0.2, 0.3, size=physics_steps).tolist()
+    step = mujoco.mj_step
+    c0 = time.process_time()
+    for f in forces:
+        qf[0] = f
+        step(model, data)
+    return (time.process_time() - c0) / physics_steps
+
+
+def time_env(control_steps: int, prototype: str, rounds: int) -> dict:
+    """Per configuration: SoftJet-v0 and bare-loop CPU us per physics step and their ratio, per
+    round (each round runs every configuration once, with its own bare loop right after)."""
+    out = {c: [] for c in ENV_CONFIGS}
+    for _ in range(rounds):
+        for c in ENV_CONFIGS:
+            a = _env_step_cpu(c, control_steps, prototype)
+            b = _bare_cpu(control_steps * 50, prototype)
+            out[c].append({"softjet_cpu_us": a * 1e6, "bare_cpu_us": b * 1e6, "ratio": a / b})
+    return out
+
+
 _FIRST_CALL = """
 import time, numpy as np
 t0 = time.perf_counter()
@@ -107,6 +168,9 @@ def main(argv=None) -> dict:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--prototype", default="prototype3")
     ap.add_argument("--compile-time", action="store_true", help="also time the first call (subprocesses)")
+    ap.add_argument("--env", action="store_true", help="also time SoftJet-v0 against a bare mj_step loop")
+    ap.add_argument("--env-control-steps", type=int, default=1000)
+    ap.add_argument("--env-rounds", type=int, default=5)
     ap.add_argument("--json", help="also write the results to this JSON file")
     args = ap.parse_args(argv)
     if not compiled.available():
@@ -141,6 +205,14 @@ def main(argv=None) -> dict:
         f = result["first_call"]
         print(f"first call: compile {f['first_call_compile_s']:.2f} s, from the cache "
               f"{f['first_call_cached_s']:.3f} s (import {f['import_s']:.2f} / {f['import_cached_s']:.2f} s)")
+    if args.env:
+        env = result["env_step"] = time_env(args.env_control_steps, args.prototype, args.env_rounds)
+        print("SoftJet-v0 over the bare mj_step loop, CPU time per physics step, by round:")
+        for c, rounds in env.items():
+            ratios = [r["ratio"] for r in rounds]
+            print(f"  {c:<22}" + " ".join(f"{x:5.2f}" for x in ratios)
+                  + f"   median {float(np.median(ratios)):.2f}"
+                  + f"  (SoftJet-v0 best {min(r['softjet_cpu_us'] for r in rounds):.2f} us)")
     if args.json:
         atomic_write_json(args.json, result)
     return result

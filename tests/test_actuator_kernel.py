@@ -237,7 +237,10 @@ def test_dispatch_follows_the_switch_and_the_readings(monkeypatch):
         compiled.set_enabled(True)
         assert not actuator_kernel.covers(Actuator(p, n, loaded_speed="motor"))
         Actuator(p, n, loaded_speed="motor").advance(5.0, 1e-3, 10)
-    assert calls == [1, 3]
+        a.use_kernel = False  # this actuator only
+        a.advance(5.0, 1e-3, 10)
+        Actuator(p, n).advance(5.0, 1e-3, 10)
+    assert calls == [1, 1, 3, 3]
 
 
 def test_bad_input_is_refused_before_the_kernel():
@@ -330,5 +333,9 @@ def test_bench_actuator_reports_ratios_and_writes_only_when_asked(tmp_path, monk
         assert c["numpy_us_per_interval"] > 0 and c["kernel_us_per_interval"] > 0
         assert c["ratio_numpy_to_kernel"] == pytest.approx(c["numpy_us_per_interval"] / c["kernel_us_per_interval"])
     assert "numpy/kernel" in capsys.readouterr().out
-    mod.main(["--sizes", "2", "--intervals", "3", "--repeats", "1", "--json", "b.json"])
+    r = mod.main(["--sizes", "2", "--intervals", "3", "--repeats", "1", "--json", "b.json", "--env",
+                  "--env-control-steps", "3", "--env-rounds", "1"])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["b.json"]
+    assert list(r["env_step"]) == list(mod.ENV_CONFIGS)
+    for (row,) in r["env_step"].values():
+        assert row["ratio"] == pytest.approx(row["softjet_cpu_us"] / row["bare_cpu_us"])

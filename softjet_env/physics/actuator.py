@@ -518,6 +518,10 @@ class Actuator:
         the prototype's ``[model]`` table.
     """
 
+    #: Use the compiled kernel (physics/actuator_kernel.py) when ``softjet_env.compiled`` is on and
+    #: the readings are covered; False keeps this actuator on the numpy path (set per instance).
+    use_kernel: bool = True
+
     def __init__(self, prototype, n: int = 1, *, motor_time_constant=0.05, c_s=None, v_e=None,
                  c_tau=None, reengagement=None, refill=None, loaded_speed=None, speed_drop=None):
         if int(n) < 1:
@@ -729,7 +733,7 @@ class Actuator:
             raise ParameterError("dt", f"need dt > 0 and n_steps >= 1, got dt={dt!r}, n_steps={n_steps!r}")
         n_steps = int(n_steps)
         grid = self._time_grid(dt, n_steps)
-        if compiled.enabled() and _kernel().covers(self):  # the compiled fast path, tested equal
+        if self.use_kernel and compiled.enabled() and _kernel().covers(self):  # tested equal
             return _kernel().advance(self, np.array((w,)) if self.n == 1 else np.array(w_c, dtype=float),
                                      dt, n_steps, grid)
         tq, tq_col, decay, omd, ideal, Tsafe, all_ideal = grid
