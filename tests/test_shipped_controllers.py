@@ -1,5 +1,6 @@
 """The residual controllers shipped in assets/policies (issue 16): their numpy exports equal the
-zips, and the efficient_cruise controller beats its yardstick on the nominal vehicle.
+zips, and the efficient_cruise, track and timed-waypoint controllers beat their yardsticks on
+held-out vehicles.
 
 Independent parts: the yardstick's return comes from the optimized law alone (no network), run in
 the same batch; the numpy export is compared with stable-baselines3's own ``predict``. The return
@@ -25,7 +26,8 @@ SHIPPED_RESIDUAL = sorted(p.stem for p in POLICIES.glob("*_residual.zip"))
 
 
 def test_the_residual_controllers_are_shipped():
-    assert {"sac_efficient_cruise_residual", "ppo_heading_residual"} <= set(SHIPPED_RESIDUAL)
+    assert {"sac_efficient_cruise_residual", "ppo_heading_residual", "sac_track_residual",
+            "ppo_waypoint_timed_residual"} <= set(SHIPPED_RESIDUAL)
 
 
 @pytest.mark.parametrize("name", SHIPPED_RESIDUAL)
@@ -51,6 +53,42 @@ def test_shipped_efficient_cruise_controller_beats_the_optimized_law_it_starts_f
     # Pin: the shipped controller's nominal return, measured by eval/controllers_table.py (423.2).
     assert ours["episode_return"][0] == pytest.approx(423.2, abs=0.5)
     assert ours["episode_return"][0] > 1.03 * base["episode_return"][0]
+
+
+def test_shipped_track_controller_beats_the_optimized_law_on_every_target():
+    from softjet_env.rl.baselines import PolicyController
+    from softjet_env.rl.rollouts import rollout_stacked
+
+    pol = load_policy(POLICIES / "sac_track_residual.zip")
+    law = load_policy(POLICIES / "optimized_track.json")
+    seeds = [10000, 10001, 10002, 10003]  # held-out targets: training and selection saw none
+    ours, base = rollout_stacked([PolicyController(pol, 4), PolicyController(law, 4)], seeds=seeds * 2,
+                                 env_kwargs={"task": "track"}, record=False)
+    # each target's return at least 20 above the law's (the law: -36 to -62 here)
+    assert np.all(ours["episode_return"] > base["episode_return"] + 20.0)
+    # Pin: measured when shipped (eval/controllers_table.py over 40 targets: -10.0 against -61.6).
+    assert ours["episode_return"].mean() == pytest.approx(-13.145, abs=0.5)
+
+
+def test_shipped_waypoint_controller_swims_the_timed_courses_faster_than_the_heading_controller():
+    import gymnasium as gym
+
+    from softjet_env.rl.heading_controller import HeadingController
+    from softjet_env.rl.policies import policy_env_kwargs
+    from softjet_env.rl.returns import episode_returns
+
+    path = POLICIES / "ppo_waypoint_timed_residual.zip"
+    kw = policy_env_kwargs(path)
+    assert kw == {"task": "waypoint", "waypoint_time_cost": 10.0}
+    pol = load_policy(path)
+    seeds = list(range(10000, 10006))
+    ours = episode_returns(pol, len(seeds), env_id="SoftJet3D-v0", env_kwargs=kw, seeds=seeds)["return"]
+    env = gym.make("SoftJet3D-v0", **kw)
+    base = episode_returns(HeadingController.for_env(env), len(seeds), env_id="SoftJet3D-v0", env_kwargs=kw,
+                           seeds=seeds)["return"]
+    assert np.all(ours >= base)  # on every course (the margin is small: +1 % over 50 courses)
+    # Pin: measured when shipped (230.46 against the controller's 226.09 on these six courses).
+    assert ours.mean() == pytest.approx(230.46, abs=0.5)
 
 
 def test_evaluate_refuses_a_softjet3d_policy_by_name():

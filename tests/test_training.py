@@ -67,7 +67,11 @@ def test_config_parsing_rl_zoo_format(tmp_path):
                  "SoftJet3D-v0": ("waypoint", "heading")}[env_id]
         assert hp["env_kwargs"]["task"] in tasks
         stem, residual = (f.stem[:-len("_residual")], True) if f.stem.endswith("_residual") else (f.stem, False)
-        assert stem.split("_", 1)[1] == hp["env_kwargs"]["task"]  # <algo>_<task>[_residual].yaml
+        # <algo>_<task>[_timed][_residual].yaml; "timed": the waypoint task with a time cost
+        timed = stem.endswith("_timed")
+        stem = stem[:-len("_timed")] if timed else stem
+        assert stem.split("_", 1)[1] == hp["env_kwargs"]["task"]
+        assert (hp["env_kwargs"].get("waypoint_time_cost", 0.0) > 0.0) == timed
         assert (hp["residual"] is not None) == residual
         assert training.algo_from_config_path(f) in training.ALGOS
     hp = training.parse_hyperparams(training.load_config(_write(tmp_path, TINY)))
