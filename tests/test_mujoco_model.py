@@ -113,3 +113,43 @@ def test_agrees_with_reference_integrator(name):
         assert mean_env == pytest.approx(ref.mean_speed, rel=1e-4)
         rms = np.sqrt(np.mean((us - ref.U[49::50]) ** 2))
         assert rms < 2e-4 * abs(ref.mean_speed)
+
+
+def test_warnings_are_routed_once_and_simulators_build_on_threads_at_once(monkeypatch):
+    """route_mujoco_warnings touches MuJoCo's callback functions only on its first call: their
+    getter and setter block on a mutex while holding the GIL, and simulators built at once on
+    worker threads (as the Fig 21 sweep builds them) deadlocked inside them."""
+    import threading
+
+    from softjet_env.sim import mjcf
+    from softjet_env.sim.batched import BatchSimulator
+
+    mjcf.route_mujoco_warnings()
+    assert mujoco.get_mju_user_warning() is not None  # ours, or one the user installed
+
+    def forbidden(*args):
+        raise AssertionError("MuJoCo's callback functions called after the first routing")
+
+    monkeypatch.setattr(mujoco, "get_mju_user_warning", forbidden)
+    monkeypatch.setattr(mujoco, "set_mju_user_warning", forbidden)
+    p = load_prototype("prototype3")
+    errors, sims = [], []
+
+    def build():
+        try:
+            for _ in range(5):
+                sim = BatchSimulator(p, 4, nthread=1)
+                sim.reset()
+                sim.step(15.0, 50)
+                sims.append(sim)
+        except BaseException as exc:  # noqa: BLE001 - reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=build) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert not any(t.is_alive() for t in threads), "a thread hung"
+    assert errors == [] and len(sims) == 15
+    assert all(np.all(s.u > 0.0) for s in sims)  # each swam

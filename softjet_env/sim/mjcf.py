@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 
 import mujoco
 
@@ -33,15 +34,29 @@ def _log_warning(message: str) -> None:
     _log.warning("MuJoCo: %s", str(message).strip())
 
 
+_ROUTE_LOCK = threading.Lock()
+_routed = False
+
+
 def route_mujoco_warnings() -> None:
-    """Send MuJoCo's warnings to the logger ``softjet_env.mujoco``.
+    """Send MuJoCo's warnings to the logger ``softjet_env.mujoco``, once per process.
 
     MuJoCo's default handler appends every warning to MUJOCO_LOG.TXT in the current folder; an
     unstable episode (which the environments end, docs/MODEL.md) would write one there. A handler
     the user installed with ``mujoco.set_mju_user_warning`` is kept.
+
+    Only the first call touches MuJoCo's callback functions, under a lock: the bindings' getter
+    and setter block on their own mutex while holding the GIL, so two simulators constructed at
+    once on worker threads (the Fig 21 sweep's) could deadlock each other inside them.
     """
-    if mujoco.get_mju_user_warning() is None:
-        mujoco.set_mju_user_warning(_log_warning)
+    global _routed
+    if _routed:
+        return
+    with _ROUTE_LOCK:
+        if not _routed:
+            if mujoco.get_mju_user_warning() is None:
+                mujoco.set_mju_user_warning(_log_warning)
+            _routed = True
 
 # geom_fluid layout in MuJoCo: [interaction flag, 5 fluid coefficients, 3 virtual masses,
 # 3 virtual inertias]; the blunt drag coefficient is entry 1.
