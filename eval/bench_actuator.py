@@ -102,20 +102,13 @@ def _env_step_cpu(config: str, control_steps: int, prototype: str) -> float:
 
 
 def _bare_cpu(physics_steps: int, prototype: str) -> float:
-    """CPU seconds per step of a bare mj_step loop with one qfrc_applied write (eval/bench_step.py's (b))."""
-    import mujoco
-
-    from softjet_env.sim.single import hull_only_model
-
-    model, data = hull_only_model(softjet_env.load_prototype(prototype))
-    qf = data.qfrc_applied
-    forces = np.random.default_rng(0).uniform(-0.2, 0.3, size=physics_steps).tolist()
-    step = mujoco.mj_step
-    c0 = time.process_time()
-    for f in forces:
-        qf[0] = f
-        step(model, data)
-    return (time.process_time() - c0) / physics_steps
+    """CPU seconds per step of eval/bench_step.py's bare mj_step loop (b)."""
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    try:
+        from bench_step import time_bare_mujoco
+    finally:
+        sys.path.pop(0)
+    return time_bare_mujoco(physics_steps, prototype, clock=time.process_time)
 
 
 def time_env(control_steps: int, prototype: str, rounds: int) -> dict:

@@ -68,18 +68,20 @@ def time_softjet(control_steps: int, prototype: str, actions: str = "random") ->
     return _time_env(env, acts)
 
 
-def time_bare_mujoco(physics_steps: int, prototype: str, pruned: bool = False) -> float:
+def time_bare_mujoco(physics_steps: int, prototype: str, pruned: bool = False, clock=time.perf_counter) -> float:
+    """Seconds per step of a bare mj_step loop with one qfrc_applied write ((b); (b2) ``pruned``),
+    by ``clock`` (wall time; eval/bench_actuator.py passes time.process_time)."""
     model, data = hull_only_model(softjet_env.load_prototype(prototype))
     if pruned:
         skip_unused_stages(model)
     qf = data.qfrc_applied
     forces = np.random.default_rng(0).uniform(-0.2, 0.3, size=physics_steps).tolist()
     step = mujoco.mj_step
-    t0 = time.perf_counter()
+    t0 = clock()
     for f in forces:
         qf[0] = f
         step(model, data)
-    return (time.perf_counter() - t0) / physics_steps
+    return (clock() - t0) / physics_steps
 
 
 def time_swimmer(control_steps: int) -> tuple[float, int]:
