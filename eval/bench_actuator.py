@@ -88,27 +88,24 @@ def _env_step_cpu(config: str, control_steps: int, prototype: str) -> float:
         acts = np.random.default_rng(0).uniform(-1.0, 1.0, size=(control_steps, 1)).astype(np.float32)
         for a in acts[:20]:  # warm: the kernels, the grids
             env.step(a)
-        c0 = time.process_time()
-        for a in acts:
-            _, _, term, trunc, _ = env.step(a)
-            if term or trunc:
-                env.reset()
-        cpu = time.process_time() - c0
-        frame_skip = env.unwrapped.frame_skip
-        env.close()
-        return cpu / (control_steps * frame_skip)
+        return _bench_step()._time_env(env, acts, clock=time.process_time)[0]
     finally:
         compiled.set_enabled(previous)
 
 
-def _bare_cpu(physics_steps: int, prototype: str) -> float:
-    """CPU seconds per step of eval/bench_step.py's bare mj_step loop (b)."""
+def _bench_step():
+    """eval/bench_step.py, whose env and bare-loop timers this benchmark reuses on CPU time."""
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     try:
-        from bench_step import time_bare_mujoco
+        import bench_step
     finally:
         sys.path.pop(0)
-    return time_bare_mujoco(physics_steps, prototype, clock=time.process_time)
+    return bench_step
+
+
+def _bare_cpu(physics_steps: int, prototype: str) -> float:
+    """CPU seconds per step of eval/bench_step.py's bare mj_step loop (b)."""
+    return _bench_step().time_bare_mujoco(physics_steps, prototype, clock=time.process_time)
 
 
 def time_env(control_steps: int, prototype: str, rounds: int) -> dict:

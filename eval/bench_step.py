@@ -33,15 +33,16 @@ from softjet_env.atomic_files import atomic_write_json
 from softjet_env.sim.single import hull_only_model, skip_unused_stages
 
 
-def _time_env(env, actions) -> tuple[float, int]:
-    """Seconds per physics step of ``env.step`` over ``actions``, and the env's frame_skip."""
+def _time_env(env, actions, clock=time.perf_counter) -> tuple[float, int]:
+    """Seconds per physics step of ``env.step`` over ``actions`` by ``clock`` (wall time;
+    eval/bench_actuator.py passes time.process_time), and the env's frame_skip. Closes ``env``."""
     frame_skip = env.unwrapped.frame_skip
-    t0 = time.perf_counter()
+    t0 = clock()
     for a in actions:
         _, _, term, trunc, _ = env.step(a)
         if term or trunc:
             env.reset()
-    dt = time.perf_counter() - t0
+    dt = clock() - t0
     env.close()
     return dt / (len(actions) * frame_skip), frame_skip
 

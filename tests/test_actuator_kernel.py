@@ -223,8 +223,10 @@ def test_dispatch_follows_the_switch_and_the_readings(monkeypatch):
     real = actuator_kernel.advance
 
     def counting(*args, **kwargs):
-        calls.append(args[0].n)
-        return real(*args, **kwargs)
+        res = real(*args, **kwargs)
+        if res is not None:  # the kernel computed the interval (None: not covered, numpy runs)
+            calls.append(args[0].n)
+        return res
 
     monkeypatch.setattr(actuator_kernel, "advance", counting)
     p = softjet_env.load_prototype("prototype3")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from two_coordinate_hull import SurgePlusIdle
 
 from softjet_env import ParameterError, load_prototype
 from softjet_env.envs.config import EnvConfig
@@ -214,42 +215,6 @@ def test_constant_added_mass_has_a_zero_float_rate_per_water_volume():
 
 
 # -- the third sample (seed 19, docs/TESTING.md) ------------------------------------------------
-class _SurgeAndIdle:
-    """Two decoupled coordinates: surge as the prototype's SurgeHull, and an idle one (unit mass,
-    linear damping, no jet force). The reference integrator takes its matrix path for it."""
-
-    dof = 2
-    coordinates = ("x", "y")
-
-    def __init__(self, surge):
-        self.surge = surge
-
-    def body_mass(self, water_volume):
-        return self.surge.body_mass(water_volume)
-
-    def added_mass_matrix(self, water_volume):
-        out = np.zeros(np.shape(water_volume) + (2, 2))
-        out[..., 0, 0] = self.surge.added_mass
-        return out
-
-    def added_mass_rate(self, water_volume, flow):
-        return np.zeros(np.shape(water_volume) + (2, 2))
-
-    def mass_matrix(self, water_volume):
-        out = self.added_mass_matrix(water_volume)
-        out[..., 0, 0] += self.surge.body_mass(water_volume)
-        out[..., 1, 1] = 1.0
-        return out
-
-    def drag(self, velocity):
-        velocity = np.asarray(velocity, dtype=float)
-        return np.stack([self.surge.drag(velocity[..., 0]), -2.0 * velocity[..., 1]], axis=-1)
-
-    def jet_force(self, thrust):
-        thrust = np.asarray(thrust, dtype=float)
-        return np.stack([thrust, np.zeros_like(thrust)], axis=-1)
-
-
 @pytest.mark.parametrize("two_coordinates", [False, True])
 def test_reference_coasts_from_its_initial_speed_as_quadratic_drag_says(two_coordinates):
     # crank at rest and no jet: the shell stays full, the mass M = M_th + rho V_max + X_AM is
@@ -260,7 +225,7 @@ def test_reference_coasts_from_its_initial_speed_as_quadratic_drag_says(two_coor
 
     p = load_prototype("prototype3")
     surge = SurgeHull.from_prototype(p)
-    hull = _SurgeAndIdle(surge) if two_coordinates else surge
+    hull = SurgePlusIdle(surge) if two_coordinates else surge
     u0 = 0.05
     r = simulate_reference(p, 0.0, duration=2.0, thrust=False, u0=u0, hull=hull)
     mass = p.mass + RHO_WATER * p.v_max + p.added_mass

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from two_coordinate_hull import SurgePlusIdle
 
 from softjet_env import ParameterError, load_prototype, simulate_reference
 
@@ -117,51 +118,11 @@ def test_surge_hull_implements_the_protocol_with_eq_9s_terms(p3):
     np.testing.assert_array_equal(hull.jet_force([1.5, -0.25]), [[1.5], [-0.25]])
 
 
-class _SurgePlusIdle:
-    """A 2-DOF hull: surge as SurgeHull, and a second coordinate with its own mass, its own linear
-    damping and no jet force. The reference integrator must carry it without disturbing surge."""
-
-    dof = 2
-    coordinates = ("x", "y")
-
-    def __init__(self, surge):
-        self.surge = surge
-
-    def body_mass(self, water_volume):
-        return self.surge.body_mass(water_volume)
-
-    def added_mass_matrix(self, water_volume):
-        out = np.zeros(np.shape(water_volume) + (2, 2))
-        out[..., 0, 0] = self.surge.added_mass
-        out[..., 1, 1] = 0.3
-        return out
-
-    def added_mass_rate(self, water_volume, flow):
-        return np.zeros(np.shape(water_volume) + (2, 2))
-
-    def mass_matrix(self, water_volume):
-        out = self.added_mass_matrix(water_volume)
-        out[..., 0, 0] += self.surge.body_mass(water_volume)
-        out[..., 1, 1] += 1.0
-        return out
-
-    def drag(self, velocity):
-        velocity = np.asarray(velocity, dtype=float)
-        out = np.empty_like(velocity)
-        out[..., 0] = self.surge.drag(velocity[..., 0])
-        out[..., 1] = -2.0 * velocity[..., 1]
-        return out
-
-    def jet_force(self, thrust):
-        thrust = np.asarray(thrust, dtype=float)
-        return np.stack([thrust, np.zeros_like(thrust)], axis=-1)
-
-
 def test_reference_integrator_runs_through_the_hull_protocol(p3):
     from softjet_env.physics.hull import Hull, SurgeHull
 
     surge = simulate_reference(p3, P3_TEST_OMEGA, duration=3.0)
-    two = _SurgePlusIdle(SurgeHull.from_prototype(p3))
+    two = SurgePlusIdle(SurgeHull.from_prototype(p3))
     assert isinstance(two, Hull)
     multi = simulate_reference(p3, P3_TEST_OMEGA, duration=3.0, hull=two)
     # surge is decoupled from the idle coordinate: the same trajectory (2 x 2 inverses vs divisions)

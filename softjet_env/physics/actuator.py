@@ -733,9 +733,11 @@ class Actuator:
             raise ParameterError("dt", f"need dt > 0 and n_steps >= 1, got dt={dt!r}, n_steps={n_steps!r}")
         n_steps = int(n_steps)
         grid = self._time_grid(dt, n_steps)
-        if self.use_kernel and compiled.enabled() and _kernel().covers(self):  # tested equal
-            return _kernel().advance(self, np.array((w,)) if self.n == 1 else np.array(w_c, dtype=float),
-                                     dt, n_steps, grid)
+        if self.use_kernel and compiled.enabled():  # tested equal; None where it does not cover
+            res = _kernel().advance(self, np.array((w,)) if self.n == 1 else np.array(w_c, dtype=float),
+                                    dt, n_steps, grid)
+            if res is not None:
+                return res
         tq, tq_col, decay, omd, ideal, Tsafe, all_ideal = grid
         t_end = n_steps * dt
         if self.n == 1:

@@ -77,14 +77,19 @@ def _constants(actuator):
     return tables, pc, flags
 
 
-def advance(actuator, w_c, dt: float, n_steps: int, grid) -> IntervalResult:
-    """:meth:`Actuator.advance` on the kernel: the same result and the same committed state.
+def advance(actuator, w_c, dt: float, n_steps: int, grid) -> IntervalResult | None:
+    """:meth:`Actuator.advance` on the kernel: the same result and the same committed state; None
+    (nothing done) where the kernel does not cover the actuator (:func:`covers`).
 
     ``w_c`` is the validated command (N,) (rad/s), ``grid`` the actuator's ``_time_grid``.
     """
     a = actuator
-    tq, _, decay, omd, _, t_safe, _ = grid
+    if a._motor:
+        return None
     tables, pc, flags = _constants(a)
+    if not flags & _TABLES_OK:
+        return None
+    tq, _, decay, omd, _, t_safe, _ = grid
     # the outputs, allocated here: arrays a kernel returns cost more to hand back than these
     n = a.n
     blk, taut, st = np.empty((8, n_steps, n)), np.empty((n_steps, n), dtype=bool), np.empty((10, n))
