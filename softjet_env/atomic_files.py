@@ -10,6 +10,63 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from .errors import ParameterError
+
+
+def check_output_file(path: str | os.PathLike, *, key: str = "--out", suffixes: tuple[str, ...] = (),
+                      overwrite: bool = True) -> Path:
+    """Check, before any work, that a result file can be written at ``path``; return it as a Path.
+
+    Refused with a :class:`~softjet_env.errors.ParameterError` naming ``key``: an existing folder
+    at ``path``; a parent that is a file or that cannot be created or written; a suffix outside
+    ``suffixes`` (when given, lowercase with the dot); an existing file when ``overwrite`` is False.
+    Nothing is created but the missing parent folders (as the write itself would create them).
+    """
+    p = Path(path).expanduser()
+    text = str(path)
+    if text.endswith(("/", os.sep)) or p.is_dir():
+        raise ParameterError(key, f"{text!r} is a folder; give a file name")
+    if suffixes and p.suffix.lower() not in suffixes:
+        raise ParameterError(key, f"{text!r} must end in {' or '.join(suffixes)}")
+    if p.exists() and not overwrite:
+        raise ParameterError(key, f"{text!r} exists; remove it or choose another file")
+    _check_writable_folder(p.parent, key, text)
+    return p
+
+
+def check_output_dir(path: str | os.PathLike, *, key: str = "--out", must_be_empty: bool = False) -> Path:
+    """Check, before any work, that ``path`` is (or can be created as) a writable folder.
+
+    Refused, naming ``key``: an existing file at ``path`` or at one of its parents, a folder that
+    cannot be created or written, and, with ``must_be_empty``, a folder that holds anything.
+    Creates nothing.
+    """
+    p = Path(path).expanduser()
+    text = str(path)
+    if p.exists() and not p.is_dir():
+        raise ParameterError(key, f"{text!r} is a file, not a folder")
+    if p.is_dir():
+        if must_be_empty and any(p.iterdir()):
+            raise ParameterError(key, f"folder {text!r} is not empty; give a new or empty folder")
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise ParameterError(key, f"folder {text!r} is not writable")
+        return p
+    _check_writable_folder(p.parent, key, text)
+    return p
+
+
+def _check_writable_folder(folder: Path, key: str, text: str) -> None:
+    """The nearest existing ancestor of ``folder`` must be a writable folder (so ``mkdir -p`` works)."""
+    ancestor = folder if str(folder) else Path(".")
+    while not ancestor.exists():
+        if ancestor.parent == ancestor:
+            break
+        ancestor = ancestor.parent
+    if ancestor.exists() and not ancestor.is_dir():
+        raise ParameterError(key, f"cannot write {text!r}: {str(ancestor)!r} is a file, not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise ParameterError(key, f"cannot write {text!r}: folder {str(ancestor)!r} is not writable")
+
 
 def atomic_write(path: str | os.PathLike, write: Callable[[Path], None]) -> Path:
     """Call ``write(tmp_path)`` on a temporary file beside ``path``, then rename it into place."""
