@@ -212,10 +212,10 @@ def test_c_tau_reading_defaults_to_the_prototype(p3):
     assert b.pulse_rate == pytest.approx(6.0 / (math.pi * (1 + 1 / 0.7)), rel=1e-3)
 
 
-def test_default_resistance_is_the_calibrated_one():
-    r = mo.calibrate_resistance(method="crank", duration=6.0, dt=4e-4)  # coarser, same answer
+def test_default_resistance_is_the_calibrated_one(p3):
+    r = mo.calibrate_resistance(p3, method="crank", duration=6.0, dt=4e-4)  # coarser, same answer
     assert r == pytest.approx(mo.CRANK_RESISTANCE, rel=2e-3)
-    assert mo.calibrate_resistance() == pytest.approx(mo.DEFAULT_RESISTANCE, rel=1e-6)
+    assert mo.calibrate_resistance(p3) == pytest.approx(mo.DEFAULT_RESISTANCE, rel=1e-6)
     assert mo.default_motor().resistance == mo.DEFAULT_RESISTANCE
     with pytest.raises(ParameterError, match="^method: "):
-        mo.calibrate_resistance(method="euler")
+        mo.calibrate_resistance(p3, method="euler")

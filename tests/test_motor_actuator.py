@@ -37,7 +37,7 @@ def test_defaults_reproduce_p3_validation(p3):
     """P3's test (paper section 5): 7.65 rad/s <-> 1.13 pps with the default motor."""
     act = Actuator(p3, 1, motor_time_constant=0.0, loaded_speed="motor")
     assert _rate(_pulse_times(act, 7.65, 12.0)) == pytest.approx(1.13, abs=1e-3)
-    assert mo.calibrate_resistance() == pytest.approx(mo.DEFAULT_RESISTANCE, rel=1e-6)
+    assert mo.calibrate_resistance(p3) == pytest.approx(mo.DEFAULT_RESISTANCE, rel=1e-6)
 
 
 def test_loaded_half_turn_lasts_as_long_as_the_time_stepped_crank(p3):

@@ -29,7 +29,7 @@ def test_pin_p3_mean_speed_25_s_at_7_65():
     # (default motor T = 0.05 s, control_dt 0.05 s): 0.07224524415791485 m/s, 28 pulses, no idle.
     # The MuJoCo environment gave 0.0722474430406918 m/s (agreement 3.0e-5, tested in
     # test_mujoco_model.py); a change means the model changed.
-    r = simulate_reference("prototype3", P3_TEST_OMEGA, 25.0, 1e-3)
+    r = simulate_reference(load_prototype("prototype3"), P3_TEST_OMEGA, 25.0, 1e-3)
     assert r.mean_speed == pytest.approx(0.07224524415791485, rel=PIN_REL)
     assert r.pulses == 28
     assert r.idle_time == 0.0

@@ -95,9 +95,10 @@ def test_bad_run_parameters(p3, kwargs, key):
     assert exc.value.key == key
 
 
-def test_reference_accepts_a_prototype_name():
-    res = simulate_reference("prototype3", P3_TEST_OMEGA, duration=1.0)
-    assert res.x[-1] > 0.0
+def test_reference_refuses_a_prototype_name_and_says_how_to_load_one():
+    # physics/ takes Prototype objects; the name-to-file step belongs to the prototypes layer above
+    with pytest.raises(ParameterError, match=r"^prototype: needs a Prototype \(e.g. softjet_env.load_prototype\('prototype3'\)"):
+        simulate_reference("prototype3", P3_TEST_OMEGA, duration=1.0)
 
 
 # -- the Hull protocol ---------------------------------------------------------------------------

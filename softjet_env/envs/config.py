@@ -18,6 +18,7 @@ from typing import Any, ClassVar
 
 from .. import limits
 from ..errors import ParameterError
+from ..physics.readings import check_reading
 from ..prototypes.prototype import Prototype, load_prototype
 
 #: The crank speeds an action spans by default (rad/s): 0 to 3.2 revolutions per second, about
@@ -186,7 +187,6 @@ class EnvConfig:
             raise ParameterError("crank_speed_range", f"need low < high (rad/s), got {self.crank_speed_range!r}")
         set_(self, "crank_speed_range", (lo, hi))
 
-        from ..physics.actuator import check_reading
 
         for key in ("reengagement", "refill", "loaded_speed"):
             if getattr(self, key) is not None:

@@ -46,6 +46,7 @@ from ..errors import ParameterError
 from ..limits import MAX_CRANK_SPEED, check_crank_speed
 from . import jet
 from .constants import RHO_WATER
+from .readings import READINGS, check_reading
 
 try:  # np.interp's compiled kernel, bit for bit: the Python wrapper costs microseconds per call
     from numpy._core.multiarray import interp as _interp
@@ -470,22 +471,6 @@ def _kernel():
 
         _KERNEL = actuator_kernel
     return _KERNEL
-
-
-#: The readings of the paper this model offers (docs/MODEL.md, section 3); the first is the default.
-READINGS = {
-    "reengagement": ("profile", "ratchet"),
-    "refill": ("held", "free"),
-    "loaded_speed": ("ratio", "drop", "motor"),
-}
-
-
-def check_reading(name: str, value) -> str:
-    """``value`` if it is one of the readings of ``name``, else a ParameterError listing them."""
-    allowed = READINGS[name]
-    if value not in allowed:
-        raise ParameterError(name, f"must be one of {', '.join(repr(a) for a in allowed)}, got {value!r}")
-    return value
 
 
 class Actuator:

@@ -31,14 +31,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import ParameterError
-from ..prototypes.prototype import RHO_WATER, Prototype
+from .constants import G_STANDARD, RHO_WATER
 
-#: Standard gravity (m/s^2), for the dimensionless cost of transport P / (m g U).
-G_STANDARD = 9.80665
+if TYPE_CHECKING:  # physics/ imports nothing of prototypes/ at run time
+    from ..prototypes.prototype import Prototype
 
 
 @dataclasses.dataclass(frozen=True)

@@ -39,15 +39,17 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import ParameterError
-from ..prototypes.prototype import RHO_WATER, Prototype
 from .added_mass import ShapeLaw, spheroid_added_mass
+from .constants import GRAVITY, RHO_WATER
 from .hull import check_added_mass_law
 
-GRAVITY = 9.81  # m/s^2
+if TYPE_CHECKING:  # physics/ imports nothing of prototypes/ at run time
+    from ..prototypes.prototype import Prototype
 DEFAULT_CB_OFFSET = 5e-3  # m: centre of buoyancy above the centre of mass
 DEFAULT_NOZZLE_LIMIT = math.radians(30.0)  # rad
 DEFAULT_NOZZLE_TIME_CONSTANT = 0.1  # s

@@ -34,6 +34,18 @@ if TYPE_CHECKING:  # physics/ imports nothing of prototypes/ at run time
     from ..prototypes.prototype import Prototype
 
 
+def require_prototype(value, key: str = "prototype") -> Prototype:
+    """``value`` if it is a :class:`~softjet_env.prototypes.prototype.Prototype`, else a ParameterError.
+
+    physics/ takes prototypes as objects, never by name: turning a name or a file into one is the
+    prototypes layer's job (``softjet_env.load_prototype``), which sits above this one.
+    """
+    if not hasattr(value, "volume_lookup"):
+        raise ParameterError(key, f"needs a Prototype (e.g. softjet_env.load_prototype({value!r}) for a name"
+                                  f" or a file), got {type(value).__name__} {value!r}")
+    return value
+
+
 def check_added_mass_law(law) -> str:
     """``law`` if it is one of ADDED_MASS_LAWS, else a ParameterError naming ``added_mass``."""
     if not isinstance(law, str) or law not in ADDED_MASS_LAWS:

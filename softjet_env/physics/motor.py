@@ -27,11 +27,18 @@ from __future__ import annotations
 import dataclasses
 import math
 from bisect import bisect_right
+from typing import TYPE_CHECKING
 
 import numpy as np
+from scipy.optimize import brentq
 
 from ..errors import ParameterError
-from ..prototypes.prototype import RHO_WATER, Prototype, load_prototype
+from ..limits import MAX_CRANK_SPEED
+from .constants import RHO_WATER
+from .hull import require_prototype
+
+if TYPE_CHECKING:  # physics/ imports nothing of prototypes/ at run time
+    from ..prototypes.prototype import Prototype
 
 
 def _check_pos(key: str, value, *, allow_zero: bool = False) -> float:
@@ -138,9 +145,9 @@ class ShellLoad:
     All methods are numpy-vectorized. ``c_s`` and ``v_e`` default to the prototype's.
     """
 
-    def __init__(self, prototype: Prototype | str, *, l_eff: float | None = None, c_s=None, v_e=None,
+    def __init__(self, prototype: Prototype, *, l_eff: float | None = None, c_s=None, v_e=None,
                  rho: float = RHO_WATER):
-        p = load_prototype(prototype)
+        p = require_prototype(prototype)
         self.prototype = p
         self.l_eff = effective_length(p) if l_eff is None else _check_pos("l_eff", l_eff)
         self.c_s = p.c_s if c_s is None else _check_pos("c_s", c_s)
@@ -324,7 +331,6 @@ class LoadedSpeedLaw:
 #: Free crank speeds (rad/s) of :class:`HalfTurnSpeeds`' table: 0.05 rad/s apart up to 30 rad/s
 #: (Fig 21's grid ends at 21.2), 0.5 rad/s apart beyond, up to limits.MAX_CRANK_SPEED.
 def _speed_grid() -> np.ndarray:
-    from ..limits import MAX_CRANK_SPEED
 
     fine = np.linspace(0.0, 30.0, 601)
     coarse = np.arange(30.5, MAX_CRANK_SPEED, 0.5)
@@ -428,7 +434,7 @@ def prototype_motor(prototype) -> DCMotor:
     return dataclasses.replace(default_motor(), **dict(given))
 
 
-def calibrate_resistance(prototype: Prototype | str = "prototype3", omega_free: float = 7.65,
+def calibrate_resistance(prototype: Prototype, omega_free: float = 7.65,
                          pulse_rate: float = 1.13, *, torque_constant: float = 0.005,
                          gear_ratio: float = 60.0, viscous_friction: float = 5e-8,
                          method: str = "half_turn", duration: float = 8.0, dt: float = 2e-4) -> float:
@@ -440,10 +446,8 @@ def calibrate_resistance(prototype: Prototype | str = "prototype3", omega_free: 
     which holds where the shell has refilled before the cable tightens (at and below f_sync);
     ``"crank"``: :func:`simulate_crank`'s pulse rate (``duration``, ``dt``), whose taut release
     half-turn also follows the motor's line. The defaults are Prototype-3's test (paper section 5:
-    7.65 rad/s, 1.13 pps).
+    7.65 rad/s, 1.13 pps), for ``softjet_env.load_prototype("prototype3")``.
     """
-    from scipy.optimize import brentq
-
     if method not in ("half_turn", "crank"):
         raise ParameterError("method", f"must be 'half_turn' or 'crank', got {method!r}")
     load = ShellLoad(prototype)
@@ -502,7 +506,7 @@ class CrankRun:
         return float(np.sum(getattr(self, key)) * self.dt)
 
 
-def simulate_crank(prototype: Prototype | str, omega_free: float, duration: float = 10.0,
+def simulate_crank(prototype: Prototype, omega_free: float, duration: float = 10.0,
                    dt: float = 1e-4, *, law: LoadedSpeedLaw | None = None,
                    load: ShellLoad | None = None) -> CrankRun:
     """Time-step the crank and the shell alone (no hull) at a constant free crank speed.
@@ -512,7 +516,7 @@ def simulate_crank(prototype: Prototype | str, omega_free: float, duration: floa
     the release anchor (eps_r, t_r) is set where alpha crosses pi, located within the step. Starts
     with an unstrained shell and the crank at alpha = 0.
     """
-    p = load_prototype(prototype)
+    p = require_prototype(prototype)
     load = ShellLoad(p) if load is None else load
     law = LoadedSpeedLaw() if law is None else law
     w0 = _check_pos("omega_free", omega_free, allow_zero=True)

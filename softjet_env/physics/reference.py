@@ -18,30 +18,18 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import ParameterError
+from . import energy as energy_model  # (``energy`` is also a method and an argument name here)
 from .actuator import Actuator
-from .hull import Hull, SurgeHull
+from .energy import EnergyBalance, EnergyConstants, WindowEnergy
+from .hull import Hull, SurgeHull, require_prototype
 
 if TYPE_CHECKING:  # physics/ imports nothing of prototypes/ at run time
     from ..prototypes.prototype import Prototype
-    from .energy import EnergyBalance, EnergyConstants, WindowEnergy
-
-
-def _energy():
-    # energy.py takes RHO_WATER from prototypes/, whose import sets prototype_loader below: a
-    # module-level import here would run it before that name is defined and lose the loader.
-    from . import energy
-
-    return energy
-
-#: Turns a prototype name or file path into a Prototype. Set by softjet_env.prototypes, the layer
-#: above physics, when it is imported (importing softjet_env does).
-prototype_loader: Callable[[str | Path], Prototype] | None = None
 
 
 @dataclasses.dataclass
@@ -116,7 +104,7 @@ class ReferenceResult:
         sl = slice(start, stop)
         i0 = range(len(self.t))[sl].start
         u0 = self.u0 if i0 == 0 else self.U[i0 - 1]
-        return _energy().window_energy(self.thrust[sl], self.flow[sl],
+        return energy_model.window_energy(self.thrust[sl], self.flow[sl],
                                 self.water_volume[sl], self.U[sl], self.dt, self.energy_constants, u0=u0)
 
     @property
@@ -149,11 +137,11 @@ class ReferenceResult:
     def dimensionless_cost(self, mass: float | None = None, energy: float | None = None) -> float:
         """P / (m g U) over the run (-), P the mean power, U the mean speed (the distance is the
         trapezoid of U, as in :func:`~.energy.window_energy`; it equals x(T) to ~1e-9)."""
-        return self.cost_of_transport(mass, energy) / _energy().G_STANDARD
+        return self.cost_of_transport(mass, energy) / energy_model.G_STANDARD
 
     def energy_balance(self) -> EnergyBalance:
         """Eq 9's kinetic-energy balance over the run (:func:`~.energy.energy_balance`)."""
-        return _energy().EnergyBalance(
+        return energy_model.EnergyBalance(
             jet_work=float(np.sum(self.useful_power) * self.dt),
             kinetic_energy_change=float(self.kinetic_energy[-1] - self._kinetic_energy0),
             drag_energy=float(np.sum(self.drag_power) * self.dt),
@@ -162,7 +150,7 @@ class ReferenceResult:
 
     @property
     def _kinetic_energy0(self) -> float:
-        return float(_energy().kinetic_energies(self.u0, self.water_volume0, self.energy_constants)["total"])
+        return float(energy_model.kinetic_energies(self.u0, self.water_volume0, self.energy_constants)["total"])
 
     def energy_summary(self, mass: float | None = None) -> dict:
         """The run's energy figures as a JSON-ready dict (:meth:`.energy.WindowEnergy.to_dict`),
@@ -173,7 +161,7 @@ class ReferenceResult:
 
 
 def simulate_reference(
-    prototype: Prototype | str | Path,
+    prototype: Prototype,
     omega: float | Callable[[float], float],
     duration: float = 25.0,
     dt: float = 1e-3,
@@ -197,7 +185,7 @@ def simulate_reference(
     ``loaded_speed`` and ``speed_drop`` select the paper's readings (:class:`~.actuator.Actuator`,
     docs/MODEL.md section 3); None takes the prototype's.
     """
-    p = prototype if hasattr(prototype, "volume_lookup") else prototype_loader(prototype)
+    p = require_prototype(prototype)
     hull = SurgeHull.from_prototype(p) if hull is None else hull
     if not (duration > 0 and math.isfinite(duration)):
         raise ParameterError("duration", f"must be > 0 s, got {duration!r}")
@@ -276,7 +264,7 @@ def simulate_reference(
     accel_u = np.diff(np.concatenate([[u0], us])) / dt
     # Energy of the surge coordinate, with the hull's own C_d and X_AM (for a hull of more
     # coordinates these are the first coordinate's figures; its balance is not closed by them).
-    en = _energy()
+    en = energy_model
     constants = en.EnergyConstants.from_prototype(
         p, **({"drag_constant": hull.drag_constant, "added_mass": hull.added_mass}
               if isinstance(hull, SurgeHull) else {}))

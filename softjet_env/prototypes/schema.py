@@ -20,7 +20,8 @@ import numpy as np
 
 from .. import limits, resources
 from ..errors import ParameterError
-from ..physics import reference as _reference
+from ..physics.added_mass import spheroid_added_mass
+from ..physics.readings import check_reading
 
 if TYPE_CHECKING:
     from .prototype import Prototype
@@ -128,8 +129,6 @@ ADDED_MASS_RULES = ("table", "spheroid")
 def spheroid_added_mass_kg(shell_length: float, radius: float) -> float:
     """X_AM (kg) of the paper's rule: Lamb's surge added mass k1 rho (4/3) pi (L/2) R_1^2 of the
     prolate spheroid of semi-axes L/2 and R_1 (m); about 57 g for P1 and P3, 103 g for P2."""
-    from ..physics.added_mass import spheroid_added_mass
-
     a, b = 0.5 * shell_length, radius
     if a < b:
         raise ParameterError("hull.added_mass_rule", f"'spheroid' needs L/2 >= R_1 (a prolate spheroid), got L/2 = {a * 1e3:g} mm, R_1 = {b * 1e3:g} mm")
@@ -166,9 +165,8 @@ def validate_motor(motor) -> tuple[tuple[str, float], ...]:
 
 def validate_model(model: Mapping[str, Any]) -> dict[str, Any]:
     """The ``[model]`` readings as a dict (SI keys), each checked against physics/actuator.py's
+    physics/readings.py's
     READINGS (unknown values listed) and the speed drop against the crank-speed bound."""
-    from ..physics.actuator import check_reading
-
     out = dict(model)
     for key, value in out.items():
         dotted = f"model.{next((k for k, v in _MODEL_KEYS.items() if v == key), key)}"
@@ -469,10 +467,6 @@ def load_prototype(name_or_path: str | Path | Prototype) -> Prototype:
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError("(file)", f"{path}: not valid TOML: {exc}") from None
     return prototype_from_mapping(data, source=str(path))
-
-
-# physics/ does not import this layer: it is told how to turn a name into a Prototype.
-_reference.prototype_loader = load_prototype
 
 
 # --------------------------------------------------------------------------------------------
