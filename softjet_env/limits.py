@@ -34,7 +34,7 @@ class Bound:
     """An allowed range [low, high] (``low_open``: low excluded) of a parameter, in SI units.
 
     ``unit`` and ``factor`` give the units of the key the user writes: value_in_key_units =
-    value_si / factor.
+    value_si / factor. ``note``, if any, ends the error message (what to write instead).
     """
 
     low: float
@@ -42,6 +42,7 @@ class Bound:
     low_open: bool = True
     unit: str = ""
     factor: float = 1.0
+    note: str = ""
 
     def describe(self) -> str:
         lo = self.low / self.factor
@@ -82,7 +83,9 @@ PROTOTYPE_BOUNDS: dict[str, Bound] = {
     "hull.solid_volume_ml": Bound(0.0, 1e-1, unit="mL", factor=1e-6),
     "hull.sway_added_mass_g": Bound(0.0, 100.0, low_open=False, unit="g", factor=1e-3),
     "hull.pitch_added_inertia_g_mm2": Bound(0.0, 10.0, low_open=False, unit="g mm^2", factor=1e-9),
-    "nozzle.limit_deg": Bound(0.0, math.radians(80.0), low_open=False, unit="deg", factor=math.pi / 180.0),
+    # A zero limit is no steerable nozzle at all (the observation scales the angles by the limit).
+    "nozzle.limit_deg": Bound(0.0, math.radians(80.0), unit="deg", factor=math.pi / 180.0,
+                              note="a fixed nozzle is [nozzle] steerable = false, or steerable_nozzle=False"),
     "nozzle.time_constant_s": Bound(0.0, 10.0, low_open=False, unit="s"),
     "nozzle.thrust_line_height_mm": Bound(-0.1, 0.1, low_open=False, unit="mm", factor=1e-3),
     # The "drop" reading's loaded speed drop: a crank speed (docs/MODEL.md, section 3a).
@@ -101,6 +104,11 @@ OPTION_BOUNDS: dict[str, Bound] = {
     "physics_dt": Bound(1e-6, 0.01, low_open=False, unit="s"),
     "control_dt": Bound(0.0, 10.0, unit="s"),
     "episode_seconds": Bound(0.0, 3600.0, unit="s"),
+    # The magnitude of SoftJet3D-v0's uniform water current: the strongest tidal streams run at
+    # about 5 m/s, 50 times the vehicles' top speed; up to 7 m/s the free body stays stable at the
+    # coarsest physics_dt (0.01 s) in every direction tried, at 10 m/s it does not (MuJoCo's
+    # explicit drag outruns the step).
+    "current": Bound(0.0, 5.0, low_open=False, unit="m/s"),
 }
 
 
@@ -122,7 +130,24 @@ def check(key: str, value, bound: Bound | None = None, *, shown_as=None) -> floa
         raise ParameterError(key, f"expected a number, got {value!r}") from None
     if not bound.contains(v):
         written = shown_as if shown_as is not None else _in_key_units(v, bound)
-        raise ParameterError(key, f"must lie in {bound.describe()}, got {written}")
+        note = f" ({bound.note})" if bound.note else ""
+        raise ParameterError(key, f"must lie in {bound.describe()}, got {written}{note}")
+    return v
+
+
+def check_current(key: str, current) -> tuple[float, float, float]:
+    """A uniform water velocity (m/s, world frame): 3 finite numbers whose magnitude lies in
+    ``OPTION_BOUNDS["current"]``; the error quotes the magnitude in m/s."""
+    try:
+        v = () if any(isinstance(c, bool) for c in current) else tuple(float(c) for c in current)
+    except (TypeError, ValueError):
+        v = ()
+    if isinstance(current, (str, bytes)) or len(v) != 3 or not all(map(math.isfinite, v)):
+        raise ParameterError(key, f"must be 3 finite numbers (m/s, world frame), got {current!r}")
+    bound = OPTION_BOUNDS["current"]
+    speed = math.sqrt(sum(c * c for c in v))
+    if not bound.contains(speed):
+        raise ParameterError(key, f"its magnitude must lie in {bound.describe()}, got {speed:g} m/s ({current!r})")
     return v
 
 
@@ -168,6 +193,7 @@ __all__ = [
     "PROTOTYPE_BOUNDS",
     "check",
     "check_crank_speed",
+    "check_current",
     "check_pulse_rate",
     "max_crank_speed",
 ]

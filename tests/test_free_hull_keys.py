@@ -142,7 +142,7 @@ def test_round_trip_and_pickle(p1_data):
     ("hull", "pitch_added_inertia_g_mm2", -1.0, ["g mm^2", "-1 g mm^2"]),
     ("hull", "pitch_added_inertia_g_mm2", "big", ["expected a number"]),
     ("nozzle", "steerable", 1, ["true or false"]),
-    ("nozzle", "limit_deg", 95.0, ["[0, 80] deg", "95 deg"]),
+    ("nozzle", "limit_deg", 95.0, ["(0, 80] deg", "95 deg"]),
     ("nozzle", "time_constant_s", -0.1, ["[0, 10] s", "-0.1 s"]),
     ("nozzle", "thrust_line_height_mm", 200.0, ["[-100, 100] mm", "200 mm"]),
     ("nozzle", "thrust_line_height_mm", float("nan"), ["finite"]),

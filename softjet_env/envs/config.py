@@ -49,6 +49,10 @@ RENDER_MODES = ("human", "rgb_array")
 #: The reward forms of the ``efficient_cruise`` task (physics/energy.py efficient_cruise_reward).
 ENERGY_REWARDS = ("speed_minus_power", "distance_per_joule")
 
+#: The options only the tasks that price the jet's energy read (a task lists those it reads in
+#: its ``options``); another task refuses a value other than the default.
+ENERGY_OPTIONS = ("energy_reward", "energy_price", "energy_floor")
+
 
 def _time(key: str, value) -> float:
     return limits.check(key, value, limits.OPTION_BOUNDS[key], shown_as=repr(value))
@@ -240,6 +244,12 @@ class EnvConfig:
             if not ok:
                 raise ParameterError(key, f"must be a finite number {'>' if positive else '>='} 0 {unit}, got {v!r}")
             set_(self, key, float(v))
+        defaults = {f.name: f.default for f in dataclasses.fields(EnvConfig)}
+        for key in ENERGY_OPTIONS:
+            if getattr(self, key) != defaults[key] and key not in TASKS[self.task].options:
+                users = [repr(name) for name, cls in TASKS.items() if key in cls.options]
+                raise ParameterError(key, f"only the task {' and '.join(users)} uses it; task {self.task!r} would ignore"
+                                     f" it, got {getattr(self, key)!r} (leave it at its default, {defaults[key]!r})")
 
         from ..sim.mjcf import OFFSCREEN_HEIGHT, OFFSCREEN_WIDTH
         from .rendering import check_render_mode
@@ -346,5 +356,5 @@ class VectorEnvConfig(EnvConfig):
         return EnvConfig(**kw)
 
 
-__all__ = ["CRANK_SPEED_RANGE_NAMES", "DEFAULT_CRANK_SPEED_RANGE", "EnvConfig", "READING_OPTIONS",
+__all__ = ["CRANK_SPEED_RANGE_NAMES", "DEFAULT_CRANK_SPEED_RANGE", "ENERGY_OPTIONS", "EnvConfig", "READING_OPTIONS",
            "VectorEnvConfig", "named_crank_speed_range"]

@@ -51,6 +51,24 @@ from .tasks import SPEED_SCALE, VEHICLE_OBSERVATION, StepSummary, make_task
 _REAL_KINDS = "iuf"  # numpy dtype kinds a crank command may have (no bool, complex, str, object)
 
 
+def check_reset_options(options, allowed: tuple[str, ...] = ()) -> dict[str, Any]:
+    """``reset``'s ``options`` as a dict (None: empty); a key not in ``allowed`` raises
+    ParameterError naming the allowed keys (an ignored option would be a silent wrong result)."""
+    from collections.abc import Mapping
+
+    from ..errors import ParameterError
+
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise ParameterError("options", f"expected a dict or None, got {options!r}")
+    for key in options:
+        if key not in allowed:
+            takes = f"allowed keys: {', '.join(map(repr, allowed))}" if allowed else "this reset takes no options"
+            raise ParameterError("options", f"unknown key {key!r}; {takes}")
+    return dict(options)
+
+
 def as_actions(actions, n: int, width: int = 1, names: str = "crank command") -> np.ndarray:
     """``actions`` as a float64 (n,) array (or (n, width) for ``width`` > 1), unclipped, with clear
     errors for what cannot be one; ``names`` says what one vehicle's action holds."""
@@ -558,4 +576,4 @@ class EnvCore:
         return info
 
 
-__all__ = ["EnvCore", "as_actions", "make_simulator", "shell_columns"]
+__all__ = ["EnvCore", "as_actions", "check_reset_options", "make_simulator", "shell_columns"]

@@ -12,7 +12,7 @@ import numpy as np
 
 from .adapter import CoreEnvAdapter
 from .config import DEFAULT_CRANK_SPEED_RANGE, EnvConfig
-from .core import EnvCore
+from .core import EnvCore, check_reset_options
 from .rendering import check_camera
 
 
@@ -114,7 +114,7 @@ class SoftJetEnv(CoreEnvAdapter):
     | ``motor_time_constant`` | float | ``0.05`` | first-order motor lag (s); 0 = ideal motor |
     | ``episode_seconds`` | float | ``25.0`` | episode length (s) |
     | ``reset_noise_scale`` | float | ``0.0`` | s >= 0, see Starting State |
-    | ``domain_randomization`` | None, bool or mapping | ``None`` | True: +-10% on C_s, V_e, C_d, X_AM, C_tau; or name -> (low, high) in SI units |
+    | ``domain_randomization`` | None, bool or mapping | ``None`` | True: +-10% on C_s, V_e, C_d, X_AM, C_tau; or a mapping name -> (low, high), names C_s, V_e, C_d, X_AM, C_tau, motor_time_constant in any case, the bounds absolute values in SI units (-, m/s^2, -, kg, -, s), not factors of the nominal |
     | ``target_speed_range`` | (float, float) | ``(0.02, 0.06)`` | ``track`` targets (m/s) |
     | ``command_change_cost`` | float | ``0.01`` | weight of (a - a_prev)^2 in the reward |
     | ``energy_reward`` | str | ``"speed_minus_power"`` | ``efficient_cruise``'s reward: or ``"distance_per_joule"`` |
@@ -180,6 +180,7 @@ class SoftJetEnv(CoreEnvAdapter):
 
     # -- core API -------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        check_reset_options(options)  # no reset options: an unknown key is refused, not ignored
         super().reset(seed=seed)
         self.core.rngs[0] = self.np_random  # one generator: the env's, as Gymnasium documents it
         self.core.reset()

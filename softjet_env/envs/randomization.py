@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Mapping
 
@@ -10,7 +11,8 @@ import numpy as np
 from ..errors import ParameterError
 from ..prototypes.prototype import Prototype
 
-#: Coefficients that can be randomized, with their SI units.
+#: Coefficients that can be randomized, with their SI units. These are the canonical names; a
+#: mapping may also spell them as the docs do (C_s, V_e, C_d, X_AM, C_tau), in any case.
 RANDOMIZABLE = {
     "c_s": "-",                   # stretch coefficient C_s
     "v_e": "m/s^2",               # inflation coefficient V_e
@@ -23,6 +25,18 @@ RANDOMIZABLE = {
 DEFAULT_RELATIVE_SPREAD = 0.1
 
 
+def canonical_name(name) -> str:
+    """The :data:`RANDOMIZABLE` name of ``name``, matched without regard to case (the docs write
+    C_s, V_e, C_d, X_AM, C_tau); an unknown name raises naming the closest valid one."""
+    key = name.lower() if isinstance(name, str) else None
+    if key in RANDOMIZABLE:
+        return key
+    close = difflib.get_close_matches(key, RANDOMIZABLE, n=1, cutoff=0.5) if key is not None else []
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    raise ParameterError(f"domain_randomization.{name}",
+                         f"unknown coefficient; {hint}allowed (any case): {', '.join(RANDOMIZABLE)}")
+
+
 def nominal_values(p: Prototype, motor_time_constant: float) -> dict[str, float]:
     return {"c_s": p.c_s, "v_e": p.v_e, "c_d": p.c_d, "x_am": p.added_mass, "c_tau": p.c_tau,
             "motor_time_constant": motor_time_constant}
@@ -33,7 +47,8 @@ class DomainRandomization:
 
     ``spec`` is None/False (off), True (each of C_s, V_e, C_d, X_AM and C_tau within +-10% of the
     prototype's value, C_s and C_tau capped at their allowed maxima), or a mapping from names in
-    :data:`RANDOMIZABLE` to (low, high).
+    :data:`RANDOMIZABLE` (any case: ``"C_s"`` is ``"c_s"``, :func:`canonical_name`) to (low, high),
+    absolute values in SI units (not factors of the nominal value).
     """
 
     def __init__(self, spec, prototype: Prototype, motor_time_constant: float = 0.05):
@@ -54,11 +69,13 @@ class DomainRandomization:
             raise ParameterError(
                 "domain_randomization", f"expected True, False/None or a mapping name -> (low, high), got {spec!r}"
             )
-        for key, rng in spec.items():
-            if key not in RANDOMIZABLE:
-                raise ParameterError(
-                    f"domain_randomization.{key}", f"unknown coefficient; allowed: {', '.join(RANDOMIZABLE)}"
-                )
+        named: dict[str, str] = {}
+        for written, rng in spec.items():
+            key = canonical_name(written)
+            if key in named:
+                raise ParameterError(f"domain_randomization.{written}",
+                                     f"names the coefficient {key!r} again (as {named[key]!r}); give each once")
+            named[key] = written
             try:
                 lo, hi = (float(v) for v in rng)
             except (TypeError, ValueError):

@@ -20,11 +20,12 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
+from .. import limits
 from ..errors import ParameterError
 from ..physics.free_hull import FreeHull
 from .adapter import CoreEnvAdapter
 from .config import EnvConfig, VectorEnvConfig, _integer, _pair
-from .core import EnvCore, as_actions, finite_observation, shell_columns
+from .core import EnvCore, as_actions, check_reset_options, finite_observation, shell_columns
 from .randomization import nominal_values
 from .rendering import check_camera
 from .tasks import SPEED_SCALE, ObservationEntry
@@ -111,14 +112,7 @@ class SoftJet3DConfig(EnvConfig):
         set_ = object.__setattr__
         if self.steerable_nozzle is not None and not isinstance(self.steerable_nozzle, (bool, np.bool_)):
             raise ParameterError("steerable_nozzle", f"must be True, False or None, got {self.steerable_nozzle!r}")
-        c = np.asarray(self.current, dtype=object)
-        try:
-            cur = tuple(float(v) for v in self.current)
-        except (TypeError, ValueError):
-            cur = ()
-        if c.shape != (3,) or len(cur) != 3 or not all(map(math.isfinite, cur)):
-            raise ParameterError("current", f"must be 3 finite numbers (m/s, world frame), got {self.current!r}")
-        set_(self, "current", cur)
+        set_(self, "current", limits.check_current("current", self.current))
         if self.cb_offset is not None:
             set_(self, "cb_offset", _nonneg("cb_offset", self.cb_offset, "m", upper=0.1))
         if self.thrust_line_height is not None:
@@ -171,7 +165,7 @@ def make_free_simulator(config: SoftJet3DConfig, num_envs: int = 1, *, nthread: 
     from ..sim.free_body import FreeBodyBatch, FreeBodyPhysics
 
     kw = dict(physics_dt=config.physics_dt, motor_time_constant=config.motor_time_constant,
-              hull=config.hull, current=config.current)
+              hull=config.hull, current=config.current, **config.readings)
     if not (num_envs > 1 if batched is None else batched):
         return FreeBodyPhysics(config.loaded_prototype, **kw)
     return FreeBodyBatch(config.loaded_prototype, num_envs, nthread=nthread, **kw)
@@ -268,8 +262,12 @@ class Core3D:
 
     # -- stepping -----------------------------------------------------------------------------------
     def check_actions(self, actions) -> np.ndarray:
-        """(N, 3) actions checked and clipped to [-1, 1]."""
-        return np.clip(as_actions(actions, self.num_envs, 3, ACTION_NAMES), -1.0, 1.0)
+        """(N, 3) actions checked and clipped to [-1, 1]; with a fixed nozzle actions 1 and 2 are
+        read as 0, so the task's command-change cost does not charge commands nothing executes."""
+        a = np.clip(as_actions(actions, self.num_envs, 3, ACTION_NAMES), -1.0, 1.0)
+        if not self.steerable:
+            a[:, 1:] = 0.0
+        return a
 
     def commands(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Crank command (N,) rad/s and nozzle (pitch, yaw) command (N, 2) rad of clipped actions."""
@@ -388,7 +386,8 @@ class SoftJet3DEnv(CoreEnvAdapter):
     | 1   | nozzle pitch command    | -1  | 1   | times the nozzle limit (30 deg), rad; +: tail pushed down (the vehicle sinks, nose up a few deg) |
     | 2   | nozzle yaw command      | -1  | 1   | times the nozzle limit (30 deg), rad; +: turns right (heading decreases) |
 
-    With a fixed nozzle (``steerable_nozzle=False``) actions 1 and 2 are ignored.
+    With a fixed nozzle (``steerable_nozzle=False``) actions 1 and 2 are ignored, in the reward's
+    command-change cost too.
 
     ## Observation Space
 
@@ -468,7 +467,7 @@ class SoftJet3DEnv(CoreEnvAdapter):
     | ``motor_time_constant`` | float | ``0.05`` | first-order motor lag (s) |
     | ``episode_seconds`` | float | ``40.0`` | episode length (s) |
     | ``reset_noise_scale`` | float | ``0.0`` | s >= 0, see Starting State |
-    | ``domain_randomization`` | None, bool or mapping | ``None`` | True: +-10% on C_s, V_e, C_d, X_AM (= m11), C_tau; or name -> (low, high) |
+    | ``domain_randomization`` | None, bool or mapping | ``None`` | True: +-10% on C_s, V_e, C_d, X_AM (= m11), C_tau; or a mapping name -> (low, high), names C_s, V_e, C_d, X_AM, C_tau, motor_time_constant in any case, the bounds absolute values in SI units (-, m/s^2, -, kg, -, s), not factors of the nominal |
     | ``command_change_cost`` | float | ``0.01`` | weight of the action change in the reward |
     | ``steerable_nozzle`` | bool or None | ``None`` | False: the paper's fixed nozzle (actions 1, 2 ignored); None: the prototype file's ``[nozzle] steerable``, else True |
     | ``current`` | (float, float, float) | ``(0, 0, 0)`` | uniform water velocity (m/s, world) |
@@ -519,6 +518,7 @@ class SoftJet3DEnv(CoreEnvAdapter):
         self.mujoco_renderer = None
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        check_reset_options(options)  # no reset options: an unknown key is refused, not ignored
         super().reset(seed=seed)
         self.core.rngs[0] = self.np_random  # one generator: the env's
         self.core.reset()

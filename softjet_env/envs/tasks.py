@@ -21,6 +21,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .config import ENERGY_OPTIONS
+
 #: Speed scale (m/s) used to make speeds O(1) in observations and rewards.
 SPEED_SCALE = 0.1
 #: Seconds at the start of an episode left out of speed-error metrics (the vehicle accelerates).
@@ -76,6 +78,8 @@ class Task:
     observation_entries: ClassVar[tuple[ObservationEntry, ...]] = ()
     #: Reward terms the info reports after each step.
     reward_terms: ClassVar[tuple[str, ...]] = ()
+    #: The task-specific options it reads (config.ENERGY_OPTIONS); the others keep their defaults.
+    options: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, config):
         self.command_change_cost = config.command_change_cost
@@ -185,6 +189,7 @@ class EfficientCruiseTask(Task):
     """
 
     name = "efficient_cruise"
+    options = ENERGY_OPTIONS
     reward_terms = ("reward_efficiency", "reward_command_change")
 
     def __init__(self, config):

@@ -25,6 +25,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from .config import ENERGY_OPTIONS
 from .tasks import SPEED_SCALE, ObservationEntry
 
 #: Depth scale (m) of the heading task's depth error in its reward.
@@ -59,6 +60,8 @@ class Task3D:
     name: ClassVar[str]
     observation_entries: ClassVar[tuple[ObservationEntry, ...]] = ()
     reward_terms: ClassVar[tuple[str, ...]] = ()
+    #: The task-specific options it reads (config.ENERGY_OPTIONS); the others keep their defaults.
+    options: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, config, n: int):
         self.n = n
@@ -276,6 +279,7 @@ class EfficientCruise3D(Task3D):
     """
 
     name = "efficient_cruise"
+    options = ENERGY_OPTIONS
     reward_terms = ("reward_efficiency", "reward_command_change")
 
     def __init__(self, config, n):

@@ -17,7 +17,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from .config import VectorEnvConfig
-from .core import EnvCore
+from .core import EnvCore, check_reset_options
 from .rendering import VehicleFrames, check_camera
 
 
@@ -83,6 +83,7 @@ class SoftJetVectorEnv(gym.vector.VectorEnv):
 
     # -- Gymnasium API --------------------------------------------------------------------------------
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
+        opts = check_reset_options(options, ("reset_mask",))  # refused before anything changes
         super().reset(seed=seed if isinstance(seed, int) or seed is None else None)
         core = self.core
         n = self.num_envs
@@ -94,7 +95,7 @@ class SoftJetVectorEnv(gym.vector.VectorEnv):
             seeds = [int(seed) + i for i in range(n)]
         else:
             seeds = [None] * n
-        mask = None if options is None else options.get("reset_mask")
+        mask = opts.get("reset_mask")
         if mask is not None:
             mask = np.asarray(mask)
             if mask.shape != (n,) or mask.dtype != np.bool_:

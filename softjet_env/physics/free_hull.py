@@ -42,6 +42,7 @@ import math
 
 import numpy as np
 
+from .. import limits
 from ..errors import ParameterError
 from ..prototypes.prototype import RHO_WATER, Prototype
 from .added_mass import ShapeLaw, spheroid_added_mass
@@ -66,6 +67,12 @@ def _check(key: str, value: float, *, lo: float = 0.0, allow_lo: bool = True, un
         rel = ">=" if allow_lo else ">"
         raise ParameterError(key, f"must be finite and {rel} {lo:g}{unit}, got {value!r}")
     return value
+
+
+def _nozzle_limit(value) -> float:
+    """The nozzle's limit (rad) within the file key's bound: > 0 (a zero limit would scale the
+    observed angles by 1/0; a fixed nozzle is ``steerable_nozzle=False``), at most 80 deg."""
+    return limits.check("nozzle_limit", value, limits.PROTOTYPE_BOUNDS["nozzle.limit_deg"], shown_as=f"{value!r} rad")
 
 
 def _check_signed(key: str, value: float, *, unit: str = "") -> float:
@@ -148,8 +155,7 @@ class FreeHull:
             cb_offset=_check("cb_offset", pick("cb_offset", cb_offset, DEFAULT_CB_OFFSET), unit=" m"),
             solid_volume=_check("solid_volume", solid_volume, unit=" m^3"),
             steerable_nozzle=bool(pick("steerable_nozzle", steerable_nozzle, False)),
-            nozzle_limit=_check("nozzle_limit", pick("nozzle_limit", nozzle_limit, DEFAULT_NOZZLE_LIMIT),
-                                unit=" rad"),
+            nozzle_limit=_nozzle_limit(pick("nozzle_limit", nozzle_limit, DEFAULT_NOZZLE_LIMIT)),
             nozzle_time_constant=_check("nozzle_time_constant", pick(
                 "nozzle_time_constant", nozzle_time_constant, DEFAULT_NOZZLE_TIME_CONSTANT), unit=" s"),
             v_max=p.v_max,
@@ -157,8 +163,6 @@ class FreeHull:
                                              pick("thrust_line_height", thrust_line_height, 0.0), unit=" m"),
             added_mass_law=check_added_mass_law(added_mass_law),
         )
-        if hull.nozzle_limit >= 0.5 * math.pi:
-            raise ParameterError("nozzle_limit", f"must be < pi/2 rad (90 deg), got {hull.nozzle_limit!r}")
         return hull
 
     # -- mass properties ------------------------------------------------------------------------

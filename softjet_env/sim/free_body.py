@@ -39,6 +39,7 @@ import math
 import mujoco
 import numpy as np
 
+from .. import limits
 from ..errors import ParameterError
 from ..physics.actuator import Actuator, IntervalResult
 from ..physics.free_hull import ANGULAR_DRAG_COEFFICIENT, GRAVITY, FreeHull, NozzleServo
@@ -111,7 +112,7 @@ def build_free_mjcf(prototype: Prototype, hull: FreeHull, physics_dt: float = 1e
         dt=repr(float(physics_dt)),
         rho=RHO_WATER,
         g=repr(-GRAVITY if gravity else 0.0),
-        wind=" ".join(repr(float(c)) for c in _vector3("current", current)),
+        wind=" ".join(repr(c) for c in limits.check_current("current", current)),
         zg=repr(-hull.cb_offset),
         mass=repr(float(hull.mass(hull.v_max))),
         ixx=repr(float(inertia[0])),
@@ -353,14 +354,14 @@ def _added_mass_force_one(model, data, R, qvel, bias, passive, f_body, m_body, b
 class _FreeBodyBase:
     """What the single and batched simulators share: hull, actuator, servo, per-step inputs."""
 
-    def _setup(self, prototype, n, physics_dt, motor_time_constant, hull, drag, gravity, current):
+    def _setup(self, prototype, n, physics_dt, motor_time_constant, hull, drag, gravity, current, readings):
         self.prototype = prototype
         self.n = int(n)
         self.physics_dt = float(physics_dt)
         self.hull = FreeHull.from_prototype(prototype) if hull is None else hull
         self.gravity = bool(gravity)
         self.drag = bool(drag)
-        self.current = _vector3("current", current)
+        self.current = np.array(limits.check_current("current", current))
         route_mujoco_warnings()  # not MuJoCo's MUJOCO_LOG.TXT in the current folder
         self.model = compile_free_model(prototype, self.hull, physics_dt, drag=drag, gravity=gravity,
                                         current=self.current)
@@ -368,7 +369,10 @@ class _FreeBodyBase:
         self.nozzle_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "nozzle")
         self.hull_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "hull")
         self._dense = _dense_index(self.model)
-        self.actuator = Actuator(prototype, self.n, motor_time_constant=motor_time_constant)
+        # The paper's readings for the actuator (docs/MODEL.md, section 3); None: the prototype's.
+        self.readings = readings
+        self._motor_time_constant0 = motor_time_constant
+        self.actuator = Actuator(prototype, self.n, motor_time_constant=motor_time_constant, **self.readings)
         h = self.hull
         self.servo = NozzleServo(self.n, limit=h.nozzle_limit, time_constant=h.nozzle_time_constant,
                                  steerable=h.steerable_nozzle)
@@ -451,13 +455,17 @@ class FreeBodyPhysics(_FreeBodyBase):
 
     Parameters (SI): ``hull`` a :class:`FreeHull` (default: the prototype's defaults); ``drag``
     False zeroes MuJoCo's drag coefficients (the added-mass terms stay); ``gravity`` False switches
-    off gravity and buoyancy together; ``current`` the water's uniform velocity (m/s, world).
+    off gravity and buoyancy together; ``current`` the water's uniform velocity (m/s, world);
+    ``reengagement``, ``refill``, ``loaded_speed``, ``speed_drop`` the paper's readings for the
+    actuator (docs/MODEL.md, section 3; None: the prototype's), as the 1-DOF simulators take them.
     """
 
     def __init__(self, prototype: Prototype, *, physics_dt: float = 1e-3, motor_time_constant: float = 0.05,
                  hull: FreeHull | None = None, drag: bool = True, gravity: bool = True,
-                 current=(0.0, 0.0, 0.0)):
-        self._setup(prototype, 1, physics_dt, motor_time_constant, hull, drag, gravity, current)
+                 current=(0.0, 0.0, 0.0), reengagement: str | None = None, refill: str | None = None,
+                 loaded_speed: str | None = None, speed_drop: float | None = None):
+        self._setup(prototype, 1, physics_dt, motor_time_constant, hull, drag, gravity, current,
+                    dict(reengagement=reengagement, refill=refill, loaded_speed=loaded_speed, speed_drop=speed_drop))
         self.data = mujoco.MjData(self.model)
         self.reset()
 
@@ -604,16 +612,22 @@ class FreeBodyPhysics(_FreeBodyBase):
 
 
 class FreeBodyBatch(_FreeBodyBase):
-    """N vehicles free in six DOF on ``mujoco.batch``, the arithmetic of :class:`FreeBodyPhysics`."""
+    """N vehicles free in six DOF on ``mujoco.batch``, the arithmetic of :class:`FreeBodyPhysics`
+    (its keywords, plus ``nthread``). Pickling and deepcopy go through :meth:`get_state` /
+    :meth:`set_state`, as :class:`~softjet_env.sim.batched.BatchSimulator`'s (``mujoco.batch``
+    does not pickle)."""
 
     def __init__(self, prototype: Prototype, n: int, *, physics_dt: float = 1e-3, motor_time_constant=0.05,
                  hull: FreeHull | None = None, drag: bool = True, gravity: bool = True,
-                 current=(0.0, 0.0, 0.0), nthread: int | None = None):
+                 current=(0.0, 0.0, 0.0), nthread: int | None = None, reengagement: str | None = None,
+                 refill: str | None = None, loaded_speed: str | None = None, speed_drop: float | None = None):
         if Batch is None:  # pragma: no cover
             raise ImportError("the batched simulator needs mujoco >= 4 (mujoco.batch)")
         if int(n) < 1:
             raise ParameterError("num_envs", f"must be >= 1, got {n!r}")
-        self._setup(prototype, n, physics_dt, motor_time_constant, hull, drag, gravity, current)
+        self._setup(prototype, n, physics_dt, motor_time_constant, hull, drag, gravity, current,
+                    dict(reengagement=reengagement, refill=refill, loaded_speed=loaded_speed, speed_drop=speed_drop))
+        self.nthread = nthread
         threads = max(1, __import__("os").cpu_count() or 1) if nthread is None else int(nthread)
         # not persistent: a persistent batch (whose step would continue from forward's stages)
         # measured slower at N = 1024 on 2 cores, its N MjData outgrowing the cache
@@ -629,11 +643,62 @@ class FreeBodyBatch(_FreeBodyBase):
         self._body_mass = b.expand("body_mass")
         self._body_inertia = b.expand("body_inertia")
         self._fluid = b.expand("geom_fluid")
+        self._time = b.bind("time")
         self._bad = np.zeros(self.n, dtype=bool)
         self.reset()
 
     def _set_fluid(self, sel, column, value) -> None:
         self._fluid[sel, self.hull_geom, column] = value
+
+    # -- snapshots (pickling, deepcopy): the mechanism of sim/batched.py's BatchSimulator ----------
+    def get_state(self) -> dict:
+        """Everything needed to continue bit for bit (state and per-vehicle coefficients), as arrays."""
+        act, hb = self.actuator, self.hull_body
+        return {
+            "qpos": self.qpos.copy(), "qvel": self.qvel.copy(), "time": self._time.copy(),
+            "bad": self._bad.copy(), "actuator": act.get_state(),
+            "c_s": act.c_s.copy(), "v_e": act.v_e.copy(), "c_tau": act.c_tau.copy(),
+            "motor_time_constant": act.motor_time_constant.copy(), "c_d": self.c_d.copy(),
+            "a_lin": self._a_lin.copy(), "fluid": self._fluid[:, self.hull_geom].copy(),
+            "body_mass": self._body_mass[:, hb].copy(), "body_inertia": self._body_inertia[:, hb].copy(),
+            "nozzle_angles": self.servo.angles.copy(),
+            "external_force": self.external_force.copy(), "external_moment": self.external_moment.copy(),
+            "last": self.last, "last_nozzle": self.last_nozzle,
+        }
+
+    def set_state(self, state: dict) -> None:
+        """Restore a :meth:`get_state` snapshot into a batch of the same prototype, hull and N."""
+        hb = self.hull_body
+        self.set_coefficients(c_s=state["c_s"], v_e=state["v_e"], c_tau=state["c_tau"],
+                              motor_time_constant=state["motor_time_constant"], c_d=state["c_d"])
+        self.batch.reset(None, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        self.qpos[:] = state["qpos"]
+        self.qvel[:] = state["qvel"]
+        self._time[:] = state["time"]
+        self._bad[:] = state["bad"]
+        self.actuator.set_state(state["actuator"])
+        self._a_lin[:] = state["a_lin"]
+        self._fluid[:, self.hull_geom] = state["fluid"]  # the drag and the virtual masses as they were
+        self._body_mass[:, hb] = state["body_mass"]
+        self._body_inertia[:, hb] = state["body_inertia"]
+        self.servo.angles[:] = state["nozzle_angles"]
+        self.external_force[:] = state["external_force"]
+        self.external_moment[:] = state["external_moment"]
+        self.last, self.last_nozzle = state["last"], state["last_nozzle"]
+        self.batch.forward(None)
+
+    def __getstate__(self):
+        return {"prototype": self.prototype, "n": self.n, "physics_dt": self.physics_dt,
+                "motor_time_constant": self._motor_time_constant0, "hull": self.hull, "drag": self.drag,
+                "gravity": self.gravity, "current": tuple(self.current.tolist()), "nthread": self.nthread,
+                "readings": self.readings, "state": self.get_state()}
+
+    def __setstate__(self, snap):
+        self.__init__(snap["prototype"], snap["n"], physics_dt=snap["physics_dt"],
+                      motor_time_constant=snap["motor_time_constant"], hull=snap["hull"], drag=snap["drag"],
+                      gravity=snap["gravity"], current=snap["current"], nthread=snap["nthread"],
+                      **snap["readings"])
+        self.set_state(snap["state"])
 
     @property
     def unstable(self) -> np.ndarray:
