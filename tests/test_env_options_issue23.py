@@ -242,3 +242,34 @@ def test_randomization_names_refused_with_the_closest(spec, first):
     with pytest.raises(ParameterError) as exc:
         gym.make("SoftJet-v0", domain_randomization=spec)
     assert _first_line(exc) == first
+
+
+# -- docs: SoftJet3D-v0's docstring covers every task and option ---------------------------------------
+def _sections(doc: str) -> dict[str, str]:
+    out, name = {}, None
+    for line in doc.splitlines():
+        if line.strip().startswith("## "):
+            name = line.strip()[3:]
+            out[name] = ""
+        elif name:
+            out[name] += line + "\n"
+    return out
+
+
+def test_softjet3d_docstring_covers_every_task_and_option():
+    from softjet_env.envs.config import EnvConfig
+    from softjet_env.envs.gym_env import SoftJetEnv
+    from softjet_env.envs.softjet3d import SoftJet3DConfig, SoftJet3DEnv
+    from softjet_env.envs.tasks3d import TASKS3D
+
+    doc = _sections(SoftJet3DEnv.__doc__)
+    for task, cls in TASKS3D.items():
+        for section in ("Observation Space", "Rewards", "Info"):
+            assert f"``{task}``" in doc[section], (task, section)
+        for term in cls.reward_terms:
+            assert f"``{term}``" in doc["Rewards"], (task, term)
+    assert "``jet_energy``" in doc["Info"]
+    for cls, config in ((SoftJet3DEnv, SoftJet3DConfig), (SoftJetEnv, EnvConfig)):
+        arguments = _sections(cls.__doc__)["Arguments"]
+        missing = [k for k in config.option_names() if f"``{k}``" not in arguments]
+        assert missing == [], (cls.__name__, missing)

@@ -58,7 +58,8 @@ def _time(key: str, value) -> float:
     return limits.check(key, value, limits.OPTION_BOUNDS[key], shown_as=repr(value))
 
 
-def _pair(key: str, value, unit: str) -> tuple[float, float]:
+def check_pair(key: str, value, unit: str) -> tuple[float, float]:
+    """``value`` as two floats (low, high) in ``unit``; anything else raises naming ``key``."""
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
         raise ParameterError(key, f"expected (low, high) in {unit}, got {value!r}")
     out = []
@@ -72,7 +73,8 @@ def _pair(key: str, value, unit: str) -> tuple[float, float]:
     return out[0], out[1]
 
 
-def _integer(key: str, value, low: int, high: int | None = None) -> int:
+def check_integer(key: str, value, low: int, high: int | None = None) -> int:
+    """``value`` as an int in [low, high] (no bool); anything else raises naming ``key``."""
     import numpy as np
 
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
@@ -182,7 +184,7 @@ class EnvConfig:
 
         if isinstance(self.crank_speed_range, str):
             set_(self, "crank_speed_range", named_crank_speed_range(self.crank_speed_range, proto))
-        lo, hi = _pair("crank_speed_range", self.crank_speed_range, "rad/s")
+        lo, hi = check_pair("crank_speed_range", self.crank_speed_range, "rad/s")
         for v in (lo, hi):
             limits.check_crank_speed("crank_speed_range", v, self.physics_dt,
                                      shown_as=f"{self.crank_speed_range!r} rad/s")
@@ -223,7 +225,7 @@ class EnvConfig:
             )
         set_(self, "_randomization", DomainRandomization(dr, proto, self.motor_time_constant))
 
-        tlo, thi = _pair("target_speed_range", self.target_speed_range, "m/s")
+        tlo, thi = check_pair("target_speed_range", self.target_speed_range, "m/s")
         if not (math.isfinite(tlo) and math.isfinite(thi) and 0.0 <= tlo <= thi):
             raise ParameterError(
                 "target_speed_range", f"expected (low, high) m/s with 0 <= low <= high, got {self.target_speed_range!r}"
@@ -259,8 +261,8 @@ class EnvConfig:
                 "render_mode", f"allowed: {', '.join(map(repr, self.render_modes))} or None, got {self.render_mode!r}"
             )
         check_render_mode(self.render_mode)
-        set_(self, "width", _integer("width", self.width, 1, OFFSCREEN_WIDTH))
-        set_(self, "height", _integer("height", self.height, 1, OFFSCREEN_HEIGHT))
+        set_(self, "width", check_integer("width", self.width, 1, OFFSCREEN_WIDTH))
+        set_(self, "height", check_integer("height", self.height, 1, OFFSCREEN_HEIGHT))
         if not isinstance(self.camera_name, str):
             raise ParameterError("camera_name", f"expected a camera name (str), got {self.camera_name!r}")
 
@@ -328,9 +330,9 @@ class VectorEnvConfig(EnvConfig):
         from gymnasium.vector import AutoresetMode
 
         set_ = object.__setattr__
-        set_(self, "num_envs", _integer("num_envs", self.num_envs, 1, 1_000_000))
+        set_(self, "num_envs", check_integer("num_envs", self.num_envs, 1, 1_000_000))
         if self.nthread is not None:
-            set_(self, "nthread", _integer("nthread", self.nthread, 1, 4096))
+            set_(self, "nthread", check_integer("nthread", self.nthread, 1, 4096))
         mode = self.autoreset_mode
         if not isinstance(mode, AutoresetMode):
             by_name = {m.name.lower(): m for m in AutoresetMode} | {m.value.lower(): m for m in AutoresetMode}
@@ -342,7 +344,7 @@ class VectorEnvConfig(EnvConfig):
         set_(self, "autoreset_mode", mode)
         if self.max_episode_steps_override is not None:
             set_(self, "max_episode_steps_override",
-                 _integer("max_episode_steps", self.max_episode_steps_override, 1))
+                 check_integer("max_episode_steps", self.max_episode_steps_override, 1))
 
     @property
     def max_episode_steps(self) -> int:
@@ -357,4 +359,5 @@ class VectorEnvConfig(EnvConfig):
 
 
 __all__ = ["CRANK_SPEED_RANGE_NAMES", "DEFAULT_CRANK_SPEED_RANGE", "ENERGY_OPTIONS", "EnvConfig", "READING_OPTIONS",
+           "check_integer", "check_pair",
            "VectorEnvConfig", "named_crank_speed_range"]

@@ -24,7 +24,7 @@ from .. import limits
 from ..errors import ParameterError
 from ..physics.free_hull import FreeHull
 from .adapter import CoreEnvAdapter
-from .config import EnvConfig, VectorEnvConfig, _integer, _pair
+from .config import EnvConfig, VectorEnvConfig, check_integer, check_pair
 from .core import EnvCore, as_actions, check_reset_options, finite_observation, shell_columns
 from .randomization import nominal_values
 from .rendering import check_camera
@@ -122,8 +122,8 @@ class SoftJet3DConfig(EnvConfig):
                 raise ParameterError("thrust_line_height", f"must be a finite number in [-0.1, 0.1] (m), got {z!r}")
             set_(self, "thrust_line_height", float(z))
         set_(self, "start_depth", _nonneg("start_depth", self.start_depth, "m", upper=1e3))
-        set_(self, "waypoint_count", _integer("waypoint_count", self.waypoint_count, 1, 1000))
-        lo, hi = _pair("waypoint_distance_range", self.waypoint_distance_range, "m")
+        set_(self, "waypoint_count", check_integer("waypoint_count", self.waypoint_count, 1, 1000))
+        lo, hi = check_pair("waypoint_distance_range", self.waypoint_distance_range, "m")
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi <= 100):
             raise ParameterError("waypoint_distance_range",
                                  f"expected (low, high) m with 0 < low <= high <= 100, got {self.waypoint_distance_range!r}")
@@ -392,7 +392,7 @@ class SoftJet3DEnv(CoreEnvAdapter):
     ## Observation Space
 
     ``Box(-inf, inf, (18 + k,), float32)``: the vehicle's 18 entries, then the task's k (``cruise``: 0,
-    ``waypoint``: 3, ``heading``: 2). Always finite.
+    ``waypoint``: 3, ``heading``: 2, ``efficient_cruise``: 0). Always finite.
 
     | Num | Observation                                  | Scaling                        | Unit  |
     |-----|----------------------------------------------|--------------------------------|-------|
@@ -423,8 +423,18 @@ class SoftJet3DEnv(CoreEnvAdapter):
       goal before and after the step, w = ``waypoint_time_cost``; the next goal then becomes current.
     * ``heading``: (p1 - p0) . e(psi*) / (0.1 dt) - |wrap(psi* - psi)| / pi - |z* - depth| / 0.1
       - c |a - a_prev|^2.
+    * ``efficient_cruise``: the distance d = (p1 - p0) . h0 along the initial heading against the
+      jet's kinetic energy E of the step, int 1/2 rho |Q| q^2 dt over its physics steps (J):
+      ``energy_reward="speed_minus_power"`` (default) scores (d / dt - lambda E / dt) / 0.1,
+      lambda = ``energy_price`` ((m/s)/W, default 3), in units of 0.1 m/s; ``"distance_per_joule"``
+      scores d / (E + E_0) (m/J), E_0 = ``energy_floor`` (J, default 1e-4); both - c |a - a_prev|^2
+      (:class:`~softjet_env.envs.tasks3d.EfficientCruise3D`, docs/ENERGY.md section 5).
 
-    An unstable step scores 0.
+    Reward terms in the info after a step (they sum to the reward): ``cruise``: ``reward_progress``,
+    ``reward_command_change``; ``waypoint``: ``reward_progress``, ``reward_bonus``, ``reward_time``,
+    ``reward_command_change``; ``heading``: ``reward_progress``, ``reward_heading_error``,
+    ``reward_depth_error``, ``reward_command_change``; ``efficient_cruise``: ``reward_efficiency``,
+    ``reward_command_change``. An unstable step scores 0.
 
     ## Starting State
 
@@ -451,11 +461,14 @@ class SoftJet3DEnv(CoreEnvAdapter):
     ``thrust`` (N, mean over the step), ``water_volume`` (m^3), ``crank_speed`` and ``crank_command``
     (rad/s), ``pulses``, ``time`` (s), ``unstable``, ``task_done``; ``cruise``: ``initial_heading``;
     ``waypoint``: ``goal`` (m), ``waypoint_index``, ``waypoints_reached``; ``heading``:
-    ``target_heading`` (rad), ``target_depth`` (m); after a step, the reward terms.
+    ``target_heading`` (rad), ``target_depth`` (m); ``efficient_cruise``: ``initial_heading`` (unit
+    vector, world) and ``jet_energy`` (J since the reset); after a step, the reward terms.
 
     ## Arguments
 
-    Unknown keywords raise ``ParameterError`` naming the closest valid one.
+    Unknown keywords raise ``ParameterError`` naming the closest valid one; ``reset`` takes no
+    ``options`` (a key raises). The nozzle's limit comes from the prototype file (``[nozzle]
+    limit_deg``, in (0, 80] deg; a fixed nozzle is ``steerable_nozzle=False``).
 
     | Parameter | Type | Default | Description |
     |-----------|------|---------|-------------|
@@ -469,8 +482,12 @@ class SoftJet3DEnv(CoreEnvAdapter):
     | ``reset_noise_scale`` | float | ``0.0`` | s >= 0, see Starting State |
     | ``domain_randomization`` | None, bool or mapping | ``None`` | True: +-10% on C_s, V_e, C_d, X_AM (= m11), C_tau; or a mapping name -> (low, high), names C_s, V_e, C_d, X_AM, C_tau, motor_time_constant in any case, the bounds absolute values in SI units (-, m/s^2, -, kg, -, s), not factors of the nominal |
     | ``command_change_cost`` | float | ``0.01`` | weight of the action change in the reward |
+    | ``energy_reward`` | str | ``"speed_minus_power"`` | ``efficient_cruise`` only (another task refuses a non-default value): or ``"distance_per_joule"`` |
+    | ``energy_price`` | float | ``3.0`` | ``efficient_cruise`` only: lambda, the price on the mean jet power ((m/s)/W), >= 0 |
+    | ``energy_floor`` | float | ``1e-4`` | ``efficient_cruise`` only, ``"distance_per_joule"``: E_0 (J), > 0 |
+    | ``reengagement``, ``refill``, ``loaded_speed``, ``speed_drop`` | str / float or None | ``None`` | the paper's readings of the shell's actuator, as SoftJet-v0's (docs/MODEL.md, section 3); None: the prototype's ``[model]`` |
     | ``steerable_nozzle`` | bool or None | ``None`` | False: the paper's fixed nozzle (actions 1, 2 ignored); None: the prototype file's ``[nozzle] steerable``, else True |
-    | ``current`` | (float, float, float) | ``(0, 0, 0)`` | uniform water velocity (m/s, world) |
+    | ``current`` | (float, float, float) | ``(0, 0, 0)`` | uniform water velocity (m/s, world), magnitude at most 5 m/s (limits.OPTION_BOUNDS) |
     | ``cb_offset`` | float or None | ``None`` | centre of buoyancy above the centre of mass (m); None: the file's ``[hull] buoyancy_offset_mm``, else 0.005 |
     | ``thrust_line_height`` | float or None | ``None`` | the nozzle's thrust line above the centre of mass (m); None: the file's ``[nozzle] thrust_line_height_mm``, else 0 |
     | ``added_mass`` | str | ``"constant"`` | ``"shape"``: m11, m22 = m33 follow the shell's volume, momentum form (docs/MODEL.md, section 5a) |
@@ -489,7 +506,9 @@ class SoftJet3DEnv(CoreEnvAdapter):
 
     ## Version History
 
-    * v0: initial version (free body, tasks ``cruise``, ``waypoint``, ``heading``).
+    * v0: initial version (free body, tasks ``cruise``, ``waypoint``, ``heading``); task
+      ``efficient_cruise`` and the readings' options added without a version bump (no existing key
+      or reward changed).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
