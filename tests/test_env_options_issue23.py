@@ -89,23 +89,24 @@ def test_a_current_at_the_bound_is_stable_at_the_coarsest_physics_step():
 
 
 # -- bug 6: the SoftJet3D-v0 vector env pickles and deep-copies ------------------------------------------
-@pytest.mark.parametrize("how", ["pickle", "deepcopy"])
-@pytest.mark.parametrize("task", ["waypoint", "efficient_cruise"])
-def test_the_3d_vector_env_copies_continue_bit_for_bit(how, task):
+@pytest.mark.parametrize("how,task,law", [("pickle", "efficient_cruise", "shape"), ("deepcopy", "waypoint", "constant")])
+def test_the_3d_vector_env_copies_continue_bit_for_bit(how, task, law):
+    # physics_dt 5 ms: 10 physics steps per control step, enough to show any state left behind
     env = gym.make_vec("SoftJet3D-v0", num_envs=3, vectorization_mode="vector_entry_point", task=task,
-                       episode_seconds=1.0, domain_randomization=True, reset_noise_scale=0.5, added_mass="shape",
-                       nthread=1)
-    acts = np.random.default_rng(7).uniform(-1.1, 1.1, size=(45, 3, 3)).astype(np.float32)
+                       episode_seconds=0.5, physics_dt=0.005, domain_randomization=True, reset_noise_scale=0.5,
+                       added_mass=law, nthread=1)
+    acts = np.random.default_rng(7).uniform(-1.1, 1.1, size=(18, 3, 3)).astype(np.float32)
     env.reset(seed=3)
-    for a in acts[:13]:
+    for a in acts[:4]:
         env.step(a)
     clone = pickle.loads(pickle.dumps(env)) if how == "pickle" else copy.deepcopy(env)
     ended = False
-    for a in acts[13:]:  # crosses the episode end (20 steps) and its auto-reset
+    for a in acts[4:]:  # crosses the episode end (10 steps) and its auto-reset
         x, y = env.step(a), clone.step(a)
         for u, v in zip(x[:4], y[:4], strict=True):
             np.testing.assert_array_equal(u, v)
-        np.testing.assert_array_equal(x[4]["position"], y[4]["position"])
+        for key in ("position", "nozzle_angles", "water_volume"):
+            np.testing.assert_array_equal(x[4][key], y[4][key])
         ended |= bool(np.any(x[3]))
     assert ended
     assert np.abs(x[4]["position"]).max() > 1e-3  # they moved (m)
@@ -115,7 +116,7 @@ def test_the_3d_sb3_vec_env_pickles_and_continues():
     pytest.importorskip("stable_baselines3")
     from softjet_env.rl.sb3_vec_env import SoftJet3DVecEnv
 
-    env = SoftJet3DVecEnv(2, task="cruise", episode_seconds=1.0, nthread=1)
+    env = SoftJet3DVecEnv(2, task="cruise", episode_seconds=1.0, physics_dt=0.005, nthread=1)
     env.seed(4)
     env.reset()
     acts = np.random.default_rng(1).uniform(-1, 1, size=(10, 2, 3)).astype(np.float32)

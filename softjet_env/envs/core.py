@@ -33,6 +33,7 @@ call on a one-element array costs about a microsecond); tests/test_env.py holds 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -40,6 +41,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 
 from .. import compiled
+from ..errors import ParameterError
 from ..physics import energy as en
 from ..physics.actuator import IntervalResult
 from ..prototypes.prototype import RHO_WATER
@@ -54,10 +56,6 @@ _REAL_KINDS = "iuf"  # numpy dtype kinds a crank command may have (no bool, comp
 def check_reset_options(options, allowed: tuple[str, ...] = ()) -> dict[str, Any]:
     """``reset``'s ``options`` as a dict (None: empty); a key not in ``allowed`` raises
     ParameterError naming the allowed keys (an ignored option would be a silent wrong result)."""
-    from collections.abc import Mapping
-
-    from ..errors import ParameterError
-
     if options is None:
         return {}
     if not isinstance(options, Mapping):
