@@ -33,6 +33,7 @@ call on a one-element array costs about a microsecond); tests/test_env.py holds 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -40,6 +41,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 
 from .. import compiled
+from ..errors import ParameterError
 from ..physics import energy as en
 from ..physics.actuator import IntervalResult
 from ..prototypes.prototype import RHO_WATER
@@ -49,6 +51,20 @@ from .randomization import nominal_values
 from .tasks import SPEED_SCALE, VEHICLE_OBSERVATION, StepSummary, make_task
 
 _REAL_KINDS = "iuf"  # numpy dtype kinds a crank command may have (no bool, complex, str, object)
+
+
+def check_reset_options(options, allowed: tuple[str, ...] = ()) -> dict[str, Any]:
+    """``reset``'s ``options`` as a dict (None: empty); a key not in ``allowed`` raises
+    ParameterError naming the allowed keys (an ignored option would be a silent wrong result)."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise ParameterError("options", f"expected a dict or None, got {options!r}")
+    for key in options:
+        if key not in allowed:
+            takes = f"allowed keys: {', '.join(map(repr, allowed))}" if allowed else "this reset takes no options"
+            raise ParameterError("options", f"unknown key {key!r}; {takes}")
+    return dict(options)
 
 
 def as_actions(actions, n: int, width: int = 1, names: str = "crank command") -> np.ndarray:
@@ -558,4 +574,4 @@ class EnvCore:
         return info
 
 
-__all__ = ["EnvCore", "as_actions", "make_simulator", "shell_columns"]
+__all__ = ["EnvCore", "as_actions", "check_reset_options", "make_simulator", "shell_columns"]

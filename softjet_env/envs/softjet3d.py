@@ -20,11 +20,12 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
+from .. import limits
 from ..errors import ParameterError
 from ..physics.free_hull import FreeHull
 from .adapter import CoreEnvAdapter
-from .config import EnvConfig, VectorEnvConfig, _integer, _pair
-from .core import EnvCore, as_actions, finite_observation, shell_columns
+from .config import EnvConfig, VectorEnvConfig, check_integer, check_pair
+from .core import EnvCore, as_actions, check_reset_options, finite_observation, shell_columns
 from .randomization import nominal_values
 from .rendering import check_camera
 from .tasks import SPEED_SCALE, ObservationEntry
@@ -111,14 +112,7 @@ class SoftJet3DConfig(EnvConfig):
         set_ = object.__setattr__
         if self.steerable_nozzle is not None and not isinstance(self.steerable_nozzle, (bool, np.bool_)):
             raise ParameterError("steerable_nozzle", f"must be True, False or None, got {self.steerable_nozzle!r}")
-        c = np.asarray(self.current, dtype=object)
-        try:
-            cur = tuple(float(v) for v in self.current)
-        except (TypeError, ValueError):
-            cur = ()
-        if c.shape != (3,) or len(cur) != 3 or not all(map(math.isfinite, cur)):
-            raise ParameterError("current", f"must be 3 finite numbers (m/s, world frame), got {self.current!r}")
-        set_(self, "current", cur)
+        set_(self, "current", limits.check_current("current", self.current))
         if self.cb_offset is not None:
             set_(self, "cb_offset", _nonneg("cb_offset", self.cb_offset, "m", upper=0.1))
         if self.thrust_line_height is not None:
@@ -128,8 +122,8 @@ class SoftJet3DConfig(EnvConfig):
                 raise ParameterError("thrust_line_height", f"must be a finite number in [-0.1, 0.1] (m), got {z!r}")
             set_(self, "thrust_line_height", float(z))
         set_(self, "start_depth", _nonneg("start_depth", self.start_depth, "m", upper=1e3))
-        set_(self, "waypoint_count", _integer("waypoint_count", self.waypoint_count, 1, 1000))
-        lo, hi = _pair("waypoint_distance_range", self.waypoint_distance_range, "m")
+        set_(self, "waypoint_count", check_integer("waypoint_count", self.waypoint_count, 1, 1000))
+        lo, hi = check_pair("waypoint_distance_range", self.waypoint_distance_range, "m")
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi <= 100):
             raise ParameterError("waypoint_distance_range",
                                  f"expected (low, high) m with 0 < low <= high <= 100, got {self.waypoint_distance_range!r}")
@@ -171,7 +165,7 @@ def make_free_simulator(config: SoftJet3DConfig, num_envs: int = 1, *, nthread: 
     from ..sim.free_body import FreeBodyBatch, FreeBodyPhysics
 
     kw = dict(physics_dt=config.physics_dt, motor_time_constant=config.motor_time_constant,
-              hull=config.hull, current=config.current)
+              hull=config.hull, current=config.current, **config.readings)
     if not (num_envs > 1 if batched is None else batched):
         return FreeBodyPhysics(config.loaded_prototype, **kw)
     return FreeBodyBatch(config.loaded_prototype, num_envs, nthread=nthread, **kw)
@@ -268,8 +262,12 @@ class Core3D:
 
     # -- stepping -----------------------------------------------------------------------------------
     def check_actions(self, actions) -> np.ndarray:
-        """(N, 3) actions checked and clipped to [-1, 1]."""
-        return np.clip(as_actions(actions, self.num_envs, 3, ACTION_NAMES), -1.0, 1.0)
+        """(N, 3) actions checked and clipped to [-1, 1]; with a fixed nozzle actions 1 and 2 are
+        read as 0, so the task's command-change cost does not charge commands nothing executes."""
+        a = np.clip(as_actions(actions, self.num_envs, 3, ACTION_NAMES), -1.0, 1.0)
+        if not self.steerable:
+            a[:, 1:] = 0.0
+        return a
 
     def commands(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Crank command (N,) rad/s and nozzle (pitch, yaw) command (N, 2) rad of clipped actions."""
@@ -388,12 +386,13 @@ class SoftJet3DEnv(CoreEnvAdapter):
     | 1   | nozzle pitch command    | -1  | 1   | times the nozzle limit (30 deg), rad; +: tail pushed down (the vehicle sinks, nose up a few deg) |
     | 2   | nozzle yaw command      | -1  | 1   | times the nozzle limit (30 deg), rad; +: turns right (heading decreases) |
 
-    With a fixed nozzle (``steerable_nozzle=False``) actions 1 and 2 are ignored.
+    With a fixed nozzle (``steerable_nozzle=False``) actions 1 and 2 are ignored, in the reward's
+    command-change cost too.
 
     ## Observation Space
 
     ``Box(-inf, inf, (18 + k,), float32)``: the vehicle's 18 entries, then the task's k (``cruise``: 0,
-    ``waypoint``: 3, ``heading``: 2). Always finite.
+    ``waypoint``: 3, ``heading``: 2, ``efficient_cruise``: 0). Always finite.
 
     | Num | Observation                                  | Scaling                        | Unit  |
     |-----|----------------------------------------------|--------------------------------|-------|
@@ -424,8 +423,18 @@ class SoftJet3DEnv(CoreEnvAdapter):
       goal before and after the step, w = ``waypoint_time_cost``; the next goal then becomes current.
     * ``heading``: (p1 - p0) . e(psi*) / (0.1 dt) - |wrap(psi* - psi)| / pi - |z* - depth| / 0.1
       - c |a - a_prev|^2.
+    * ``efficient_cruise``: the distance d = (p1 - p0) . h0 along the initial heading against the
+      jet's kinetic energy E of the step, int 1/2 rho |Q| q^2 dt over its physics steps (J):
+      ``energy_reward="speed_minus_power"`` (default) scores (d / dt - lambda E / dt) / 0.1,
+      lambda = ``energy_price`` ((m/s)/W, default 3), in units of 0.1 m/s; ``"distance_per_joule"``
+      scores d / (E + E_0) (m/J), E_0 = ``energy_floor`` (J, default 1e-4); both - c |a - a_prev|^2
+      (:class:`~softjet_env.envs.tasks3d.EfficientCruise3D`, docs/ENERGY.md section 5).
 
-    An unstable step scores 0.
+    Reward terms in the info after a step (they sum to the reward): ``cruise``: ``reward_progress``,
+    ``reward_command_change``; ``waypoint``: ``reward_progress``, ``reward_bonus``, ``reward_time``,
+    ``reward_command_change``; ``heading``: ``reward_progress``, ``reward_heading_error``,
+    ``reward_depth_error``, ``reward_command_change``; ``efficient_cruise``: ``reward_efficiency``,
+    ``reward_command_change``. An unstable step scores 0.
 
     ## Starting State
 
@@ -452,11 +461,14 @@ class SoftJet3DEnv(CoreEnvAdapter):
     ``thrust`` (N, mean over the step), ``water_volume`` (m^3), ``crank_speed`` and ``crank_command``
     (rad/s), ``pulses``, ``time`` (s), ``unstable``, ``task_done``; ``cruise``: ``initial_heading``;
     ``waypoint``: ``goal`` (m), ``waypoint_index``, ``waypoints_reached``; ``heading``:
-    ``target_heading`` (rad), ``target_depth`` (m); after a step, the reward terms.
+    ``target_heading`` (rad), ``target_depth`` (m); ``efficient_cruise``: ``initial_heading`` (unit
+    vector, world) and ``jet_energy`` (J since the reset); after a step, the reward terms.
 
     ## Arguments
 
-    Unknown keywords raise ``ParameterError`` naming the closest valid one.
+    Unknown keywords raise ``ParameterError`` naming the closest valid one; ``reset`` takes no
+    ``options`` (a key raises). The nozzle's limit comes from the prototype file (``[nozzle]
+    limit_deg``, in (0, 80] deg; a fixed nozzle is ``steerable_nozzle=False``).
 
     | Parameter | Type | Default | Description |
     |-----------|------|---------|-------------|
@@ -468,10 +480,14 @@ class SoftJet3DEnv(CoreEnvAdapter):
     | ``motor_time_constant`` | float | ``0.05`` | first-order motor lag (s) |
     | ``episode_seconds`` | float | ``40.0`` | episode length (s) |
     | ``reset_noise_scale`` | float | ``0.0`` | s >= 0, see Starting State |
-    | ``domain_randomization`` | None, bool or mapping | ``None`` | True: +-10% on C_s, V_e, C_d, X_AM (= m11), C_tau; or name -> (low, high) |
+    | ``domain_randomization`` | None, bool or mapping | ``None`` | True: +-10% on C_s, V_e, C_d, X_AM (= m11), C_tau; or a mapping name -> (low, high), names C_s, V_e, C_d, X_AM, C_tau, motor_time_constant in any case, the bounds absolute values in SI units (-, m/s^2, -, kg, -, s), not factors of the nominal |
     | ``command_change_cost`` | float | ``0.01`` | weight of the action change in the reward |
+    | ``energy_reward`` | str | ``"speed_minus_power"`` | ``efficient_cruise`` only (another task refuses a non-default value): or ``"distance_per_joule"`` |
+    | ``energy_price`` | float | ``3.0`` | ``efficient_cruise`` only: lambda, the price on the mean jet power ((m/s)/W), >= 0 |
+    | ``energy_floor`` | float | ``1e-4`` | ``efficient_cruise`` only, ``"distance_per_joule"``: E_0 (J), > 0 |
+    | ``reengagement``, ``refill``, ``loaded_speed``, ``speed_drop`` | str / float or None | ``None`` | the paper's readings of the shell's actuator, as SoftJet-v0's (docs/MODEL.md, section 3); None: the prototype's ``[model]`` |
     | ``steerable_nozzle`` | bool or None | ``None`` | False: the paper's fixed nozzle (actions 1, 2 ignored); None: the prototype file's ``[nozzle] steerable``, else True |
-    | ``current`` | (float, float, float) | ``(0, 0, 0)`` | uniform water velocity (m/s, world) |
+    | ``current`` | (float, float, float) | ``(0, 0, 0)`` | uniform water velocity (m/s, world), magnitude at most 5 m/s (limits.OPTION_BOUNDS) |
     | ``cb_offset`` | float or None | ``None`` | centre of buoyancy above the centre of mass (m); None: the file's ``[hull] buoyancy_offset_mm``, else 0.005 |
     | ``thrust_line_height`` | float or None | ``None`` | the nozzle's thrust line above the centre of mass (m); None: the file's ``[nozzle] thrust_line_height_mm``, else 0 |
     | ``added_mass`` | str | ``"constant"`` | ``"shape"``: m11, m22 = m33 follow the shell's volume, momentum form (docs/MODEL.md, section 5a) |
@@ -490,7 +506,9 @@ class SoftJet3DEnv(CoreEnvAdapter):
 
     ## Version History
 
-    * v0: initial version (free body, tasks ``cruise``, ``waypoint``, ``heading``).
+    * v0: initial version (free body, tasks ``cruise``, ``waypoint``, ``heading``); task
+      ``efficient_cruise`` and the readings' options added without a version bump (no existing key
+      or reward changed).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
@@ -519,6 +537,7 @@ class SoftJet3DEnv(CoreEnvAdapter):
         self.mujoco_renderer = None
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        check_reset_options(options)  # no reset options: an unknown key is refused, not ignored
         super().reset(seed=seed)
         self.core.rngs[0] = self.np_random  # one generator: the env's
         self.core.reset()
