@@ -19,8 +19,8 @@ from ..errors import ParameterError
 from ..physics.actuator import Actuator, IntervalResult
 from ..physics.hull import SurgeHull
 from ..prototypes.prototype import RHO_WATER, Prototype
-from .mjcf import _FLUID_BLUNT, route_mujoco_warnings
-from .single import _BAD_STATE_WARNINGS, compile_model
+from .mjcf import FLUID_BLUNT, route_mujoco_warnings
+from .single import BAD_STATE_WARNINGS, compile_model
 
 try:  # MuJoCo >= 4
     from mujoco.batch import Batch
@@ -92,7 +92,7 @@ class BatchSimulator:
             if not np.all(np.isfinite(c_d) & (c_d > 0)):
                 raise ParameterError("c_d", "drag coefficients must be finite and > 0")
             self.c_d[sel] = c_d
-            self._fluid[sel, self.hull_geom, _FLUID_BLUNT] = 0.5 * c_d
+            self._fluid[sel, self.hull_geom, FLUID_BLUNT] = 0.5 * c_d
         if added_mass is not None:
             x = np.broadcast_to(np.asarray(added_mass, float), (count,))
             if not np.all(np.isfinite(x) & (x >= 0)):
@@ -177,7 +177,7 @@ class BatchSimulator:
         self._body_mass[:, self.hull_body] = body_mass[-1]
         # The batch's warning counters, (nsim, mjNWARNING, (lastinfo, number)), accumulate until a
         # reset, so one read per interval sees every step's warnings.
-        self._bad |= (self.batch.warning[:, _BAD_STATE_WARNINGS, 1] > 0).any(axis=1)
+        self._bad |= (self.batch.warning[:, BAD_STATE_WARNINGS, 1] > 0).any(axis=1)
         return res
 
     # -- snapshots (pickling, deepcopy) ----------------------------------------------------------

@@ -45,7 +45,7 @@ from ..physics.actuator import Actuator, IntervalResult
 from ..physics.free_hull import ANGULAR_DRAG_COEFFICIENT, GRAVITY, FreeHull, NozzleServo
 from ..prototypes.prototype import RHO_WATER, Prototype
 from .mjcf import route_mujoco_warnings
-from .single import _BAD_STATE_WARNINGS
+from .single import BAD_STATE_WARNINGS
 
 try:  # MuJoCo >= 4
     from mujoco.batch import Batch
@@ -503,7 +503,7 @@ class FreeBodyPhysics(_FreeBodyBase):
     def unstable(self) -> np.ndarray:
         """(1,) bool: MuJoCo flagged a bad acceleration/position/speed since the reset, or the
         state is non-finite."""
-        bad = bool((self.data.warning.number[list(_BAD_STATE_WARNINGS)] > 0).any())
+        bad = bool((self.data.warning.number[list(BAD_STATE_WARNINGS)] > 0).any())
         return np.array([bad or not (np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all())])
 
     def _set_mass(self, mass, inertia) -> None:
@@ -753,7 +753,7 @@ class FreeBodyBatch(_FreeBodyBase):
                                         None if rates is None else rates[j], 0.5 * self.physics_dt)
             b.step()
         # the warning counters accumulate until a reset: one read per interval sees every step
-        self._bad |= (b.warning[:, _BAD_STATE_WARNINGS, 1] > 0).any(axis=1)
+        self._bad |= (b.warning[:, BAD_STATE_WARNINGS, 1] > 0).any(axis=1)
         self.last = res
         self.last_nozzle = angles
         return res

@@ -58,9 +58,9 @@ def route_mujoco_warnings() -> None:
                 mujoco.set_mju_user_warning(_log_warning)
             _routed = True
 
-# geom_fluid layout in MuJoCo: [interaction flag, 5 fluid coefficients, 3 virtual masses,
-# 3 virtual inertias]; the blunt drag coefficient is entry 1.
-_FLUID_BLUNT = 1
+#: geom_fluid layout in MuJoCo: [interaction flag, 5 fluid coefficients, 3 virtual masses,
+#: 3 virtual inertias]; the blunt drag coefficient is entry 1 (shared by the backends).
+FLUID_BLUNT = 1
 
 _TEMPLATE = """<mujoco model="softjet-{name}">
   <compiler angle="radian" autolimits="true"/>

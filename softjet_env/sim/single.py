@@ -24,11 +24,11 @@ from ..errors import ParameterError
 from ..physics.actuator import Actuator, IntervalResult
 from ..physics.hull import SurgeHull
 from ..prototypes.prototype import RHO_WATER, Prototype
-from .mjcf import _FLUID_BLUNT, build_mjcf, hull_only_model, route_mujoco_warnings
+from .mjcf import FLUID_BLUNT, build_mjcf, hull_only_model, route_mujoco_warnings
 
-# MuJoCo warnings that mean the state is no longer trustworthy (with autoreset disabled MuJoCo
-# keeps integrating after them instead of resetting the data).
-_BAD_STATE_WARNINGS = (int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQPOS),
+#: MuJoCo warnings that mean the state is no longer trustworthy (with autoreset disabled MuJoCo
+#: keeps integrating after them instead of resetting the data); every backend checks them.
+BAD_STATE_WARNINGS = (int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQPOS),
                        int(mujoco.mjtWarning.mjWARN_BADQVEL))
 
 
@@ -325,7 +325,7 @@ class MujocoSimulator:
                 raise ParameterError("added_mass", f"must be >= 0 kg, got {x_am!r}")
             self.hull = SurgeHull.from_prototype(self.prototype, c_d=c_d, added_mass=x_am,
                                                  added_mass_law=self.hull.added_mass_law)
-            self.model.geom_fluid[self.hull_geom, _FLUID_BLUNT] = self.hull.blunt_drag_coefficient
+            self.model.geom_fluid[self.hull_geom, FLUID_BLUNT] = self.hull.blunt_drag_coefficient
             self.model.dof_armature[0] = self.hull.added_mass
 
     # -- state ----------------------------------------------------------------------------------
@@ -361,7 +361,7 @@ class MujocoSimulator:
     def is_unstable(self) -> bool:
         """True once MuJoCo flagged a bad acceleration, position or speed, or x or U is non-finite."""
         w = self._warning_number
-        a, b, c = _BAD_STATE_WARNINGS
+        a, b, c = BAD_STATE_WARNINGS
         return (w.item(a) > 0 or w.item(b) > 0 or w.item(c) > 0
                 or not (math.isfinite(self._qpos.item(0)) and math.isfinite(self._qvel.item(0))))
 
