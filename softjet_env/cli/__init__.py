@@ -3,7 +3,8 @@
 model (info, export-xml, calibrate-tables), paper (profile, reproduce, calibrate-branch), fit
 (calibrate), rl (train, evaluate), media (record), sweep (sweep). Every mistake the library reports as a
 :class:`~softjet_env.errors.ParameterError` (or a missing optional extra, or a failed video write)
-is printed as one line, ``softjet <command>: error: ...``, with exit code 2; never a traceback.
+is printed as one line, ``softjet <command>: error: ...``, with exit code 2; never a traceback. So is
+an OSError that escapes a command (a backstop: output paths are checked before any work).
 """
 
 from __future__ import annotations
@@ -93,12 +94,23 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:
+        # A backstop: output paths are checked before any work (atomic_files.check_output_*), but a
+        # disk that fills up or a file removed under a running command must still be one line.
+        return _fail(prog, os_error_message(exc))
     except Exception as exc:
         from ..viz.video import VideoError
 
         if isinstance(exc, VideoError):
             return _fail(prog, str(exc))
         raise
+
+
+def os_error_message(exc: OSError) -> str:
+    """One line for an OSError: the file(s) it names and the system's reason."""
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    files = [repr(str(f)) for f in (exc.filename, exc.filename2) if f is not None]
+    return f"{' -> '.join(files)}: {reason}" if files else reason
 
 
 def _fail(prog: str, message: str) -> int:

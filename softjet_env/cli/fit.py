@@ -10,17 +10,19 @@ from .model import PROTOTYPE_HELP
 
 
 def _cmd_calibrate(args) -> int:
-    from ..atomic_files import atomic_write_text
+    from ..atomic_files import atomic_write_text, check_output_file
     from ..fitting import fit, parse_fit_names, read_runs_csv
     from ..prototypes.prototype import load_prototype, prototype_to_toml
 
+    if args.out is not None:
+        check_output_file(args.out, key="--out", suffixes=(".toml",))
     p = load_prototype(args.prototype)
     names = parse_fit_names(args.fit)
+    out = args.out or check_output_file(f"{p.name}-fitted.toml", key="--out")
     runs = read_runs_csv(args.data)
     print(f"fitting {', '.join(names)} of {p.name} to {runs.size} values ({runs.kind}) from"
           f" {args.data} ...", file=sys.stderr)
     res = fit(p, runs, names, seconds=args.seconds)
-    out = args.out or f"{p.name}-fitted.toml"
     fitted = res.prototype.replace(name=args.name or f"{p.name}-fitted")
     header = (f"Calibrated by `softjet calibrate {args.prototype} --data {args.data} --fit"
               f" {','.join(names)}` from {p.name} ({p.source or 'in memory'}).\n"
@@ -53,6 +55,6 @@ def register_commands(sub) -> None:
     p.add_argument("--seconds", type=float,
                    help="run length of mean-speed data (default: 25 s; traces: their last time)")
     p.add_argument("--out", metavar="FILE",
-                   help="calibrated prototype TOML (default: PROTOTYPE-fitted.toml in the current folder)")
+                   help="calibrated prototype .toml file (default: PROTOTYPE-fitted.toml in the current folder)")
     p.add_argument("--name", help="name key of the written prototype (default: PROTOTYPE-fitted)")
     p.add_argument("--json", action="store_true", help="print the fit as JSON")

@@ -28,12 +28,13 @@ def _cmd_record(args) -> int:
 def register_commands(sub) -> None:
     p = add_command(sub, "record", "render a headless rollout to MP4 or GIF", _cmd_record)
     p.add_argument("--prototype", default="prototype3", help="prototype name or TOML path")
-    p.add_argument("--out", default="softjet.mp4", metavar="FILE", help="output .mp4 or .gif")
+    p.add_argument("--out", default="softjet.mp4", metavar="FILE", help="output .mp4 or .gif file")
     p.add_argument("--seconds", type=float, default=6.0, help="simulated time to record (s)")
     p.add_argument("--crank-speed", type=float, default=7.65, metavar="RAD_S",
                    help="constant crank speed (rad/s), unless --policy drives the crank")
     p.add_argument("--policy", metavar="ZIP",
-                   help="a shipped policy by name (" + ", ".join(available("policy")) + ") or an SB3 model zip")
+                   help="a shipped SoftJet-v0 policy by name (" + ", ".join(available("policy")) + ") or an SB3"
+                   " model zip; SoftJet3D-v0 policies are refused (record renders SoftJet-v0 only)")
     p.add_argument("--width", type=int, default=640, help="frame width (pixels)")
     p.add_argument("--height", type=int, default=480, help="frame height (pixels)")
     p.add_argument("--fps", type=int, default=20, help="frames per second of the video")

@@ -78,14 +78,16 @@ def _cmd_calibrate_tables(args) -> int:
 
 
 def _cmd_export_xml(args) -> int:
-    from ..atomic_files import atomic_write_text
+    from ..atomic_files import atomic_write_text, check_output_file
     from ..limits import OPTION_BOUNDS, check
     from ..prototypes.prototype import load_prototype
     from ..sim.single import build_mjcf
 
+    if args.out is not None:
+        check_output_file(args.out, key="--out", suffixes=(".xml",))
     p = load_prototype(args.prototype)
     dt = check("--physics-dt", args.physics_dt, OPTION_BOUNDS["physics_dt"])
-    out = args.out or f"{p.name}.xml"
+    out = args.out or check_output_file(f"{p.name}.xml", key="--out")
     atomic_write_text(out, build_mjcf(p, dt))
     print(f"wrote {out}  (open it with: python -m mujoco.viewer --mjcf {out})")
     return 0
@@ -99,7 +101,7 @@ def register_commands(sub) -> None:
     p = add_command(sub, "export-xml", "write the prototype's MuJoCo model as a standalone MJCF file",
                     _cmd_export_xml)
     p.add_argument("prototype", help=PROTOTYPE_HELP)
-    p.add_argument("--out", metavar="FILE", help="output file (default: PROTOTYPE.xml in the current folder)")
+    p.add_argument("--out", metavar="FILE", help="output .xml file (default: PROTOTYPE.xml in the current folder)")
     p.add_argument("--physics-dt", type=float, default=1e-3, metavar="S", help="physics step (s)")
 
     p = add_command(sub, "calibrate-tables",

@@ -12,11 +12,18 @@ from .model import PROTOTYPE_HELP
 
 
 def _cmd_profile(args) -> int:
-    from ..atomic_files import atomic_write_text
-    from ..paper.performance_profile import profile
-    from ..paper.protocol import paper_frequencies, parse_freqs
+    from pathlib import Path
 
-    freqs = parse_freqs(args.freqs) if args.freqs else paper_frequencies()
+    from ..atomic_files import atomic_write_text, check_output_file
+    from ..paper.performance_profile import profile
+    from ..paper.protocol import parse_freqs
+
+    if args.csv is not None:
+        check_output_file(args.csv, key="--csv", suffixes=(".csv",))
+    if args.plot is not None:
+        check_output_file(args.plot, key="--plot", suffixes=(".png",))
+        check_output_file(Path(args.plot).with_suffix(".json"), key="--plot")  # written beside it
+    freqs = parse_freqs(args.freqs)  # "" is a mistake, not the default
     prof = profile(args.prototype, freqs, args.seconds, progress=not args.no_progress, energy=args.energy,
                    mean_speed=args.mean_speed)
     if args.csv:
@@ -83,9 +90,12 @@ def _cmd_profile(args) -> int:
 
 
 def _cmd_calibrate_branch(args) -> int:
+    from ..atomic_files import check_output_file
     from ..paper.branch_calibration import calibrate_branch, write_branch_calibrated
     from ..paper.protocol import parse_freqs
 
+    if args.out is not None:
+        check_output_file(args.out, key="--out", suffixes=(".toml",))
     parts = args.range.split(":")
     if len(parts) != 2:
         raise ParameterError("--range", f"expected LOW:HIGH in pps, got {args.range!r}")
@@ -93,7 +103,7 @@ def _cmd_calibrate_branch(args) -> int:
         lo, hi = float(parts[0]), float(parts[1])
     except ValueError:
         raise ParameterError("--range", f"expected LOW:HIGH in pps, got {args.range!r}") from None
-    freqs = parse_freqs(args.freqs) if args.freqs else None
+    freqs = parse_freqs(args.freqs)
     res = calibrate_branch(args.prototype, lo, hi, args.branch, margin=args.margin, freqs=freqs,
                            seconds=args.seconds, log=lambda s: print(s, file=sys.stderr))
     if args.out:
@@ -130,7 +140,7 @@ def register_commands(sub) -> None:
                    help="'run': x(T)/T of each run from rest (the paper's); 'steady': the steady cycle"
                         " average (docs/MODEL.md section 3b); default: the prototype's [model] mean_speed")
     p.add_argument("--json", action="store_true", help="print frequencies, mean speeds and pulse rates as JSON")
-    p.add_argument("--csv", metavar="FILE", help="also write the profile as CSV (default: none)")
+    p.add_argument("--csv", metavar="FILE.csv", help="also write the profile as CSV (default: none)")
     p.add_argument("--energy", action="store_true",
                    help="also the jet energy, cost of transport (J/kg/m) and propulsive efficiency of each run")
     p.add_argument("--plot", metavar="FILE.png",
@@ -156,5 +166,5 @@ def register_commands(sub) -> None:
     p.add_argument("--freqs", default="0.125:3.125:0.075", metavar="SPEC",
                    help="profile grid, START:STOP:STEP or f1,f2,... in pps")
     p.add_argument("--seconds", type=float, default=PAPER_SECONDS, help="length of each run from rest (s)")
-    p.add_argument("--out", metavar="FILE", help="write the calibrated prototype TOML (default: none)")
+    p.add_argument("--out", metavar="FILE", help="write the calibrated prototype .toml file (default: none)")
     p.add_argument("--json", action="store_true", help="print the result and the search as JSON")

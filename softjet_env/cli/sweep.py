@@ -6,8 +6,10 @@ from __future__ import annotations
 def _cmd_sweep(args) -> int:
     from pathlib import Path
 
+    from ..atomic_files import check_output_dir
     from ..sim.sweep import load_spec, plan_sweep, run_sweep
 
+    check_output_dir(args.out, key="--out")  # before reading the spec; its contents: run_sweep
     spec = load_spec(args.spec)
     plan = plan_sweep(spec, args.chunk_size)
     where = "in this process" if not args.ray else f"on Ray ({args.ray})"
@@ -39,14 +41,17 @@ def register_commands(subparsers) -> None:
         description="Run the sweep a TOML spec describes (see softjet_env.sim.sweep and eval/sweeps/) on the"
         " batched simulator; results go to OUT/chunks/*.parquet as each chunk finishes.")
     p.add_argument("spec", help="sweep spec TOML file, e.g. eval/sweeps/p3_pulse_rate_x_ve.toml")
-    p.add_argument("--out", required=True, help="output folder for the manifest and the chunk files (required)")
+    p.add_argument("--out", required=True,
+                   help="output folder for the manifest and the chunk files, new or empty (required)")
     p.add_argument("--ray", metavar="ADDRESS", default=None,
                    help="run one Ray task per chunk: 'local' starts a local Ray instance, 'auto' joins the"
-                   " running cluster, or a cluster address: without it, chunks run in this process")
+                   " running cluster, or a cluster address HOST:PORT (refused within 5 s if nothing listens"
+                   " there): without it, chunks run in this process")
     p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE,
                    help="vehicles per batched simulator run / Ray task")
     p.add_argument("--resume", action="store_true",
-                   help="continue the sweep in --out, skipping finished chunks (without it a non-empty --out is refused)")
+                   help="continue the sweep in --out, skipping finished chunks (without it a non-empty --out is"
+                   " refused; a folder that holds anything but this sweep is refused always)")
     p.add_argument("--nthread", type=int, default=1,
                    help="MuJoCo threads per batched simulator (1: one core per chunk)")
     p.add_argument("--csv", action="store_true", help="also write OUT/results.csv with the whole table")

@@ -56,6 +56,8 @@ VALIDATION_SECONDS = {"full": 30.0, "quick": 6.0}
 PROFILE_SECONDS = {"full": PAPER_SECONDS, "quick": 5.0}
 #: ``--quick`` profile grid: 0.125 to 3.125 pps in 0.375 pps steps (9 frequencies).
 QUICK_GRID = (0.125, 3.125, 0.375)
+#: Most frequencies one profile runs: they are one batch of vehicles (the paper's grid has 41).
+MAX_FREQUENCIES = 10_000
 
 
 def frequency_grid(start: float = PAPER_START, stop: float = PAPER_STOP, step: float = PAPER_STEP,
@@ -71,8 +73,12 @@ def frequency_grid(start: float = PAPER_START, stop: float = PAPER_STOP, step: f
     if stop < start:
         raise ParameterError(f"{key}.stop", f"must be >= start = {start!r}, got {stop!r}")
     check_pulse_rate(f"{key}.stop", stop, shown_as=f"{stop:g} pps")
-    n = int(math.floor((stop - start) / step + 1e-9)) + 1
-    return np.round(start + step * np.arange(n), 12)
+    ratio = (stop - start) / step
+    count = math.floor(ratio + 1e-9) + 1 if math.isfinite(ratio) else math.inf
+    if count > MAX_FREQUENCIES:  # counted before anything is allocated
+        raise ParameterError(f"{key}.step", f"{step!r} pps makes {count:.3g} frequencies from {start!r} to {stop!r};"
+                             f" at most {MAX_FREQUENCIES} (one batch of vehicles)")
+    return np.round(start + step * np.arange(int(count)), 12)
 
 
 def paper_frequencies() -> np.ndarray:
@@ -91,6 +97,8 @@ def check_frequencies(freqs, key: str = "freqs", *, written=None) -> np.ndarray:
     f = np.atleast_1d(np.asarray(freqs, dtype=float))
     if f.ndim != 1 or f.size == 0:
         raise ParameterError(key, f"need one or more frequencies in pps, got {freqs!r}")
+    if f.size > MAX_FREQUENCIES:
+        raise ParameterError(key, f"{f.size} frequencies; at most {MAX_FREQUENCIES} (one batch of vehicles)")
     shown = list(written) if written is not None else [repr(float(v)) for v in f]
     for v, text in zip(f, shown, strict=True):
         check_pulse_rate(key, float(v), shown_as=f"{text} pps")
@@ -98,7 +106,9 @@ def check_frequencies(freqs, key: str = "freqs", *, written=None) -> np.ndarray:
 
 
 def parse_freqs(text: str, key: str = "--freqs") -> np.ndarray:
-    """Parse ``START:STOP:STEP`` (pps, STOP included) or a comma-separated list of frequencies."""
+    """Parse ``START:STOP:STEP`` (pps, STOP included) or a comma-separated list of frequencies.
+
+    An empty text or an empty item (``""``, ``"1,,2"``, ``"1:3:"``) is refused with the allowed form."""
     text = text.strip()
     try:
         if ":" in text:
@@ -106,14 +116,12 @@ def parse_freqs(text: str, key: str = "--freqs") -> np.ndarray:
             if len(parts) != 3:
                 raise ValueError
             return frequency_grid(*(float(x) for x in parts), key=key)
-        tokens = [x.strip() for x in text.split(",") if x.strip()]
-        values = [float(x) for x in tokens]
+        tokens = [x.strip() for x in text.split(",")]
+        values = [float(x) for x in tokens]  # float("") raises: no empty item slips through
     except ParameterError:
         raise
     except ValueError:
         raise ParameterError(key, f"expected START:STOP:STEP or f1,f2,... in pps, got {text!r}") from None
-    if not values:
-        raise ParameterError(key, f"expected START:STOP:STEP or f1,f2,... in pps, got {text!r}")
     return check_frequencies(values, key, written=tokens)
 
 
@@ -132,7 +140,7 @@ def claim_of(prototype_name: str) -> tuple[float, float, str]:
 
 
 __all__ = [
-    "FIG17_CYCLES", "FIG17_OMEGA", "FIG17_SECONDS", "PAPER_CLAIMS", "PAPER_LOW_FREQUENCY_SIGN",
+    "FIG17_CYCLES", "FIG17_OMEGA", "FIG17_SECONDS", "MAX_FREQUENCIES", "PAPER_CLAIMS", "PAPER_LOW_FREQUENCY_SIGN",
     "PAPER_SECONDS", "PAPER_START", "PAPER_STEP", "PAPER_STOP", "PHYSICS_DT", "PROFILE_SECONDS",
     "PUBLISHED", "QUICK_GRID", "VALIDATION_SECONDS", "check_frequencies", "claim_of",
     "frequency_grid", "paper_frequencies", "parse_freqs", "quick_frequencies",

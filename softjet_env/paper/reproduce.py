@@ -14,8 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic_files import atomic_write_json, atomic_write_text
-from ..errors import ParameterError
+from ..atomic_files import atomic_write_json, atomic_write_text, check_output_dir
 from ..physics.reference import simulate_reference
 from ..prototypes.prototype import available_prototypes, load_prototype
 from . import figures
@@ -295,11 +294,8 @@ def reproduce(out_dir="reproduction", *, quick: bool = False, progress: bool = T
     the columns of :data:`QUICK_READING_COLUMNS` (no steady columns) under ``quick``.
     """
     t_start = time.perf_counter()
-    out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ParameterError("--out", f"cannot create the output folder {str(out)!r}: {exc.strerror or exc}") from None
+    out = check_output_dir(out_dir, key="--out")
+    out.mkdir(parents=True, exist_ok=True)
     published = [load_prototype(n) for n in PUBLISHED]
     known = set(available_prototypes())
     calibrated = [load_prototype(calibrated_name(n)) for n in PUBLISHED if calibrated_name(n) in known]

@@ -75,6 +75,10 @@ FORMAT_VERSION = 1
 STEPS_PER_CALL = 250
 #: Default number of vehicles per chunk (one batched simulator run, one Ray task).
 DEFAULT_CHUNK_SIZE = 256
+#: Most runs one spec may plan (docs/SCALING.md, "Bounds"): the plan holds every run's columns on
+#: the driver (the 2.56 M-run atlas peaks at 860 MB), so 10 M runs is about 3.4 GB. A larger spec
+#: is refused with its count, before anything is materialized; split it into several specs.
+MAX_RUNS = 10_000_000
 
 #: Swept prototype keys (the prototype file's dotted keys, units in the names) -> Prototype field.
 PROTOTYPE_KEYS: dict[str, str] = {
@@ -230,7 +234,13 @@ def load_spec(path: str | Path) -> SweepSpec:
     if not path.is_file():
         raise ParameterError("spec", f"no such file: {path}")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        # utf-8-sig: a byte-order mark (as some editors write) is fine; anything else not UTF-8 is refused.
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except UnicodeDecodeError as exc:
+        raise ParameterError("spec", f"{path}: not UTF-8 text (byte {exc.start}: {exc.object[exc.start:exc.start + 1]!r});"
+                             " save the spec as UTF-8") from None
+    except OSError as exc:
+        raise ParameterError("spec", f"cannot read {path}: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError("spec", f"{path}: not valid TOML: {exc}") from None
     return spec_from_mapping(data, source=str(path), base_dir=path.parent)
@@ -268,11 +278,15 @@ def _grid_values(key: str, value) -> np.ndarray:
             num = value["num"]
             if isinstance(num, bool) or not isinstance(num, int) or num < 1:
                 raise ParameterError(f"{key}.num", f"expected an integer >= 1, got {num!r}")
+            _check_count(key, num, "values")
             return np.linspace(start, stop, num)
         step = _number(f"{key}.step", value["step"])
         if not step > 0:
             raise ParameterError(f"{key}.step", f"must be > 0, got {step:g}")
-        n = int(math.floor((stop - start) / step + 1e-9)) + 1
+        ratio = (stop - start) / step
+        count = math.floor(ratio + 1e-9) + 1 if math.isfinite(ratio) else math.inf
+        _check_count(key, count, "values")
+        n = int(count)
         # The profile's formula (performance_profile.frequency_grid), so grids agree exactly.
         return np.round(start + step * np.arange(n), 12)
     if isinstance(value, list):
@@ -280,6 +294,14 @@ def _grid_values(key: str, value) -> np.ndarray:
             raise ParameterError(key, "expected at least one value")
         return np.array([_number(f"{key}[{i}]", v) for i, v in enumerate(value)])
     return np.array([_number(key, value)])
+
+
+def _check_count(key: str, n: float, noun: str = "runs") -> None:
+    """Refuse more than MAX_RUNS runs (or values of one axis), saying how many (counted, not built)."""
+    if n > MAX_RUNS:
+        shown = f"{n:,}" if isinstance(n, int) else f"{n:.3g}"
+        raise ParameterError(key, f"{shown} {noun}: more than the {MAX_RUNS:,} runs one sweep plans"
+                             " (docs/SCALING.md); split it into several specs")
 
 
 def _to_si(where: str, key: str, values: np.ndarray) -> np.ndarray:
@@ -309,15 +331,25 @@ def _to_si(where: str, key: str, values: np.ndarray) -> np.ndarray:
     raise ParameterError(where, f"unknown swept key {key!r}; allowed: {allowed}")
 
 
-def _flatten(table: Mapping, prefix: str = "") -> dict:
+def _flatten(table: Mapping, prefix: str = "", where: str = "") -> dict:
     """Unquoted dotted TOML keys (``jet.nozzle_area_mm2 = ...``) arrive as nested tables: join them
-    back into the prototype file's dotted keys. A table with range keys is a value, not a prefix."""
-    out = {}
+    back into the prototype file's dotted keys. A table with range keys is a value, not a prefix.
+
+    TOML lets one key be written twice in different spellings (``"jet.nozzle_area_mm2"`` quoted
+    beside ``jet.nozzle_area_mm2`` unquoted, or inside ``[grid.jet]``); both would end as one
+    dict entry and one axis would be dropped silently, so that is refused: one key, one axis."""
+    out: dict = {}
     for k, v in table.items():
         if isinstance(v, Mapping) and not ({"start", "stop", "step", "num"} & set(v)) and v:
-            out.update(_flatten(v, f"{prefix}{k}."))
+            items = _flatten(v, f"{prefix}{k}.", where).items()
         else:
-            out[f"{prefix}{k}"] = v
+            items = [(f"{prefix}{k}", v)]
+        for key, value in items:
+            if key in out:
+                raise ParameterError(f"{where}.{key}" if where else key,
+                                     "is given twice (quoted and unquoted, or in a sub-table);"
+                                     " one key, one axis: give it once")
+            out[key] = value
     return out
 
 
@@ -367,8 +399,17 @@ def spec_from_mapping(data: Mapping[str, Any], *, source: str = "", base_dir: st
     if not isinstance(grid_raw, Mapping):
         raise ParameterError("grid", "expected a table [grid]")
     grid = []
-    for key, value in _flatten(grid_raw).items():
-        vals = _grid_values(f"grid.{key}", value)
+    grid_values = {key: _grid_values(f"grid.{key}", value)
+                   for key, value in _flatten(grid_raw, where="grid").items()}
+    sizes = [len(protos)] + [v.size for v in grid_values.values()]
+    n_sample = data["sample"].get("n") if isinstance(data.get("sample"), Mapping) else None
+    if isinstance(n_sample, int) and not isinstance(n_sample, bool) and n_sample >= 1:
+        sizes.append(n_sample)
+    # Python integers: the product of a 1e12-run grid neither overflows nor allocates anything.
+    _check_count("grid", math.prod(sizes), "runs (" + " x ".join(
+        [f"{len(protos)} prototypes"] + [f"{v.size} {k}" for k, v in grid_values.items()]
+        + ([f"{sizes[-1]} samples"] if len(sizes) > 1 + len(grid_values) else [])) + ")")
+    for key, vals in grid_values.items():
         grid.append(Axis(key, vals, _to_si(f"grid.{key}", key, vals)))
 
     sample, method, seed = [], None, None
@@ -390,7 +431,7 @@ def spec_from_mapping(data: Mapping[str, Any], *, source: str = "", base_dir: st
         if not isinstance(ranges, Mapping) or not ranges:
             raise ParameterError("sample.ranges", "expected a table of key = [low, high]")
         lows, highs, keys = [], [], []
-        for key, r in _flatten(ranges).items():
+        for key, r in _flatten(ranges, where="sample.ranges").items():
             where = f"sample.ranges.{key}"
             if not (isinstance(r, list) and len(r) == 2):
                 raise ParameterError(where, f"expected [low, high], got {r!r}")
@@ -584,12 +625,13 @@ def plan_sweep(spec: SweepSpec, chunk_size: int = DEFAULT_CHUNK_SIZE) -> SweepPl
 
 # --------------------------------------------------------------------------------------------
 # Running
-def run_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
+def run_chunk(task: ChunkTask, on_steps: Callable[[int], None] | None = None) -> dict[str, np.ndarray]:
     """Run one chunk from rest on ONE batched simulator; metric column -> (N,) array.
 
     The same steps as the paper's profile (performance_profile.run_batch): construct, set the
     per-vehicle coefficients, reset, then ``STEPS_PER_CALL`` physics steps per call at constant
-    crank speed until ``n_steps``.
+    crank speed until ``n_steps``. ``on_steps(k)``, when given, is called after each call with the
+    number of physics steps it advanced (``task.n_steps`` in all): the progress within the chunk.
     """
     cls = batch_simulator_class()
     omega = np.asarray(task.omega, float)
@@ -607,6 +649,8 @@ def run_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
         for fn, acc in hooks:
             fn(acc, res, sim)
         done += k
+        if on_steps is not None:
+            on_steps(k)
     duration = task.n_steps * task.physics_dt
     out = {}
     for m, acc in zip(task.metrics, accs, strict=True):
@@ -704,8 +748,11 @@ def _prepare_out(out: Path, plan: SweepPlan, fingerprint: str, resume: bool) -> 
         if not resume:
             raise ParameterError("out", f"{out} already holds this sweep ({old.get('status')});"
                                  " pass --resume to continue it or use a new --out folder")
-    elif (out / "chunks").is_dir() and any((out / "chunks").iterdir()):
-        raise ParameterError("out", f"{out}/chunks holds files but there is no manifest.json; use a new --out folder")
+    elif out.is_dir() and any(out.iterdir()):
+        # Not a sweep folder (no manifest): never write beside, or resume over, files of something else.
+        held = ", ".join(sorted(p.name for p in out.iterdir())[:3])
+        raise ParameterError("out", f"folder {str(out)!r} is not empty ({held}) and holds no sweep (no"
+                             " manifest.json); give a new or empty folder")
     atomic_write_json(mf, _manifest(plan, fingerprint, "running", 0))
 
 
@@ -716,53 +763,109 @@ def _progress(total: int, initial: int, enabled: bool):
         from tqdm import tqdm
     except ImportError:  # pragma: no cover
         return None
-    return tqdm(total=total, initial=initial, desc="sweep", unit="run", dynamic_ncols=True, mininterval=0.5)
+    # The bar advances by fractions of a chunk's runs (all of a chunk's vehicles advance together);
+    # shown as whole runs.
+    return tqdm(total=total, initial=initial, desc="sweep", unit="run", dynamic_ncols=True, mininterval=0.5,
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total_fmt} runs [{elapsed}<{remaining}]")
 
 
 def run_sweep(spec: SweepSpec | str | Path | Mapping, out: str | Path | None = None, *,
               chunk_size: int = DEFAULT_CHUNK_SIZE, ray: str | bool | None = None, resume: bool = False,
-              progress: bool = True, nthread: int | None = 1, max_in_flight: int | None = None):
+              progress: bool | Callable[[float, int], None] = True, nthread: int | None = 1,
+              max_in_flight: int | None = None):
     """Run a sweep; returns the results as one pyarrow Table ordered by ``run_id``.
 
-    ``out``: folder for the chunk files and the manifest (None keeps the results in memory only).
+    ``out``: folder for the chunk files and the manifest (None keeps the results in memory only);
+    it must be new, empty or a folder of this sweep (checked before anything runs).
     ``resume``: continue a sweep in ``out``, skipping its finished chunks (a different spec is an
     error, never mixed in). ``ray``: None/False runs the chunks here one after the other; True
     uses the Ray runtime already initialized in this process (or starts a local one), "local"
-    starts a local Ray instance, "auto" or "ADDRESS" connects to a running cluster. Each chunk is
-    one Ray task of one CPU; results are written by this process as they arrive.
+    starts a local Ray instance, "auto" or "ADDRESS" connects to a running cluster (within
+    :data:`RAY_CONNECT_TIMEOUT_S`, before the manifest is written). Each chunk is one Ray task of
+    one CPU; results are written by this process as they arrive. If the sweep stops early (an
+    error, Ctrl-C), the manifest says "interrupted" with the chunks done; ``resume`` continues it.
+    ``progress``: True shows a bar, False nothing, or ``progress(runs_done, n_runs)`` is called as
+    the sweep advances: in this process within each chunk (by the share of its physics steps done,
+    so ``runs_done`` is a float), on Ray per finished chunk.
     ``nthread``: MuJoCo threads per batched simulator (1: one core per chunk, the cluster's unit).
     """
     pa = _require("pyarrow", "ray")
     if nthread is not None and (isinstance(nthread, bool) or not isinstance(nthread, int) or nthread < 1):
         raise ParameterError("nthread", f"expected an integer >= 1 thread (or None), got {nthread!r}")
+    out_path = None
+    if out is not None:
+        from ..atomic_files import check_output_dir
+
+        out_path = check_output_dir(out, key="out")
     if not isinstance(spec, SweepSpec):
         spec = load_spec(spec) if isinstance(spec, (str, Path)) else spec_from_mapping(spec)
     plan = plan_sweep(spec, chunk_size)
     fingerprint = spec.fingerprint(plan.chunk_size)
-    out_path = Path(out) if out is not None else None
+    # Connect before the manifest is written: an unreachable cluster leaves no "running" sweep.
+    started = connect_ray(ray) if ray else False
+    try:
+        return _run_plan(pa, plan, fingerprint, out_path, ray, resume, progress, nthread, max_in_flight)
+    finally:
+        if started:
+            _ray_module().shutdown()
+
+
+def _run_plan(pa, plan: SweepPlan, fingerprint: str, out_path: Path | None, ray, resume: bool, progress,
+              nthread, max_in_flight):
     todo = list(range(len(plan.chunks)))
     tables: dict[int, Any] = {}
     if out_path is not None:
         _prepare_out(out_path, plan, fingerprint, resume)
         todo = [i for i in todo if not _finished_chunk(out_path, plan, i, fingerprint)]
-    done_runs = plan.n_runs - sum(plan.chunks[i][1].size for i in todo)
-    bar = _progress(plan.n_runs, done_runs, progress)
+    n_done = len(plan.chunks) - len(todo)
+    runs_done = float(plan.n_runs - sum(plan.chunks[i][1].size for i in todo))
+    bar = _progress(plan.n_runs, int(runs_done), progress is True)
+    report = progress if callable(progress) else None
 
-    def finish(i, values):
+    def advance(runs: float) -> None:
+        nonlocal runs_done
+        runs_done += runs
+        if bar is not None:
+            bar.update(runs)
+        if report is not None:
+            report(runs_done, plan.n_runs)
+
+    def finish(i, values, runs):
+        nonlocal n_done
         table = _chunk_table(plan, i, values, fingerprint)
         if out_path is not None:
             _write_chunk(out_path, table, i)
         else:
             tables[i] = table
-        if bar is not None:
-            bar.update(plan.chunks[i][1].size)
+        n_done += 1
+        advance(runs)
 
     try:
         if ray:
-            _run_on_ray(plan, todo, finish, ray, nthread, max_in_flight)
+            _run_on_ray(plan, todo, lambda i, values: finish(i, values, plan.chunks[i][1].size),
+                        nthread, max_in_flight)
         else:
             for i in todo:
-                finish(i, run_chunk(plan.task(i, nthread)))
+                task = plan.task(i, nthread)
+                size = plan.chunks[i][1].size
+                if bar is None and report is None:
+                    finish(i, run_chunk(task), size)
+                    continue
+                moved = 0.0
+
+                def on_steps(k, size=size, n=task.n_steps):
+                    nonlocal moved
+                    moved += size * k / n
+                    advance(size * k / n)
+
+                values = run_chunk(task, on_steps)
+                finish(i, values, size - moved)  # the rest of the chunk's runs, exactly
+    except BaseException:
+        if out_path is not None:
+            from ..atomic_files import atomic_write_json
+
+            atomic_write_json(out_path / "manifest.json", _manifest(plan, fingerprint, "interrupted", n_done))
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -778,47 +881,89 @@ def _ray_module():
     return _require("ray", "ray")
 
 
-def connect_ray(address: str | bool = True, *, num_cpus: int | None = None) -> bool:
+#: Seconds ``connect_ray`` waits for a cluster at an address (docs/SCALING.md, "Bounds"): the
+#: address is probed with a plain TCP connection first, then ray.init makes one attempt.
+RAY_CONNECT_TIMEOUT_S = 5.0
+
+
+def _probe_ray_address(address: str, timeout: float) -> None:
+    """Refuse, within ``timeout`` s, a ``host:port`` or ``ray://host:port`` where nothing listens
+    (ray.init would retry for minutes)."""
+    import socket
+
+    hostport = address.removeprefix("ray://")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ParameterError("ray", f"expected 'local', 'auto', HOST:PORT or ray://HOST:PORT, got {address!r}")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except OSError as exc:
+        reason = "timed out" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise ParameterError("ray", f"no Ray cluster answers at {address!r} ({reason}, waited at most"
+                             f" {timeout:g} s); start one (`ray start --head`) or use 'local'") from None
+
+
+def connect_ray(address: str | bool = True, *, num_cpus: int | None = None,
+                timeout: float = RAY_CONNECT_TIMEOUT_S) -> bool:
     """Make sure a Ray runtime is up; returns True if this call started it (then shut it down).
 
     ``True`` reuses one already initialized in this process or starts a local one; "local" starts
-    a local one; "auto" or "host:port" / "ray://host:port" connects to a running cluster.
+    a local one; "auto" or "host:port" / "ray://host:port" connects to a running cluster: an
+    address where nothing listens is refused within ``timeout`` seconds, and ray.init makes one
+    connection attempt (unless ``RAY_gcs_server_port_wait_time_s`` is set) instead of retrying
+    for minutes. A failed connection is a ParameterError naming ``ray``.
     """
+    import os
+
     ray = _ray_module()
     if ray.is_initialized():
         return False
     kw = dict(include_dashboard=False, log_to_driver=False, configure_logging=False)
     if address is True or address == "local":
         ray.init(num_cpus=num_cpus, **kw)
-    elif isinstance(address, str) and address:
-        ray.init(address=address, **kw)
-    else:
+        return True
+    if not (isinstance(address, str) and address):
         raise ParameterError("ray", f"expected 'local', 'auto' or a cluster address, got {address!r}")
+    if address != "auto":
+        _probe_ray_address(address, timeout)
+    # Ray reads this when it connects (ray/_private/node.py, _init_gcs_client): the number of
+    # connection attempts, 20 by default, which is minutes at an address that accepts but does not
+    # answer. One attempt; the user's own setting wins.
+    env_key = "RAY_gcs_server_port_wait_time_s"
+    saved = os.environ.get(env_key)
+    os.environ.setdefault(env_key, "1")
+    try:
+        ray.init(address=address, **kw)
+    except Exception as exc:  # ConnectionError, RuntimeError, Ray's AuthenticationError...
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise ParameterError("ray", f"cannot connect to the Ray cluster at {address!r}: {first}") from None
+    finally:
+        if saved is None:
+            os.environ.pop(env_key, None)
     return True
 
 
-def _run_on_ray(plan: SweepPlan, todo: list[int], finish, address, nthread, max_in_flight) -> None:
+def _run_on_ray(plan: SweepPlan, todo: list[int], finish, nthread, max_in_flight) -> None:
+    """Run the chunks ``todo`` as Ray tasks on the runtime ``run_sweep`` connected to."""
     ray = _ray_module()
-    started = connect_ray(address)
-    try:
-        remote = ray.remote(num_cpus=1, max_retries=2)(run_chunk)
-        cap = max_in_flight or max(2, 2 * int(ray.cluster_resources().get("CPU", 1)))
-        pending: dict[Any, int] = {}
-        queue = list(todo)
-        while queue or pending:
-            while queue and len(pending) < cap:
-                i = queue.pop(0)
-                pending[remote.remote(plan.task(i, nthread))] = i
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            for ref in ready:
-                finish(pending.pop(ref), ray.get(ref))
-    finally:
-        if started:
-            ray.shutdown()
+    remote = ray.remote(num_cpus=1, max_retries=2)(run_chunk)
+    cap = max_in_flight or max(2, 2 * int(ray.cluster_resources().get("CPU", 1)))
+    pending: dict[Any, int] = {}
+    queue = list(todo)
+    while queue or pending:
+        while queue and len(pending) < cap:
+            i = queue.pop(0)
+            pending[remote.remote(plan.task(i, nthread))] = i
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        for ref in ready:
+            finish(pending.pop(ref), ray.get(ref))
 
 
 def load_results(out: str | Path):
-    """The finished chunks of a sweep folder as one pyarrow Table ordered by ``run_id``."""
+    """The finished chunks of a sweep folder as one pyarrow Table ordered by ``run_id``.
+
+    For a sweep whose manifest says "complete", every chunk must be there (a missing one is a
+    ParameterError naming it); for a running or interrupted one, the chunks finished so far."""
     pa = _require("pyarrow", "ray")
     import pyarrow.parquet as pq
 
@@ -826,9 +971,24 @@ def load_results(out: str | Path):
     mf = out / "manifest.json"
     if not mf.is_file():
         raise ParameterError("out", f"{out} has no manifest.json: not a sweep folder")
-    fingerprint = json.loads(mf.read_text(encoding="utf-8"))["fingerprint"]
+    try:
+        manifest = json.loads(mf.read_text(encoding="utf-8"))
+        fingerprint = manifest["fingerprint"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ParameterError("out", f"{mf} is not a sweep manifest ({exc})") from None
+    paths = sorted((out / "chunks").glob("chunk-*.parquet"))
+    if manifest.get("status") == "complete":
+        # A complete sweep has every chunk: a missing one is an error, never a partial table.
+        present = {p.name for p in paths}
+        missing = [i for i in range(int(manifest.get("n_chunks", 0)))
+                   if _chunk_path(out, i).name not in present]
+        if missing:
+            more = f" and {len(missing) - 1} more" if len(missing) > 1 else ""
+            raise ParameterError("out", f"{out} is a complete sweep of {manifest['n_chunks']} chunks but"
+                                 f" chunks/{_chunk_path(out, missing[0]).name}{more} is missing;"
+                                 " run the sweep again with --resume to recompute it")
     tables = []
-    for path in sorted((out / "chunks").glob("chunk-*.parquet")):
+    for path in paths:
         t = pq.read_table(path)
         kv = {k.decode(): v.decode() for k, v in (t.schema.metadata or {}).items()}
         if kv.get("softjet.sweep.fingerprint") != fingerprint:
@@ -841,8 +1001,10 @@ def load_results(out: str | Path):
 
 __all__ = [
     "DEFAULT_CHUNK_SIZE",
+    "MAX_RUNS",
     "METRICS",
     "Metric",
+    "RAY_CONNECT_TIMEOUT_S",
     "SweepPlan",
     "SweepSpec",
     "batch_simulator_class",

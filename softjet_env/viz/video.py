@@ -25,11 +25,12 @@ class VideoError(RuntimeError):
     """The video could not be encoded or written (the message says why; no file is left)."""
 
 
-def check_video_options(out, *, seconds, width, height, fps) -> Path:
-    """The output path, if every option is valid; a ParameterError naming the first bad one."""
-    out = Path(out)
-    if out.suffix.lower() not in (".mp4", ".gif"):
-        raise ParameterError("out", f"video must end in .mp4 or .gif, got {out.name!r}")
+def check_video_options(out, *, seconds, width, height, fps, key: str = "out") -> Path:
+    """The output path, if every option is valid; a ParameterError naming the first bad one
+    (``key`` names the output path: a .mp4 or .gif file that can be written)."""
+    from ..atomic_files import check_output_file
+
+    out = check_output_file(out, key=key, suffixes=(".mp4", ".gif"))
     if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not (
             math.isfinite(seconds) and 0 < seconds <= MAX_SECONDS):
         raise ParameterError("seconds", f"must lie in (0, {MAX_SECONDS:g}] s, got {seconds!r}")
@@ -45,8 +46,18 @@ def check_video_options(out, *, seconds, width, height, fps) -> Path:
 
 def record_rollout(out, *, prototype="prototype3", seconds=6.0, crank_speed=7.65, policy=None,
                    width=640, height=480, fps=20, seed=0, env_kwargs=None) -> Path:
-    """Render ``seconds`` of SoftJet-v0 at a constant crank speed (rad/s) or a policy to ``out``."""
+    """Render ``seconds`` of SoftJet-v0 at a constant crank speed (rad/s) or a policy to ``out``.
+
+    ``policy``: the path of a SoftJet-v0 policy; one trained on another environment (SoftJet3D-v0)
+    is refused before anything is built (the recorder renders SoftJet-v0 only)."""
     out = check_video_options(out, seconds=seconds, width=width, height=height, fps=fps)
+    if policy is not None:
+        from ..rl.policies import ENV_ID, policy_env_id
+
+        env_id = policy_env_id(policy)
+        if env_id != ENV_ID:
+            raise ParameterError("policy", f"{Path(policy).stem} is a {env_id} policy; record renders"
+                                 f" {ENV_ID} only (a {ENV_ID} policy, or no policy)")
     import gymnasium as gym
 
     kwargs = dict(prototype=prototype, render_mode="rgb_array", width=width, height=height)
