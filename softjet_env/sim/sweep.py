@@ -851,12 +851,14 @@ def _run_plan(pa, plan: SweepPlan, fingerprint: str, out_path: Path | None, ray,
                 if bar is None and report is None:
                     finish(i, run_chunk(task), size)
                     continue
-                moved = 0.0
+                moved, steps = 0.0, 0
 
                 def on_steps(k, size=size, n=task.n_steps):
-                    nonlocal moved
-                    moved += size * k / n
-                    advance(size * k / n)
+                    nonlocal moved, steps
+                    steps += k
+                    if steps < n:  # the last call is counted once the chunk is written
+                        moved += size * k / n
+                        advance(size * k / n)
 
                 values = run_chunk(task, on_steps)
                 finish(i, values, size - moved)  # the rest of the chunk's runs, exactly
