@@ -926,8 +926,10 @@ def connect_ray(address: str | bool = True, *, num_cpus: int | None = None,
         return True
     if not (isinstance(address, str) and address):
         raise ParameterError("ray", f"expected 'local', 'auto' or a cluster address, got {address!r}")
-    if address != "auto":
-        _probe_ray_address(address, timeout)
+    # "auto" joins RAY_ADDRESS when it is set (else the cluster `ray start` recorded on this machine).
+    target = os.environ.get("RAY_ADDRESS", "") if address == "auto" else address
+    if target and target not in ("auto", "local"):
+        _probe_ray_address(target, timeout)
     # Ray reads this when it connects (ray/_private/node.py, _init_gcs_client): the number of
     # connection attempts, 20 by default, which is minutes at an address that accepts but does not
     # answer. One attempt; the user's own setting wins.
