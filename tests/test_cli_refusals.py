@@ -143,6 +143,13 @@ def test_sweep_out_is_checked_before_the_spec_is_read(tmp_path, capsys, case, no
     assert line == f"softjet sweep: error: {expected}"
 
 
+def test_sweep_csv_is_checked_before_the_spec_is_read(tmp_path, capsys, no_work):
+    (tmp_path / "o" / "results.csv").mkdir(parents=True)
+    assert main(["sweep", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "o"), "--csv"]) == 2
+    assert first_line(capsys) == (f"softjet sweep: error: --csv: '{tmp_path}/o/results.csv' is a folder;"
+                                  " give a file name")
+
+
 def test_sweep_refuses_an_out_folder_of_unrelated_files_even_with_resume(tmp_path, capsys):
     f = tmp_path / "s.toml"
     f.write_text(SPEC)

@@ -6,10 +6,12 @@ from __future__ import annotations
 def _cmd_sweep(args) -> int:
     from pathlib import Path
 
-    from ..atomic_files import check_output_dir
+    from ..atomic_files import check_output_dir, check_output_file
     from ..sim.sweep import load_spec, plan_sweep, run_sweep
 
     check_output_dir(args.out, key="--out")  # before reading the spec; its contents: run_sweep
+    if args.csv:
+        check_output_file(Path(args.out) / "results.csv", key="--csv")
     spec = load_spec(args.spec)
     plan = plan_sweep(spec, args.chunk_size)
     where = "in this process" if not args.ray else f"on Ray ({args.ray})"
