@@ -34,7 +34,7 @@ def _cmd_sweep(args) -> int:
 
 def register_commands(subparsers) -> None:
     """Add ``sweep`` to the ``softjet`` parser."""
-    from ..sim.sweep import DEFAULT_CHUNK_SIZE
+    from ..sim.sweep import DEFAULT_CHUNK_SIZE, MAX_RUNS
     from . import add_command
 
     p = add_command(
@@ -42,7 +42,8 @@ def register_commands(subparsers) -> None:
         _cmd_sweep,
         description="Run the sweep a TOML spec describes (see softjet_env.sim.sweep and eval/sweeps/) on the"
         " batched simulator; results go to OUT/chunks/*.parquet as each chunk finishes.")
-    p.add_argument("spec", help="sweep spec TOML file, e.g. eval/sweeps/p3_pulse_rate_x_ve.toml")
+    p.add_argument("spec", help=f"sweep spec TOML file (UTF-8, at most {MAX_RUNS:,} runs; docs/SCALING.md),"
+                   " e.g. eval/sweeps/p3_pulse_rate_x_ve.toml")
     p.add_argument("--out", required=True,
                    help="output folder for the manifest and the chunk files, new or empty (required)")
     p.add_argument("--ray", metavar="ADDRESS", default=None,

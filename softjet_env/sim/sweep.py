@@ -41,7 +41,8 @@ or one Ray task). Results go to ``OUT/chunks/chunk-NNNNNN.parquet`` (one row per
 chunk finishes, written atomically, beside ``OUT/manifest.json`` which fingerprints the spec,
 the prototypes' contents and the chunking, so an interrupted sweep resumes without recomputing
 finished chunks and results of a different spec are never mixed in. :func:`load_results` reads
-the table back, ordered by ``run_id``.
+the table back, ordered by ``run_id``. A spec makes at most :data:`MAX_RUNS` runs (counted before
+anything is built) and names each key once, whatever its TOML spelling.
 
 Metrics are a registry (:data:`METRICS`, :func:`register_metric`); a metric may accumulate over
 the run from each control interval's :class:`~softjet_env.physics.actuator.IntervalResult`, which
