@@ -149,6 +149,15 @@ def check_pulse_rate(key: str, f_pps, *, shown_as=None) -> float:
     return check(key, f_pps, Bound(0.0, MAX_PULSE_RATE_PPS, unit="pps"), shown_as=shown_as)
 
 
+def range_count(start: float, stop: float, step: float) -> float:
+    """How many points start, start + step, ... up to ``stop`` (included to rounding) there are,
+    counted without making them (``math.inf`` if the ratio overflows): the one formula of the
+    profile's and the sweep's ``START:STOP:STEP`` grids, so that they agree exactly and a huge
+    grid can be refused before it is allocated. ``step`` > 0 and ``stop`` >= ``start``."""
+    ratio = (stop - start) / step
+    return math.floor(ratio + 1e-9) + 1 if math.isfinite(ratio) else math.inf
+
+
 def _last(key: str) -> str:
     return key.rsplit(".", 1)[-1]
 
@@ -170,4 +179,5 @@ __all__ = [
     "check_crank_speed",
     "check_pulse_rate",
     "max_crank_speed",
+    "range_count",
 ]

@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from ..errors import ParameterError
-from ..limits import check_pulse_rate
+from ..limits import check_pulse_rate, range_count
 
 #: The paper's profile grid (Fig 21): 0.125 to 3.125 pps in steps of 0.075 pps.
 PAPER_START, PAPER_STOP, PAPER_STEP = 0.125, 3.125, 0.075
@@ -73,8 +73,7 @@ def frequency_grid(start: float = PAPER_START, stop: float = PAPER_STOP, step: f
     if stop < start:
         raise ParameterError(f"{key}.stop", f"must be >= start = {start!r}, got {stop!r}")
     check_pulse_rate(f"{key}.stop", stop, shown_as=f"{stop:g} pps")
-    ratio = (stop - start) / step
-    count = math.floor(ratio + 1e-9) + 1 if math.isfinite(ratio) else math.inf
+    count = range_count(start, stop, step)
     if count > MAX_FREQUENCIES:  # counted before anything is allocated
         raise ParameterError(f"{key}.step", f"{step!r} pps makes {count:.3g} frequencies from {start!r} to {stop!r};"
                              f" at most {MAX_FREQUENCIES} (one batch of vehicles)")

@@ -284,8 +284,7 @@ def _grid_values(key: str, value) -> np.ndarray:
         step = _number(f"{key}.step", value["step"])
         if not step > 0:
             raise ParameterError(f"{key}.step", f"must be > 0, got {step:g}")
-        ratio = (stop - start) / step
-        count = math.floor(ratio + 1e-9) + 1 if math.isfinite(ratio) else math.inf
+        count = limits.range_count(start, stop, step)
         _check_count(key, count, "values")
         n = int(count)
         # The profile's formula (performance_profile.frequency_grid), so grids agree exactly.
