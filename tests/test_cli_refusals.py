@@ -385,3 +385,11 @@ def test_an_oserror_escaping_a_command_is_one_line(capsys, monkeypatch):
     assert main(["info", "prototype3"]) == 2
     err = capsys.readouterr().err
     assert err == "softjet info: error: '/data/out.json': No space left on device\n"
+
+
+def test_python_dash_m_softjet_env_cli_is_the_command(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "softjet_env.cli", "profile", "prototype3", "--freqs", ""],
+                       capture_output=True, text=True, cwd=tmp_path, timeout=120,
+                       env={**os.environ, "PYTHONPATH": package_pythonpath()})
+    assert r.returncode == 2
+    assert r.stderr == "softjet profile: error: --freqs: expected START:STOP:STEP or f1,f2,... in pps, got ''\n"
