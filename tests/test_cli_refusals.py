@@ -330,13 +330,10 @@ def test_export_xml_out_is_checked_before_the_model_is_built(tmp_path, capsys, m
     assert main(["export-xml", "prototype3", "--out", str(tmp_path / "p.txt")]) == 2
     assert first_line(capsys) == f"softjet export-xml: error: --out: '{tmp_path}/p.txt' must end in .xml"
     # The default name in a folder that cannot take it.
-    os.chdir(tmp_path / "dir")
-    try:
-        (tmp_path / "dir" / "prototype3.xml").mkdir()
-        assert main(["export-xml", "prototype3"]) == 2
-        assert first_line(capsys) == "softjet export-xml: error: --out: 'prototype3.xml' is a folder; give a file name"
-    finally:
-        os.chdir(tmp_path)
+    monkeypatch.chdir(tmp_path / "dir")
+    (tmp_path / "dir" / "prototype3.xml").mkdir()
+    assert main(["export-xml", "prototype3"]) == 2
+    assert first_line(capsys) == "softjet export-xml: error: --out: 'prototype3.xml' is a folder; give a file name"
 
 
 def test_calibrate_out_is_checked_before_the_data_is_read_or_fitted(tmp_path, capsys):
