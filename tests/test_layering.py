@@ -17,7 +17,7 @@ import softjet_env
 
 #: Layer of each top-level module or subpackage of softjet_env, lowest first (docs/ARCHITECTURE.md).
 LAYERS = {
-    "errors": 0, "limits": 0, "resources": 0, "atomic_files": 0, "compiled": 0,
+    "errors": 0, "limits": 0, "resources": 0, "atomic_files": 0, "compiled": 0, "extras": 0,
     "physics": 1,
     "prototypes": 2,
     "sim": 3,

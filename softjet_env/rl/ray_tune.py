@@ -36,6 +36,7 @@ import numpy as np
 
 from ..atomic_files import atomic_write_json, atomic_write_text
 from ..errors import ParameterError
+from ..extras import require
 
 #: A small search space for PPO on SoftJet-v0: name -> ("log", low, high) | ("uniform", low, high)
 #: | ("choice", [values]). Names are rl-zoo3 config keys (algorithm arguments).
@@ -55,10 +56,9 @@ _CHECKPOINT_FILES = ("model.zip", "model_vecnormalize.pkl", "run_info.json", "co
 
 
 def _tune():
-    from ..sim.sweep import _require
 
-    _require("ray", "ray")
-    return _require("ray.tune", "ray")
+    require("ray", "ray")
+    return require("ray.tune", "ray")
 
 
 def tune_space(space: dict[str, tuple]) -> dict[str, Any]:
@@ -234,10 +234,9 @@ def tune_ppo(config: str | Path, out: str | Path, *, num_trials: int = 8, max_st
     if not isinstance(name, str) or not name or Path(name).name != name:
         raise ParameterError("name", f"expected a folder name (no path), got {name!r}")
     space = PPO_SPACE if space is None else space
-    from ..sim.sweep import _require
 
     for module in ("torch", "stable_baselines3", "yaml"):  # here, not as failed trials on the workers
-        _require(module, "train")
+        require(module, "train")
     tune = _tune()
     param_space = tune_space(space)
     from ray.tune.schedulers import ASHAScheduler

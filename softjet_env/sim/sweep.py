@@ -67,6 +67,7 @@ import numpy as np
 
 from .. import limits
 from ..errors import ParameterError
+from ..extras import require
 from ..prototypes.prototype import Prototype, load_prototype, prototype_to_toml
 
 #: Format version of the output folder (manifest and chunk files).
@@ -661,21 +662,12 @@ def run_chunk(task: ChunkTask, on_steps: Callable[[int], None] | None = None) ->
     return out
 
 
-def _require(module: str, extra: str):
-    import importlib
-
-    try:
-        return importlib.import_module(module)
-    except ImportError:
-        raise ImportError(f"{module} is needed here: pip install 'softjet-env[{extra}]'") from None
-
-
 def _chunk_path(out: Path, i: int) -> Path:
     return out / "chunks" / f"chunk-{i:06d}.parquet"
 
 
 def _chunk_table(plan: SweepPlan, i: int, values: Mapping[str, np.ndarray], fingerprint: str):
-    pa = _require("pyarrow", "ray")
+    pa = require("pyarrow", "ray")
     _, ids = plan.chunks[i]
     cols = {"run_id": plan.columns["run_id"][ids], "chunk": np.full(ids.size, i, dtype=np.int32)}
     for k, v in plan.columns.items():
@@ -789,7 +781,7 @@ def run_sweep(spec: SweepSpec | str | Path | Mapping, out: str | Path | None = N
     so ``runs_done`` is a float), on Ray per finished chunk.
     ``nthread``: MuJoCo threads per batched simulator (1: one core per chunk, the cluster's unit).
     """
-    pa = _require("pyarrow", "ray")
+    pa = require("pyarrow", "ray")
     if nthread is not None and (isinstance(nthread, bool) or not isinstance(nthread, int) or nthread < 1):
         raise ParameterError("nthread", f"expected an integer >= 1 thread (or None), got {nthread!r}")
     out_path = None
@@ -880,7 +872,7 @@ def _run_plan(pa, plan: SweepPlan, fingerprint: str, out_path: Path | None, ray,
 
 
 def _ray_module():
-    return _require("ray", "ray")
+    return require("ray", "ray")
 
 
 #: Seconds ``connect_ray`` waits for a cluster at an address (docs/SCALING.md, "Bounds"): the
@@ -968,7 +960,7 @@ def load_results(out: str | Path):
 
     For a sweep whose manifest says "complete", every chunk must be there (a missing one is a
     ParameterError naming it); for a running or interrupted one, the chunks finished so far."""
-    pa = _require("pyarrow", "ray")
+    pa = require("pyarrow", "ray")
     import pyarrow.parquet as pq
 
     out = Path(out)
