@@ -11,8 +11,8 @@ OUT ?= results
 # torch first, pinned: a CPU build (on this project's machines it lies on disk); a bare `torch`
 # requirement would fetch a multi-GB CUDA build, so no extra names torch.
 TORCH ?= torch==2.13.0
-# ray: the sweep and Ray tests (issue 15) run in CI too; fast: numba, whose kernels are tested
-# equal to the numpy code
+# ray: the sweep and Ray tests (issue 15) run in CI too; fast: empty (numba is a core dependency),
+# kept for old commands
 TEST_EXTRAS ?= dev,train,viz,ray,export,optimize,fast
 
 VPY := $(VENV)/bin/python

@@ -1,18 +1,16 @@
-"""Per-interval cost of ``Actuator.advance``: the numpy path against the compiled kernel.
+"""Per-interval cost of ``Actuator.advance`` (the shell model's one implementation, compiled).
 
-Both paths run in this one process (``softjet_env.compiled.set_enabled``) on the same vehicles,
-from the same state, with the same random commands (a new command per control interval, so the
-motor is always in transit and crank events fall inside the intervals): control intervals of
-``--steps`` physics steps of 1 ms, ``--intervals`` of them per timed run, the best of
-``--repeats`` runs, the two paths interleaved so that drifts in the machine's load hit both
-alike. Prints the table and the numpy / kernel ratio per N; with ``--compile-time`` it also
-measures the kernel's first call in a fresh interpreter with an empty numba cache (the compile)
-and again with that cache filled (the cached load). With ``--env`` it also times SoftJet-v0's
-``env.step`` per physics step against a bare ``mj_step`` loop on the same hull, in CPU time (the
-load of a shared machine inflates it least), in three configurations alternated round by round:
-every compiled kernel on; the shell model on numpy (``Actuator.use_kernel = False``), the other
-kernels on; everything off. Writes nothing unless ``--json FILE``. Needs numba
-(``pip install "softjet-env[fast]"``).
+Control intervals of ``--steps`` physics steps of 1 ms on N vehicles, a new random command per
+interval (so the motor is always in transit and crank events fall inside the intervals),
+``--intervals`` of them per timed run, the best of ``--repeats`` runs; prints us per interval and
+ns per vehicle and physics step, wall and CPU time, for the reading ``--loaded-speed``. With
+``--compile-time`` it also measures the kernel's first call in a fresh interpreter with an empty
+numba cache (the compile) and again with that cache filled (the cached load). With ``--env`` it
+also times SoftJet-v0's ``env.step`` per physics step against a bare ``mj_step`` loop on the same
+hull, in CPU time (the load of a shared machine inflates it least), in two configurations
+alternated round by round: every compiled loop on; the single simulator's physics loop and the
+energy sums on their Python twins (``softjet_env.compiled.set_enabled(False)``; the shell model
+is compiled either way). Writes nothing unless ``--json FILE``.
 """
 
 from __future__ import annotations
@@ -34,57 +32,43 @@ from softjet_env.atomic_files import atomic_write_json
 from softjet_env.physics.actuator import Actuator
 
 
-def _run(prototype, n: int, commands: np.ndarray, steps: int, on: bool) -> tuple[float, float, int]:
+def _run(prototype, n: int, commands: np.ndarray, steps: int, loaded_speed: str) -> tuple[float, float, int]:
     """Wall and CPU seconds per interval over ``commands`` (intervals, n), and the pulses counted."""
-    previous = compiled.set_enabled(on)
-    try:
-        act = Actuator(prototype, n)
-        act.reset(alpha=np.linspace(0.0, 3.0, n), motor_speed=5.0)
-        act.advance(commands[0], 1e-3, steps)  # warm: grids, tables, the kernel's dispatch
-        advance = act.advance
-        ws = list(commands) if n > 1 else [float(w[0]) for w in commands]
-        c0, t0 = time.process_time(), time.perf_counter()
-        for w in ws:
-            advance(w, 1e-3, steps)
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        return wall / len(ws), cpu / len(ws), int(act.pulses.sum())
-    finally:
-        compiled.set_enabled(previous)
+    act = Actuator(prototype, n, loaded_speed=loaded_speed)
+    act.reset(alpha=np.linspace(0.0, 3.0, n), motor_speed=5.0)
+    act.advance(commands[0], 1e-3, steps)  # warm: grids, tables, the kernel's dispatch
+    advance = act.advance
+    ws = list(commands) if n > 1 else [float(w[0]) for w in commands]
+    c0, t0 = time.process_time(), time.perf_counter()
+    for w in ws:
+        advance(w, 1e-3, steps)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return wall / len(ws), cpu / len(ws), int(act.pulses.sum())
 
 
-def time_sizes(sizes, prototype_name: str, intervals: int, steps: int, repeats: int, seed: int = 0):
-    """{N: (numpy s, kernel s, numpy CPU s, kernel CPU s, pulses)} per interval, each the best of
-    ``repeats`` interleaved runs."""
+def time_sizes(sizes, prototype_name: str, intervals: int, steps: int, repeats: int, seed: int = 0,
+               loaded_speed: str = "ratio"):
+    """{N: (s, CPU s, pulses)} per interval, each the best of ``repeats`` runs."""
     p = softjet_env.load_prototype(prototype_name)
     out = {}
     for n in sizes:
         commands = np.random.default_rng(seed).uniform(0.0, 20.0, size=(intervals, n))
-        runs = {False: [], True: []}
-        cpus = {False: [], True: []}
-        pulses = {}
-        for _ in range(repeats):
-            for on in (False, True):
-                t, c, pulses[on] = _run(p, n, commands, steps, on)
-                runs[on].append(t)
-                cpus[on].append(c)
-        if pulses[False] != pulses[True]:
-            raise RuntimeError(f"N = {n}: the two paths counted {pulses[False]} and {pulses[True]} pulses")
-        out[n] = (min(runs[False]), min(runs[True]), min(cpus[False]), min(cpus[True]), pulses[True])
+        runs = [_run(p, n, commands, steps, loaded_speed) for _ in range(repeats)]
+        out[n] = (min(r[0] for r in runs), min(r[1] for r in runs), runs[-1][2])
     return out
 
 
-ENV_CONFIGS = ("all compiled", "shell model on numpy", "all off")
+ENV_CONFIGS = ("all compiled", "loops off")
 
 
 def _env_step_cpu(config: str, control_steps: int, prototype: str) -> float:
     """SoftJet-v0 CPU seconds per physics step over random actions, in ``config``."""
     import gymnasium as gym
 
-    previous = compiled.set_enabled(config != "all off")
+    previous = compiled.set_enabled(config == "all compiled")
     try:
         env = gym.make("SoftJet-v0", prototype=prototype)
         env.reset(seed=0)
-        env.unwrapped.core.physics.actuator.use_kernel = config != "shell model on numpy"
         acts = np.random.default_rng(0).uniform(-1.0, 1.0, size=(control_steps, 1)).astype(np.float32)
         for a in acts[:20]:  # warm: the kernels, the grids
             env.step(a)
@@ -157,20 +141,20 @@ def main(argv=None) -> dict:
     ap.add_argument("--steps", type=int, default=50, help="physics steps (1 ms) per interval")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--prototype", default="prototype3")
+    ap.add_argument("--loaded-speed", default="ratio", choices=("ratio", "drop", "motor"))
     ap.add_argument("--compile-time", action="store_true", help="also time the first call (subprocesses)")
     ap.add_argument("--env", action="store_true", help="also time SoftJet-v0 against a bare mj_step loop")
     ap.add_argument("--env-control-steps", type=int, default=1000)
     ap.add_argument("--env-rounds", type=int, default=5)
     ap.add_argument("--json", help="also write the results to this JSON file")
     args = ap.parse_args(argv)
-    if not compiled.available():
-        ap.error('needs numba: pip install "softjet-env[fast]"')
     sizes = [int(s) for s in args.sizes.split(",")]
     # intervals scaled down for large N, so that each case takes about the same time
     table = {}
     for n in sizes:
         k = max(5, args.intervals // max(1, n // 64)) if n > 64 else args.intervals
-        table[n] = (k, time_sizes([n], args.prototype, k, args.steps, args.repeats)[n])
+        table[n] = (k, time_sizes([n], args.prototype, k, args.steps, args.repeats,
+                                  loaded_speed=args.loaded_speed)[n])
     result = {
         "machine": platform.processor() or platform.machine(),
         "python": platform.python_version(),
@@ -179,17 +163,16 @@ def main(argv=None) -> dict:
         "softjet_env": softjet_env.__version__,
         "prototype": args.prototype,
         "steps_per_interval": args.steps,
-        "cases": [{"n": n, "intervals": k, "numpy_us_per_interval": a * 1e6,
-                   "kernel_us_per_interval": b * 1e6, "ratio_numpy_to_kernel": a / b,
-                   "numpy_cpu_us_per_interval": ca * 1e6, "kernel_cpu_us_per_interval": cb * 1e6,
-                   "ratio_numpy_to_kernel_cpu": ca / cb, "pulses": pulses}
-                  for n, (k, (a, b, ca, cb, pulses)) in table.items()],
+        "loaded_speed": args.loaded_speed,
+        "compiled": compiled.JIT,
+        "cases": [{"n": n, "intervals": k, "us_per_interval": t * 1e6, "cpu_us_per_interval": c * 1e6,
+                   "ns_per_vehicle_step": t * 1e9 / (n * args.steps), "pulses": pulses}
+                  for n, (k, (t, c, pulses)) in table.items()],
     }
-    print(f"{'N':>6}{'numpy us/interval':>19}{'kernel us/interval':>20}{'numpy/kernel':>14}"
-          f"{'(CPU time)':>12}")
+    print(f"{'N':>6}{'us/interval':>14}{'CPU us/interval':>17}{'ns/vehicle-step':>17}")
     for c in result["cases"]:
-        print(f"{c['n']:>6}{c['numpy_us_per_interval']:>19.1f}{c['kernel_us_per_interval']:>20.1f}"
-              f"{c['ratio_numpy_to_kernel']:>14.2f}{c['ratio_numpy_to_kernel_cpu']:>12.2f}")
+        print(f"{c['n']:>6}{c['us_per_interval']:>14.1f}{c['cpu_us_per_interval']:>17.1f}"
+              f"{c['ns_per_vehicle_step']:>17.1f}")
     if args.compile_time:
         result["first_call"] = time_first_call()
         f = result["first_call"]

@@ -1,16 +1,22 @@
-"""The switch for the optional compiled kernels (numba; ``pip install "softjet-env[fast]"``).
+"""numba for the model's kernels, and the switch for the optional compiled loops.
 
-The numpy code of each model is the reference; a compiled kernel is a fast path of it, tested
-equal to it (docs/SCALING.md, "Speed"). Kernels are used when numba imports and the environment
-variable ``SOFTJET_COMPILED`` is not ``0``; :func:`set_enabled` switches them at run time (the tests
-compare both paths in one process). Without numba everything runs on the numpy path.
+The shell model (eqs 6-8, physics/actuator_kernel.py) and the jet (eqs 10-13, physics/jet.py) are
+written once, as scalar kernels decorated with :func:`jit`: numba's ``njit`` (numba is a core
+dependency), or, with ``SOFTJET_COMPILED=0`` in the environment when the package is imported, the
+same functions run as plain Python (slow; for debugging and stepping through them, like
+``NUMBA_DISABLE_JIT`` for this package only). The other kernels (the single simulator's physics
+loop, the interval's energy sums) are compiled twins of a Python loop: they run when
+:func:`enabled`, which ``SOFTJET_COMPILED=0`` turns off and :func:`set_enabled` switches at run
+time (the tests compare both loops in one process); the switch does not change the shell model.
 """
 
 from __future__ import annotations
 
 import os
 
-try:  # an optional dependency: the environment itself needs only mujoco, gymnasium, numpy, scipy
+import numpy as np
+
+try:  # a core dependency; were it missing, the kernels would run as Python (JIT off)
     import numba as _numba
 except ImportError:  # pragma: no cover - exercised where numba is absent
     _numba = None
@@ -53,4 +59,26 @@ def njit(*args, **kwargs):
     return _numba.njit(*args, **kwargs)
 
 
-__all__ = ["available", "enabled", "njit", "set_enabled"]
+#: Whether :func:`jit` compiles: fixed when the package is imported (``SOFTJET_COMPILED``), since
+#: the kernels are compiled where they are defined.
+JIT = _enabled
+
+
+def jit(**kwargs):
+    """The decorator of the model's scalar kernels: :func:`njit` (``kwargs`` such as ``nogil``),
+    or the function itself, run by Python, when ``SOFTJET_COMPILED=0`` was set at import."""
+    if JIT:
+        return njit(**kwargs)
+    return lambda f: f
+
+
+def vectorize(f):
+    """A numpy ufunc of the scalar kernel ``f`` (float64 arguments): ``numba.vectorize`` (compiled
+    per argument types on first call, cached), or ``np.vectorize`` when :data:`JIT` is off."""
+    f = getattr(f, "py_func", f)  # (a jitted kernel: its Python function)
+    if JIT:
+        return _numba.vectorize(cache=True)(f)
+    return np.vectorize(f, otypes=[float])
+
+
+__all__ = ["JIT", "available", "enabled", "jit", "njit", "set_enabled", "vectorize"]

@@ -113,16 +113,15 @@ def test_solid_outline_is_the_arc_between_the_fixed_spots_closed_through_the_pul
     assert CrossSection(radius=r, cable_angles_deg=[0.0, 120.0, 240.0]).solid_outline() is None
 
 
-def test_jet_thrust_fills_the_given_buffer_on_both_paths():
+def test_jet_thrust_fills_the_given_buffer():
     from softjet_env.physics import jet
 
     area, c_out, c_in, rho = 2.0e-4, 0.9, 0.6, 1000.0
-    for flow, sign in ((np.array([1e-5, 3e-5]), 1), (np.array([-2e-5, -4e-5]), -1),
-                       (np.array([2e-5, -1e-5]), None)):
+    for flow in (np.array([1e-5, 3e-5]), np.array([-2e-5, -4e-5]), np.array([2e-5, -1e-5])):
         c_f = np.where(flow > 0.0, c_out, c_in)
         expected = rho * c_f * np.sign(flow) * flow ** 2 / area  # eq 13, consistent form
         buf = np.full(flow.shape, np.nan)
-        res = jet.jet_thrust(flow, area, c_out, c_in, rho, sign=sign, out=buf)
+        res = jet.jet_thrust(flow, area, c_out, c_in, rho, out=buf)
         assert res is buf
         np.testing.assert_allclose(buf, expected, rtol=1e-14)
 

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from bisect import bisect_right
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -374,8 +373,6 @@ class HalfTurnSpeeds:
         c_s = np.asarray(c_s, dtype=float).ravel()
         v_e = np.asarray(v_e, dtype=float).ravel()
         self.tables = np.stack([self._table(float(a), float(b)) for a, b in zip(c_s, v_e, strict=True)])
-        self._grid_list = self.grid.tolist()
-        self._one = self.tables[0].tolist() if len(c_s) == 1 else None
 
     def ratio(self, omega_free) -> np.ndarray:
         """Loaded over free crank speed per vehicle at free speeds ``omega_free`` (N,) (rad/s)."""
@@ -385,13 +382,6 @@ class HalfTurnSpeeds:
         rows = np.arange(self.tables.shape[0])
         f0, f1 = self.tables[rows, j], self.tables[rows, j + 1]
         return f0 + (f1 - f0) * (w - x0) / (x1 - x0)
-
-    def ratio_one(self, omega_free: float) -> float:
-        """:meth:`ratio` of vehicle 0 of one, on Python floats (the actuator's N = 1 path)."""
-        g, t = self._grid_list, self._one
-        w = min(max(omega_free, 0.0), g[-1])
-        j = min(max(bisect_right(g, w) - 1, 0), len(g) - 2)
-        return t[j] + (t[j + 1] - t[j]) * (w - g[j]) / (g[j + 1] - g[j])
 
 
 def calibrated_speed_drop(omega: float = 7.65, pulse_rate: float = 1.13) -> float:
