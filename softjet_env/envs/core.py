@@ -42,6 +42,7 @@ from gymnasium.utils import seeding
 from .. import compiled
 from ..physics import energy as en
 from ..physics.actuator import IntervalResult
+from ..physics.jet import power_of as jet_power_of
 from ..prototypes.prototype import RHO_WATER
 from ..sim.protocol import Simulator
 from .config import EnvConfig
@@ -113,7 +114,7 @@ def interval_energy(res: IntervalResult, u_before, constants: en.EnergyConstants
     """
     u = res.hull_speed
     thrust = res.thrust
-    if compiled.enabled():
+    if compiled.enabled() and compiled.JIT:  # (JIT off: the jet's kernel is plain Python)
         factors = _energy_factors(constants, thrust.shape[1])
         if factors is not None:
             return _interval_energy_compiled(res.flow, thrust, u,
@@ -136,24 +137,24 @@ def interval_energy(res: IntervalResult, u_before, constants: en.EnergyConstants
 
 
 def _energy_factors(constants: en.EnergyConstants, n: int):
-    """(k_out, k_in, k (n,)): jet power k_out |Q|^3 out and k_in |Q|^3 in (W), drag power k |U|^3 (W)
-    per vehicle, as :func:`~softjet_env.physics.energy.jet_power` and :func:`interval_energy` form
-    them; None when a jet constant differs between vehicles (the numpy path takes those)."""
+    """(A_nz, C_f1, C_f2, rho, k (n,)): the jet's constants (physics/jet.py's power_of) and the
+    drag power's k |U|^3 (W) per vehicle; None when a jet constant differs between vehicles (the
+    numpy path takes those)."""
     rho, area, c_out, c_in = constants.rho, constants.nozzle_area, constants.c_f_out, constants.c_f_in
     if not all(isinstance(v, float | int) for v in (rho, area, c_out, c_in)):
         return None
-    half_rho = 0.5 * rho / (area * area)
     k = constants.drag_constant
     if not (type(k) is np.ndarray and k.shape == (n,) and k.dtype == np.float64):  # (the usual case: as is)
         k = np.ascontiguousarray(np.broadcast_to(np.asarray(k, dtype=float), (n,)))
-    return half_rho * c_out ** 2, half_rho * c_in ** 2, k
+    return float(area), float(c_out), float(c_in), float(rho), k
 
 
 if compiled.available():
     @compiled.njit
-    def _interval_energy_compiled(flow, thrust, u, u_before, k_out, k_in, k_drag):
+    def _interval_energy_compiled(flow, thrust, u, u_before, area, c_out, c_in, rho, k_drag):
         """:func:`interval_energy` in one compiled pass (tests/test_energy_env.py holds them equal
-        to rounding): the same formulas, summed in step order instead of numpy's pairwise order."""
+        to rounding): the same formulas (the jet power is physics/jet.py's), summed in step order
+        instead of numpy's pairwise order."""
         n, m = flow.shape
         jet = np.empty((n, m))
         useful = np.empty(m)
@@ -163,9 +164,7 @@ if compiled.available():
             cubes = 0.0
             prev = u_before[i]
             for j in range(n):
-                q = flow[j, i]
-                a = abs(q)
-                jet[j, i] = (k_out if q > 0.0 else k_in) * (a * a * a)
+                jet[j, i] = jet_power_of(flow[j, i], area, c_out, c_in, rho)
                 uj = u[j, i]
                 tu += thrust[j, i] * (prev + uj)
                 b = abs(uj)

@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import ParameterError
+from . import jet
 from .constants import G_STANDARD, RHO_WATER
 
 if TYPE_CHECKING:  # physics/ imports nothing of prototypes/ at run time
@@ -79,26 +80,15 @@ class EnergyConstants:
 
 # -- instantaneous quantities ----------------------------------------------------------------
 def nozzle_speed(flow, constants: EnergyConstants) -> np.ndarray:
-    """Nozzle speed q = C_f Q / A_nz (m/s), eq 10; signed like Q, C_f1 out and C_f2 in (eq 11)."""
-    flow = np.asarray(flow, dtype=float)
-    c_f = np.where(flow > 0.0, constants.c_f_out, constants.c_f_in)
-    return c_f * flow / constants.nozzle_area
+    """Nozzle speed q = C_f Q / A_nz (m/s), eq 10; signed like Q, C_f1 out and C_f2 in (eq 11):
+    physics/jet.py's formula."""
+    return jet.nozzle_speed(flow, constants.nozzle_area, constants.c_f_out, constants.c_f_in)
 
 
 def jet_power(flow, constants: EnergyConstants) -> np.ndarray:
-    """Kinetic-energy flux of the jet 1/2 (rho |Q|) q^2 (W), >= 0 in both directions (eqs 10-11).
-
-    Written as 1/2 rho C_f^2 |Q|^3 / A_nz^2 (q = C_f Q / A_nz): the same formula in fewer array
-    operations, since the environment evaluates it at every physics step.
-    """
-    flow = np.asarray(flow, dtype=float)
-    a = np.abs(flow)
-    cube = a * a
-    cube *= a
-    half_rho = 0.5 * constants.rho / (constants.nozzle_area * constants.nozzle_area)
-    k = np.where(flow > 0.0, half_rho * constants.c_f_out ** 2, half_rho * constants.c_f_in ** 2)
-    k *= cube
-    return k
+    """Kinetic-energy flux of the jet 1/2 (rho |Q|) q^2 (W), >= 0 in both directions (eqs 10-11):
+    physics/jet.py's formula."""
+    return jet.jet_power(flow, constants.nozzle_area, constants.c_f_out, constants.c_f_in, constants.rho)
 
 
 def jet_power_split(flow, constants: EnergyConstants) -> tuple[np.ndarray, np.ndarray]:
