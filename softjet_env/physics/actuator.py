@@ -246,7 +246,10 @@ class Actuator:
     # -- the interval -------------------------------------------------------------------------
     def _command(self, omega_command) -> np.ndarray:
         """The validated command as a fresh (N,) array (rad/s)."""
-        w_c = np.array(np.broadcast_to(np.asarray(omega_command, dtype=float), (self.n,)))
+        if isinstance(omega_command, _SCALARS) and 0.0 <= omega_command <= MAX_CRANK_SPEED:
+            return np.array((float(omega_command),)) if self.n == 1 else np.full(self.n, float(omega_command))
+        w_c = np.asarray(omega_command, dtype=float)
+        w_c = np.array(w_c if w_c.shape == (self.n,) else np.broadcast_to(w_c, (self.n,)))
         bad = ~((w_c >= 0.0) & (w_c <= MAX_CRANK_SPEED))
         if bad.any():
             i = int(np.nonzero(bad)[0][0])

@@ -31,7 +31,9 @@ computed by the caller (physics/actuator.py).
 
 Every function takes floats, ints and float arrays only and allocates nothing but
 :func:`interval`'s per-chunk scratch, so that a GPU compiler (numba.cuda, Warp) can take them:
-:func:`vehicle` is one vehicle's work, :func:`node` one node's. They are compiled by
+:func:`walk` is one vehicle's events, :func:`shell` with :func:`cell`, :func:`lookup` and the
+jet's kernel one node's evaluation; :func:`interval` is the CPU driver over vehicles and nodes
+(a GPU driver would run one vehicle a thread over the same functions). They are compiled by
 :func:`softjet_env.compiled.jit` (numba, ``nogil``: the Fig 21 sweep's threads run in parallel),
 or run as plain Python with ``SOFTJET_COMPILED=0``. Tested against the independent time-stepped
 model and closed forms (tests/test_independent_actuator.py, tests/test_actuator_kernel.py,
@@ -382,109 +384,7 @@ def lookup(j, x, grid, f, s):
     return s[j] * (x - grid[j]) + f[j]
 
 
-# -- one vehicle, one node, the interval ----------------------------------------------------------
-@_jit
-def vehicle(i, c, tq, decay, omd, t_safe, t_motor, w_c, w0, alpha, mode, rel_e, tsr, pulses, idle,
-            time, top, v_e, c_tau, d, t_end, ratchet, drop, phiq, wq, psiq, a_q, m_q, rt_q, re_q,
-            k_q, st, mode_end, pulses_end):
-    """Vehicle i's interval up to its node states: the motor's closed forms at the nodes (row c of
-    the scratch ``phiq``, ``wq``, ``psiq``), its mode events (rows c of the per-node states) and
-    its end state (column i of ``st``, ``mode_end``, ``pulses_end``); returns False when its walk
-    overran the bound."""
-    nq = tq.size
-    w = w_c[i]
-    dw = w0[i] - w
-    for k in range(nq):
-        wq[c, k] = dw * decay[k, i] + w
-        phiq[c, k] = tq[k] * w + (dw * t_motor[i]) * omd[k, i]
-    T = t_safe[i]
-    ideal = t_motor[i] <= 0.0
-    phi_end = phiq[c, nq - 1]
-    top_i, ve_i = top[i], v_e[i]
-    ct = 1.0 if drop else c_tau[i]
-    m0, a0, re0, ts0 = int(mode[i]), alpha[i], rel_e[i], tsr[i]
-    rt0 = -ts0  # release time relative to the interval's start
-    kappa = speed_factor(m0, ct)
-    # Is there a mode event in the interval? Usually not: then one segment.
-    if m0 == SLACK:
-        if ratchet:  # refilled at the start, or the free revolution ends
-            event = refilled(ts0, a0, re0, ve_i) or phi_end - (TWO_PI - a0) >= 0.0
-        else:
-            event = slack_gap(t_end, phi_end, a0, 0.0, rt0, re0, top_i, ve_i) >= 0.0
-    else:
-        event = phi_end * kappa >= end_angle(m0) - a0
-    ends_up, sw = False, 0.0
-    if drop:
-        ends_up, sw = drop_switch(w, dw, T, ideal, d)
-        phi_sw = motor_angle(sw, w, dw, T, ideal)[0] - d * sw
-        for k in range(nq):
-            # drop_angle at the nodes from their motor angle; before the switch phi(t) is the
-            # node's own value, so that a stalled crank's angle cancels to 0 exactly
-            phi_c = phiq[c, k] - d * tq[k] if tq[k] <= sw else phi_sw
-            psiq[c, k] = (phiq[c, k] - d * tq[k]) - phi_c if ends_up else phi_c
-        if m0 == LOADED:
-            event = psiq[c, nq - 1] >= PI - a0
-    p_end, idle_end, ok = pulses[i], idle[i], True
-    if not event:
-        on_psi = drop and m0 == LOADED
-        for k in range(nq):
-            a_q[c, k] = a0 + psiq[c, k] if on_psi else kappa * phiq[c, k] + a0
-            m_q[c, k] = m0
-            rt_q[c, k] = rt0
-            re_q[c, k] = re0
-            k_q[c, k] = kappa
-        idle_end = idle_end + (t_end if m0 == SLACK else 0.0)
-    else:
-        p_end, idle_end, ok = walk(tq, phiq[c], psiq[c], w, dw, T, ideal, d, ends_up, sw, a0, m0, rt0,
-                                   re0, p_end, idle_end, ct, top_i, ve_i, t_end, ratchet, drop,
-                                   a_q[c], m_q[c], rt_q[c], re_q[c], k_q[c])
-    last = nq - 1
-    st[S_REL_E, i] = re_q[c, last]
-    st[S_TSR, i] = t_end - rt_q[c, last]
-    st[S_IDLE, i] = idle_end
-    st[S_TIME, i] = time[i] + t_end
-    st[S_MOTOR, i] = wq[c, last]
-    st[S_COMMAND, i] = w
-    mode_end[i] = m_q[c, last]
-    pulses_end[i] = p_end
-    return ok
-
-
-@_jit
-def node(i, c, k, tq, top, v_e, held, drop, tables, pc, a_q, m_q, rt_q, re_q, k_q, wq, blk, taut,
-         st):
-    """Node k of vehicle i (eqs 6-8, 5, 10-13) from its state in row c: the per-step outputs at
-    a step midpoint (column i of ``blk`` and ``taut`` row k), the end state at the last node."""
-    a, m, kap = a_q[c, k], m_q[c, k], k_q[c, k]
-    eps, rate, tt, speed = shell(m, a, tq[k] - rt_q[c, k], re_q[c, k], kap, wq[c, k], top[i], v_e[i],
-                                 held, drop, pc[6])
-    grid = tables[0]
-    j = cell(eps, grid, pc[5])
-    dv = lookup(j, eps, grid, tables[1], tables[2])
-    flow = lookup(j, eps, grid, tables[3], tables[4]) * rate
-    # numba's float modulo is Python's and numpy's; a no-op inside [0, 2 pi)
-    am = a if (a > 0.0 and a < TWO_PI) else a % TWO_PI
-    if k < tq.size - 1:
-        blk[EPS, k, i] = eps
-        blk[EPS_RATE, k, i] = rate
-        blk[ALPHA, k, i] = am
-        blk[CRANK_SPEED, k, i] = speed
-        blk[FLOW, k, i] = flow
-        blk[THRUST, k, i] = thrust_of(flow, pc[0], pc[1], pc[2], pc[3])
-        blk[WATER, k, i] = pc[4] - dv
-        blk[DV, k, i] = dv
-        if blk.shape[0] > MOTOR_SPEED:
-            blk[MOTOR_SPEED, k, i] = wq[c, k]
-        taut[k, i] = tt
-    else:  # the interval's end: the state
-        st[S_ALPHA, i] = am
-        st[S_EPS, i] = eps
-        st[S_RATE, i] = rate
-        st[S_DV, i] = dv
-        st[S_CRANK, i] = speed
-        taut[k, i] = tt
-
-
+# -- the interval --------------------------------------------------------------------------------
 @_jit
 def interval(tq, decay, omd, t_safe, t_motor, w_c, w0, alpha, mode, rel_e, tsr, pulses, idle, time,
              top, v_e, c_tau, tables, pc, t_end, flags, blk, taut, st, mode_end, pulses_end):
@@ -498,9 +398,19 @@ def interval(tq, decay, omd, t_safe, t_motor, w_c, w0, alpha, mode, rel_e, tsr, 
     Fills the per-step outputs ``blk`` (8 or 9, nq - 1, N) and ``taut`` (nq, N) (its last row: the
     end), the float end state ``st`` (STATE_ROWS, N), the mode and pulse count (N,); returns 1 when
     a walk overran its bound, else 0.
+
+    Per vehicle: the motor's closed forms at the nodes, the one-segment test, else :func:`walk`;
+    per node: :func:`shell`, the tables at :func:`cell` / :func:`lookup`, the jet's
+    :func:`~softjet_env.physics.jet.thrust_of`. (Those two bodies stay here rather than in
+    functions of their own: a call passing ~20 arrays takes and drops a reference count on each,
+    which doubled the time at N = 1024.)
     """
     nq, n = tq.size, w_c.size
     ratchet, held, drop = (flags & RATCHET) != 0, (flags & HELD) != 0, (flags & DROP) != 0
+    grid, f_dv, s_dv, f_sl, s_sl = tables[0], tables[1], tables[2], tables[3], tables[4]
+    area, c_out, c_in, rho, v_max, inv_h, d = pc[0], pc[1], pc[2], pc[3], pc[4], pc[5], pc[6]
+    motor_row = blk.shape[0] > MOTOR_SPEED
+    last = nq - 1
     # Vehicles in chunks: each vehicle fills its rows of the chunk's node states, then the chunk's
     # nodes are evaluated step by step, so that the outputs (nq, N) are written along their rows.
     ch = CHUNK if n > CHUNK else n
@@ -511,15 +421,93 @@ def interval(tq, decay, omd, t_safe, t_motor, w_c, w0, alpha, mode, rel_e, tsr, 
     status = 0
     for i0 in range(0, n, ch):
         i1 = min(i0 + ch, n)
-        for i in range(i0, i1):
-            if not vehicle(i, i - i0, tq, decay, omd, t_safe, t_motor, w_c, w0, alpha, mode, rel_e,
-                           tsr, pulses, idle, time, top, v_e, c_tau, pc[6], t_end, ratchet, drop,
-                           phiq, wq, psiq, a_q, m_q, rt_q, re_q, k_q, st, mode_end, pulses_end):
-                status = 1
-        for k in range(nq):
+        for i in range(i0, i1):  # vehicle i up to its node states (rows c) and its end state
+            c = i - i0
+            w = w_c[i]
+            dw = w0[i] - w
+            for k in range(nq):
+                wq[c, k] = dw * decay[k, i] + w
+                phiq[c, k] = tq[k] * w + (dw * t_motor[i]) * omd[k, i]
+            T = t_safe[i]
+            ideal = t_motor[i] <= 0.0
+            phi_end = phiq[c, last]
+            top_i, ve_i = top[i], v_e[i]
+            ct = 1.0 if drop else c_tau[i]
+            m0, a0, re0, ts0 = int(mode[i]), alpha[i], rel_e[i], tsr[i]
+            rt0 = -ts0  # release time relative to the interval's start
+            kappa = speed_factor(m0, ct)
+            # Is there a mode event in the interval? Usually not: then one segment.
+            if m0 == SLACK:
+                if ratchet:  # refilled at the start, or the free revolution ends
+                    event = refilled(ts0, a0, re0, ve_i) or phi_end - (TWO_PI - a0) >= 0.0
+                else:
+                    event = slack_gap(t_end, phi_end, a0, 0.0, rt0, re0, top_i, ve_i) >= 0.0
+            else:
+                event = phi_end * kappa >= end_angle(m0) - a0
+            ends_up, sw = False, 0.0
+            if drop:
+                ends_up, sw = drop_switch(w, dw, T, ideal, d)
+                phi_sw = motor_angle(sw, w, dw, T, ideal)[0] - d * sw
+                for k in range(nq):
+                    # drop_angle at the nodes from their motor angle; before the switch phi(t) is
+                    # the node's own value, so that a stalled crank's angle cancels to 0 exactly
+                    phi_c = phiq[c, k] - d * tq[k] if tq[k] <= sw else phi_sw
+                    psiq[c, k] = (phiq[c, k] - d * tq[k]) - phi_c if ends_up else phi_c
+                if m0 == LOADED:
+                    event = psiq[c, last] >= PI - a0
+            p_end, idle_end = pulses[i], idle[i]
+            if not event:
+                on_psi = drop and m0 == LOADED
+                for k in range(nq):
+                    a_q[c, k] = a0 + psiq[c, k] if on_psi else kappa * phiq[c, k] + a0
+                    m_q[c, k] = m0
+                    rt_q[c, k] = rt0
+                    re_q[c, k] = re0
+                    k_q[c, k] = kappa
+                idle_end = idle_end + (t_end if m0 == SLACK else 0.0)
+            else:
+                p_end, idle_end, ok = walk(tq, phiq[c], psiq[c], w, dw, T, ideal, d, ends_up, sw, a0,
+                                           m0, rt0, re0, p_end, idle_end, ct, top_i, ve_i, t_end,
+                                           ratchet, drop, a_q[c], m_q[c], rt_q[c], re_q[c], k_q[c])
+                if not ok:
+                    status = 1
+            st[S_REL_E, i] = re_q[c, last]
+            st[S_TSR, i] = t_end - rt_q[c, last]
+            st[S_IDLE, i] = idle_end
+            st[S_TIME, i] = time[i] + t_end
+            st[S_MOTOR, i] = wq[c, last]
+            st[S_COMMAND, i] = w
+            mode_end[i] = m_q[c, last]
+            pulses_end[i] = p_end
+        for k in range(nq):  # every node (eqs 6-8, 5, 10-13)
             for i in range(i0, i1):
-                node(i, i - i0, k, tq, top, v_e, held, drop, tables, pc, a_q, m_q, rt_q, re_q, k_q,
-                     wq, blk, taut, st)
+                c = i - i0
+                a = a_q[c, k]
+                eps, rate, tt, speed = shell(m_q[c, k], a, tq[k] - rt_q[c, k], re_q[c, k], k_q[c, k],
+                                             wq[c, k], top[i], v_e[i], held, drop, d)
+                j = cell(eps, grid, inv_h)
+                dv = lookup(j, eps, grid, f_dv, s_dv)
+                flow = lookup(j, eps, grid, f_sl, s_sl) * rate
+                # numba's float modulo is Python's and numpy's; a no-op inside [0, 2 pi)
+                am = a if (a > 0.0 and a < TWO_PI) else a % TWO_PI
+                taut[k, i] = tt
+                if k < last:
+                    blk[EPS, k, i] = eps
+                    blk[EPS_RATE, k, i] = rate
+                    blk[ALPHA, k, i] = am
+                    blk[CRANK_SPEED, k, i] = speed
+                    blk[FLOW, k, i] = flow
+                    blk[THRUST, k, i] = thrust_of(flow, area, c_out, c_in, rho)
+                    blk[WATER, k, i] = v_max - dv
+                    blk[DV, k, i] = dv
+                    if motor_row:
+                        blk[MOTOR_SPEED, k, i] = wq[c, k]
+                else:  # the interval's end: the state
+                    st[S_ALPHA, i] = am
+                    st[S_EPS, i] = eps
+                    st[S_RATE, i] = rate
+                    st[S_DV, i] = dv
+                    st[S_CRANK, i] = speed
     return status
 
 
