@@ -133,9 +133,9 @@ def test_tightening_in_the_first_half_step_of_an_interval(p3, lead):
 
 @pytest.mark.parametrize("n", [2, 8, 64])
 def test_many_vehicles_use_the_uniform_lookup_bit_for_bit(p3, n):
-    # With >= 64 samples in scattered states the actuator reads its volume table through a
-    # uniform-grid lookup instead of np.interp; docs/MODEL.md section 2: linear interpolation of
-    # the table. Expected: np.interp on the prototype's table, exactly.
+    # Many vehicles in scattered states: the kernel's cell search on the uniform grid;
+    # docs/MODEL.md section 2: linear interpolation of the table. Expected: np.interp on the
+    # prototype's table, exactly.
     omegas = np.linspace(1.0, 25.0, n)
     act = Actuator(p3, n, motor_time_constant=0.0, c_s=np.linspace(0.45, 0.63, n))
     grid, values, slopes = p3.volume_lookup

@@ -100,6 +100,13 @@ def end_angle(mode):
 
 
 @_jit
+def drop_speed(w, d):
+    """The drop reading's loaded crank speed max(omega_m - d, 0) (rad/s); physics/motor.py's
+    ``LoadedSpeedLaw("speed_drop")`` uses it too (:data:`drop_speeds`)."""
+    return _max(w - d, 0.0)
+
+
+@_jit
 def crank_contraction(alpha, top):
     """eps_c = C_s 2 l sin(alpha / 2) (m), eqs 6-7; ``top`` = C_s 2 l (m)."""
     return top * math.sin(0.5 * alpha)
@@ -143,7 +150,7 @@ def shell(mode, alpha, tau, rel_e, kappa, w, top, v_e, held, drop, d):
     eps_free; ``w`` the free motor speed, ``kappa`` the speed factor, ``d`` the drop reading's."""
     if mode == LOADED:
         if drop:
-            w = _max(w - d, 0.0)
+            w = drop_speed(w, d)
         return crank_contraction(alpha, top), crank_rate(alpha, top, kappa, w), True, kappa * w
     eps = free_contraction(tau, rel_e, v_e)
     if held and mode == RELEASE:
@@ -151,6 +158,10 @@ def shell(mode, alpha, tau, rel_e, kappa, w, top, v_e, held, drop, d):
         if eps_c >= eps:
             return eps_c, crank_rate(alpha, top, kappa, w), True, kappa * w
     return eps, free_rate(tau, eps, v_e), False, kappa * w
+
+
+#: :func:`drop_speed` as a numpy ufunc.
+drop_speeds = compiled.vectorize(drop_speed)
 
 
 # -- the motor ----------------------------------------------------------------------------------
@@ -520,4 +531,4 @@ def readings(mode, alpha, tsr, rel_e, kappa, w, top, v_e, held, drop, d, eps, ra
                                                    w[i], top[i], v_e[i], held, drop, d)
 
 
-__all__ = ["DROP", "HELD", "LOADED", "RATCHET", "RELEASE", "SLACK", "interval", "readings"]
+__all__ = ["DROP", "drop_speed", "drop_speeds", "HELD", "LOADED", "RATCHET", "RELEASE", "SLACK", "interval", "readings"]

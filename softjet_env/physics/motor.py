@@ -33,6 +33,7 @@ from scipy.optimize import brentq
 
 from ..errors import ParameterError
 from ..limits import MAX_CRANK_SPEED
+from .actuator_kernel import drop_speeds
 from .constants import RHO_WATER
 from .hull import require_prototype
 
@@ -264,17 +265,16 @@ class LoadedSpeedLaw:
         if self.kind == "motor" and self.motor is None:
             object.__setattr__(self, "motor", default_motor())
 
-    def loaded(self, omega_free, c_tau=None, xp=np):
+    def loaded(self, omega_free, c_tau=None):
         """The loaded crank speed (rad/s) of the ``"c_tau"`` and ``"speed_drop"`` laws at the free
-        speed ``omega_free`` (rad/s): C_tau omega_free (eq 8a) or max(omega_free - d_omega, 0).
-
-        The one rule of both readings, used here and by the actuator (physics/actuator.py);
-        ``c_tau`` (per vehicle) overrides the law's, ``xp`` is numpy or the actuator's float shim.
+        speed ``omega_free`` (rad/s): C_tau omega_free (eq 8a) or max(omega_free - d_omega, 0)
+        (physics/actuator_kernel.py's ``drop_speed``, the actuator's rule); ``c_tau`` (per
+        vehicle) overrides the law's.
         """
         if self.kind == "c_tau":
             return (self.c_tau if c_tau is None else c_tau) * omega_free
         if self.kind == "speed_drop":
-            return xp.maximum(omega_free - self.d_omega, 0.0)
+            return drop_speeds(np.asarray(omega_free, dtype=float), float(self.d_omega))
         raise ParameterError("kind", f"the {self.kind!r} law has no closed-form loaded speed")
 
     def crank_speed(self, omega_free, alpha, taut, load: ShellLoad):

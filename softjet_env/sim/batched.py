@@ -1,6 +1,6 @@
 """N vehicles of one prototype on ``mujoco.batch``: :class:`BatchSimulator`.
 
-The shell actuator is numpy-vectorized over vehicles (:class:`~softjet_env.physics.actuator.Actuator`);
+The shell actuator computes all N vehicles in one kernel call (:class:`~softjet_env.physics.actuator.Actuator`);
 MuJoCo 4's :class:`mujoco.batch.Batch` steps the N hulls on a thread pool. Per physics step the
 per-vehicle mass (``dof_M0``, expanded per simulation, see docs/MODEL.md section 5) and thrust
 (``qfrc_applied``) are written for all N at once and the batch takes one step. Per-vehicle drag
