@@ -1,16 +1,16 @@
 """The actuator (eqs 6-8) against an independent, time-stepped model of the same equations.
 
 INDEPENDENT: tests/independent_actuator.py is written from docs/MODEL.md section 3 and shares no
-code with softjet_env/physics/actuator.py: it has no mode machine and no event solver (fixed steps
+code with softjet_env/physics/actuator.py or actuator_kernel.py: it has no mode machine and no event solver (fixed steps
 of 1e-4 s, the crank angle integrated with the loaded or free speed, eps = max(eps_c, eps_free)
 with the release anchor, the taut rule eps_c >= eps_free, pulses counted at alpha = pi, idle time
 summed while slack in the first half-turn, a first-order motor). Its error is second order in its
 step (halving h cuts the eps error 4-fold, measured), so the tolerances below are its step error
 at h = 1e-4 s with a margin of about 3.
 
-Both code paths of the actuator are checked: N = 1 (scalar bookkeeping, with and without crank
-events in an interval) and N > 1 (vectorized), at crank speeds below, at and above omega_sync
-for each prototype, with the default motor (T = 0.05 s) and an ideal one.
+The one kernel is checked for N = 1 (with and without crank events in an interval) and N > 1,
+at crank speeds below, at and above omega_sync for each prototype, with the default motor
+(T = 0.05 s) and an ideal one; tests/test_actuator_kernel.py does the same for the other readings.
 """
 
 from __future__ import annotations
