@@ -102,7 +102,9 @@ def test_best_model_is_the_argmax_and_reproduces_its_entry(curve_run):
     i = int(np.argmax(means))
     assert best["timesteps"] == e[i]["timesteps"] and best["return_mean"] == means[i]
     pol = load_policy(run / curves.BEST_MODEL)
-    assert isinstance(pol, NormalizedPolicy) and pol.vecnormalize_path == run / curves.BEST_VECNORMALIZE
+    # the statistics travel inside the zip (issue 23); the pickle beside it holds the same
+    assert isinstance(pol, NormalizedPolicy) and pol.vecnormalize_path == run / curves.BEST_MODEL
+    assert (run / curves.BEST_VECNORMALIZE).is_file()
     assert pol.num_timesteps == e[i]["timesteps"]
     info = json.loads((run / curves.BEST_RUN_INFO).read_text())
     assert info["env_kwargs"] == summary["env_kwargs"] and info["num_timesteps"] == e[i]["timesteps"]

@@ -75,7 +75,10 @@ def test_config_parsing_rl_zoo_format(tmp_path):
         assert (hp["residual"] is not None) == residual
         assert training.algo_from_config_path(f) in training.ALGOS
     hp = training.parse_hyperparams(training.load_config(_write(tmp_path, TINY)))
-    assert isinstance(hp["algo_kwargs"]["learning_rate"], training.LinearSchedule)
+    from stable_baselines3.common.utils import LinearSchedule
+
+    lr = hp["algo_kwargs"]["learning_rate"]  # SB3's class (issue 23): a zip names no project module
+    assert isinstance(lr, LinearSchedule) and lr(1.0) == pytest.approx(3e-4) and lr(0.25) == pytest.approx(7.5e-5)
     assert hp["policy_kwargs"]["net_arch"] == {"pi": [16], "vf": [16]}
     assert hp["normalize"] and hp["normalize_kwargs"] == {"norm_obs": True, "norm_reward": True}
 
@@ -159,11 +162,7 @@ def test_resume_keeps_num_timesteps_and_normalization(tiny_run, tmp_path):
     assert after.num_timesteps == res["num_timesteps"]
     # The running statistics continued from the checkpoint's, they were not restarted.
     assert isinstance(before, NormalizedPolicy) and isinstance(after, NormalizedPolicy)
-    from softjet_env.rl.policies import _load_vecnormalize_stats
-
-    c0 = _load_vecnormalize_stats(before.vecnormalize_path)[0].count
-    c1 = _load_vecnormalize_stats(after.vecnormalize_path)[0].count
-    assert c1 > c0 > 1
+    assert after.count > before.count > 1
 
 
 def test_load_policy_normalizes_like_vecnormalize(tiny_run):
@@ -461,3 +460,27 @@ def test_episode_returns_match_single_environments_when_episodes_end_early():
         assert got["return"][i] == pytest.approx(total, rel=1e-6, abs=1e-6)
     env.close()
     assert got["steps"].min() < 160  # at least one course finished before the time limit
+
+
+# -- issue 23: a run's zips load with plain SB3 and carry their normalization ----------------------
+
+def test_new_run_zips_pickle_no_project_object_and_carry_their_statistics(tiny_run):
+    import base64
+    import pickle
+
+    from softjet_env.rl.policies import VECNORMALIZE_MEMBER
+
+    _, out, _ = tiny_run
+    zips = [out / "model.zip", *sorted((out / "checkpoints").glob("*.zip"))]
+    assert len(zips) >= 3
+    for z in zips:
+        with zipfile.ZipFile(z) as zf:
+            data = json.loads(zf.read("data"))
+            stats = json.loads(zf.read(VECNORMALIZE_MEMBER))
+        pickled = [base64.b64decode(v[":serialized:"]) for v in data.values()
+                   if isinstance(v, dict) and ":serialized:" in v]
+        assert pickled and not [p for p in pickled if b"softjet_env" in p], z
+        with open(training.vecnormalize_path_for(z), "rb") as f:
+            vn = pickle.load(f)
+        assert stats["obs_mean"] == vn.obs_rms.mean.tolist() and stats["obs_var"] == vn.obs_rms.var.tolist()
+        assert stats["obs_count"] == vn.obs_rms.count and stats["clip_obs"] == vn.clip_obs == 10.0

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
+from ..errors import ParameterError
 from ..resources import available
 from . import CommandError, add_command
 
@@ -23,8 +25,30 @@ def require_train_extra() -> None:
     import yaml  # noqa: F401
 
 
-def _parse_kv(items) -> dict:
-    """``key=value`` pairs; values are read as YAML scalars/lists (``0.001``, ``[0, 10]``, ``cruise``)."""
+def _scalar(text: str):
+    """One ``--env-kwargs`` value: YAML (``0.001``, ``[0, 10]``, ``true``, ``cruise``), plus what YAML
+    1.1 leaves as text: ``1e6`` (a float), ``None``/``none`` (null)."""
+    import yaml
+
+    value = yaml.safe_load(text)
+    if isinstance(value, str):
+        if value.strip() in ("None", "none"):
+            return None
+        try:
+            number = float(value)
+        except ValueError:
+            return value
+        return number
+    if isinstance(value, list):
+        return [_scalar(v) if isinstance(v, str) else v for v in value]
+    return value
+
+
+def parse_env_kwargs(items) -> dict:
+    """``--env-kwargs KEY=VALUE ...`` of train, evaluate and optimize, the one parser: numbers
+    (``1e6`` a float), booleans, ``None``, lists, text; a non-finite number is refused here."""
+    import math
+
     import yaml
 
     out = {}
@@ -32,11 +56,19 @@ def _parse_kv(items) -> dict:
         if "=" not in item:
             raise CommandError(f"--env-kwargs expects KEY=VALUE, got {item!r}")
         key, value = item.split("=", 1)
+        key = key.strip()
         try:
-            out[key.strip()] = yaml.safe_load(value)
+            parsed = _scalar(value)
         except yaml.YAMLError:
-            raise CommandError(f"--env-kwargs: cannot read the value of {key.strip()!r}: {value!r}") from None
+            raise CommandError(f"--env-kwargs: cannot read the value of {key!r}: {value!r}") from None
+        if isinstance(parsed, float) and not math.isfinite(parsed):
+            raise CommandError(f"--env-kwargs: {key} must be a finite number, got {value!r}")
+        out[key] = parsed
     return out
+
+
+def _progress_log(command: str):
+    return lambda s: print(f"softjet {command}: {s}", file=sys.stderr)
 
 
 def _cmd_train(args) -> int:
@@ -45,11 +77,15 @@ def _cmd_train(args) -> int:
 
     if args.seed is None and args.resume is None:
         args.seed = 0
+    if args.out is not None:  # before the work: the run folder must be creatable and writable
+        from ..atomic_files import check_output_dir
+
+        check_output_dir(args.out, key="--out")
     summary = train(
         args.config, algo=args.algo, out=args.out, resume=args.resume, seed=args.seed,
         n_timesteps=args.n_timesteps, n_envs=args.n_envs, checkpoint_freq=args.checkpoint_freq,
         progress_bar=not args.no_progress_bar, tensorboard=not args.no_tensorboard,
-        env_kwargs=_parse_kv(args.env_kwargs) or None, verbose=args.verbose,
+        env_kwargs=parse_env_kwargs(args.env_kwargs) or None, verbose=args.verbose,
         log=lambda s: print(f"softjet train: {s}", file=sys.stderr),
         eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
     )
@@ -64,9 +100,11 @@ def _cmd_evaluate(args) -> int:
 
     if args.out is None and args.name is not None:
         raise CommandError("--name names the files written with --out DIR; give --out too")
+    _check_evaluate_outputs(args)
     result = evaluate(
         args.policy, task=args.task, episodes=args.episodes, prototype=args.prototype, seed=args.seed,
-        grid=args.grid, two_speed_grid_points=args.two_speed_grid,
+        grid=args.grid, two_speed_grid_points=args.two_speed_grid, env_kwargs=parse_env_kwargs(args.env_kwargs) or None,
+        progress=not args.no_progress,
     )
     report = result.report
     if args.out is not None:
@@ -92,6 +130,21 @@ def _cmd_evaluate(args) -> int:
     return 0
 
 
+def _check_evaluate_outputs(args) -> None:
+    """--out, --name and --video, before the evaluation (which takes up to a minute)."""
+    from ..atomic_files import check_output_dir, check_output_file
+
+    if args.out is not None:
+        out = check_output_dir(args.out, key="--out")
+        if args.name is not None:
+            if not args.name or Path(args.name).name != args.name:
+                raise ParameterError("--name", f"must be a plain file stem, got {args.name!r}")
+            for suffix in (".json",) + (() if args.no_plots else (".png",)):
+                check_output_file(out / f"{args.name}{suffix}", key="--name")
+    if args.video:
+        check_output_file(args.video, key="--video", suffixes=(".mp4", ".gif"))
+
+
 def _require_evaluate_extra(policy) -> None:
     """Evaluation needs torch only for an SB3 zip that has no numpy export beside it."""
     from ..rl.policies import needs_torch
@@ -106,11 +159,19 @@ def _cmd_optimize(args) -> int:
 
     from ..rl.optimize import optimize, write_result
 
+    if args.out is not None:  # before the search
+        from ..atomic_files import check_output_dir
+
+        check_output_dir(args.out, key="--out")
+        if args.name is not None and (not args.name or Path(args.name).name != args.name):
+            raise ParameterError("--name", f"must be a plain file stem, got {args.name!r}")
+    elif args.name is not None:
+        raise CommandError("--name names the files written with --out DIR; give --out too")
     result = optimize(
         args.task, law=args.law, bins=args.bins, popsize=args.popsize, iterations=args.iterations,
         sigma0=args.sigma0, vehicles=args.vehicles, constant_grid=args.constant_grid, seed=args.seed,
-        prototype=args.prototype, env_kwargs=_parse_kv(args.env_kwargs) or None,
-        progress_bar=not args.no_progress_bar)
+        prototype=args.prototype, env_kwargs=parse_env_kwargs(args.env_kwargs) or None,
+        progress_bar=not args.no_progress_bar, log=_progress_log("optimize"))
     d = result.to_dict()
     summary = {k: d[k] for k in ("law", "bins", "best_return", "best_distance_m", "ratio_to_best_constant_return",
                                  "wall_time_s")}
@@ -119,8 +180,6 @@ def _cmd_optimize(args) -> int:
     if args.out is not None:
         summary["written"] = [str(p) for p in write_result(result, args.out, name=args.name,
                                                            plots=not args.no_plots)]
-    elif args.name is not None:
-        raise CommandError("--name names the files written with --out DIR; give --out too")
     print(json.dumps(summary, indent=2))
     return 0
 
@@ -130,6 +189,15 @@ def _cmd_curves(args) -> int:
 
     if args.out is None and args.name is not None:
         raise CommandError("--name names the files written with --out DIR; give --out too")
+    if args.out is not None:  # before reading the runs
+        from ..atomic_files import check_output_dir, check_output_file
+
+        out = check_output_dir(args.out, key="--out")
+        name = args.name or "curves"
+        if Path(name).name != name:
+            raise ParameterError("--name", f"must be a plain file stem, got {name!r}")
+        for suffix in (".json",) + (() if args.no_plots else (".png",)):
+            check_output_file(out / f"{name}{suffix}", key="--name")
     baselines = parse_baselines(args.baseline)
     agg = aggregate_curves(args.run_dirs)
     report = curves_report(agg, baselines)
@@ -181,7 +249,7 @@ def _register_optimize_export(sub) -> None:
     p.add_argument("--constant-grid", type=int, default=11, help="constant speeds tried first (the start point)")
     p.add_argument("--seed", type=int, default=0, help="seeds CMA-ES and the vehicles")
     p.add_argument("--prototype", default="prototype3", help="prototype name or TOML path")
-    p.add_argument("--env-kwargs", nargs="*", metavar="KEY=VALUE", help="SoftJet-v0 options (values read as YAML)")
+    p.add_argument("--env-kwargs", nargs="*", metavar="KEY=VALUE", help="SoftJet-v0 options (values as YAML; 1e6 is a number, None null)")
     p.add_argument("--out", metavar="DIR", help="write <name>.json (the law) and <name>.png there (default: nothing)")
     p.add_argument("--name", help="file stem inside --out (default: optimized_<law>_<task>)")
     p.add_argument("--no-plots", action="store_true", help="with --out, write the JSON only")
@@ -198,15 +266,19 @@ def _register_optimize_export(sub) -> None:
 
     p = add_command(sub, "export", "export a trained SB3 policy (PPO/SAC/TD3, MLP) to numpy (.npz) and ONNX",
                     _cmd_export)
-    p.add_argument("--policy", required=True, metavar="NAME|ZIP", help="a shipped policy by name or an SB3 model zip")
+    p.add_argument("--policy", required=True, metavar="NAME|ZIP",
+                   help="a shipped policy by name or an SB3 model zip (not a .npz export or an optimized law)")
     p.add_argument("--out", required=True, metavar="PATH",
-                   help="output stem or .npz path: writes PATH.npz and PATH.onnx")
+                   help="output stem or .npz path: writes PATH.npz and PATH.onnx; a folder (DIR/ or an existing"
+                   " one): writes DIR/<policy>.npz and .onnx")
     p.add_argument("--no-onnx", action="store_true", help="write the numpy file only")
     p.add_argument("--check", type=int, default=1000, metavar="N",
                    help="check the exports against SB3's predict on N observations (0: skip)")
 
 
 def register_commands(sub) -> None:
+    from ..rl.policies import shipped_laws
+
     _register_optimize_export(sub)
     p = add_command(sub, "train", "train PPO, SAC or TD3 on SoftJet-v0 or SoftJet3D-v0 (stable-baselines3, batched vehicles)",
                     _cmd_train)
@@ -224,7 +296,7 @@ def register_commands(sub) -> None:
     p.add_argument("--checkpoint-freq", type=int, default=100_000, metavar="STEPS",
                    help="environment steps between checkpoints")
     p.add_argument("--env-kwargs", nargs="*", metavar="KEY=VALUE",
-                   help="override the config's env_kwargs (values read as YAML); unknown keys are refused")
+                   help="override the config's env_kwargs (values as YAML; 1e6 is a number, None null); unknown keys are refused")
     p.add_argument("--eval-freq", type=int, metavar="STEPS",
                    help="environment steps between deterministic validation evaluations (curve.json,"
                    " best_model.zip); default: the config's eval_freq, else a twentieth of the run; 0: off")
@@ -237,8 +309,9 @@ def register_commands(sub) -> None:
     p = add_command(sub, "evaluate",
                     "compare a policy with the best constant and two-speed crank schedules", _cmd_evaluate)
     p.add_argument("--policy", required=True, metavar="NAME|ZIP",
-                   help="a shipped policy by name (" + ", ".join(available("policy")) + "), an SB3 model zip (its"
-                   " normalization from a sibling *vecnormalize*.pkl; without torch, its exported .npz),"
+                   help="a shipped policy by name (" + ", ".join(available("policy") + shipped_laws()) + "), an SB3"
+                   " model zip (its normalization inside it or from a sibling *vecnormalize*.pkl; without torch,"
+                   " its exported .npz),"
                    " a numpy policy .npz or an optimized law .json (softjet optimize), required")
     p.add_argument("--episodes", type=int, default=5, help="policy episodes (episode i seeded seed + i)")
     p.add_argument("--task", help="task (default: the one the policy was trained on, from its run information)")
@@ -252,4 +325,7 @@ def register_commands(sub) -> None:
     p.add_argument("--name", help="file stem inside --out (default: <policy stem>, plus _<task> if absent)")
     p.add_argument("--no-plots", action="store_true", help="with --out, write the JSON only")
     p.add_argument("--video", metavar="FILE", help="also render the policy's first episode (.mp4 or .gif)")
+    p.add_argument("--env-kwargs", nargs="*", metavar="KEY=VALUE",
+                   help="SoftJet-v0 options for the evaluation episodes (values as YAML; 1e6 is a number, None null)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (it goes to stderr)")
 

@@ -191,6 +191,7 @@ def make_curve_callback(eval_env, train_env, *, eval_freq: int, run_dir, run_inf
     from stable_baselines3.common.callbacks import BaseCallback
 
     from ..atomic_files import atomic_write
+    from .policies import save_model_atomic
 
     if wrapper_chain(eval_env) != wrapper_chain(train_env):
         raise RuntimeError(f"the evaluation environment {wrapper_chain(eval_env)} is not built like the"
@@ -273,7 +274,7 @@ def make_curve_callback(eval_env, train_env, *, eval_freq: int, run_dir, run_inf
             info = {**run_info, "num_timesteps": entry["timesteps"], "validation_return_mean": entry["return_mean"],
                     "validation_seeds": [seed + k for k in range(n)], "best_of": CURVE_FILE}
             atomic_write_json(run_dir / BEST_RUN_INFO, info)
-            atomic_write(run_dir / BEST_MODEL, lambda tmp: self.model.save(tmp))
+            save_model_atomic(self.model, run_dir / BEST_MODEL)
             self.best = {"timesteps": entry["timesteps"], "return_mean": entry["return_mean"], "model": BEST_MODEL}
 
         def write(self) -> None:

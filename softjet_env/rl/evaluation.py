@@ -65,7 +65,7 @@ def run_two_speed(omega_taut, omega_slack, *, env_kwargs=None, seed: int = 0, **
 
 
 def run_all(speeds, omega_taut, omega_slack, policy=None, episodes: int = 0, *, seed: int = 0,
-            env_kwargs=None):
+            env_kwargs=None, progress: str | None = None):
     """Constant speeds, two-speed schedules and ``episodes`` policy episodes in one batch.
 
     Returns (constant, two_speed, policy or None) results. Baseline vehicle i is seeded seed + i,
@@ -77,7 +77,7 @@ def run_all(speeds, omega_taut, omega_slack, policy=None, episodes: int = 0, *, 
     npol = int(episodes) if policy is not None else 0
     parts = [const, two] + ([PolicyController(policy, npol)] if npol else [])
     seeds = np.concatenate([seed + np.arange(const.n + two.n), seed + np.arange(npol)]).astype(np.int64)
-    res = rollout_stacked(parts, seeds=seeds, env_kwargs=env_kwargs)
+    res = rollout_stacked(parts, seeds=seeds, env_kwargs=env_kwargs, progress=progress)
     return res[0], res[1], (res[2] if npol else None)
 
 
@@ -240,12 +240,13 @@ class Evaluation:
 def evaluate(policy=None, *, task: str | None = None, episodes: int = 5, prototype="prototype3",
              seed: int = 0, grid: int = 41, two_speed_grid_points: int = 12,
              env_kwargs: dict[str, Any] | None = None, policy_path: str | os.PathLike | None = None,
-             ) -> Evaluation:
+             progress: bool = False) -> Evaluation:
     """Evaluate a policy (or the baselines alone, ``policy=None``) on ``task``.
 
     ``policy``: a loaded policy (anything with ``predict``) or the path / shipped name of an SB3
     zip (loaded with :func:`softjet_env.rl.policies.load_policy`). ``task`` defaults to the
     policy's training task from its run information; without a policy it is required.
+    ``progress``: a progress bar on stderr over the episode (all vehicles run in one batch).
     """
     t_start = time.perf_counter()
     if not isinstance(episodes, (int, np.integer)) or int(episodes) < 1:
@@ -254,10 +255,9 @@ def evaluate(policy=None, *, task: str | None = None, episodes: int = 5, prototy
         if not isinstance(g, (int, np.integer)) or int(g) < 2:
             raise ParameterError(key, f"a baseline grid needs at least 2 points per axis, got {g!r}")
     if policy is not None and not hasattr(policy, "predict"):
-        from ..resources import resolve
-        from .policies import load_policy, policy_env_id, policy_env_kwargs
+        from .policies import load_policy, policy_env_id, policy_env_kwargs, resolve_policy
 
-        policy_path = resolve("policy", policy, key="policy")
+        policy_path = resolve_policy(policy)
         if policy_env_id(policy_path) == "SoftJet3D-v0":
             # no crank schedules to compare a 3-D policy with: say so, not "unknown task"
             raise ParameterError("policy", f"{policy_path} was trained on SoftJet3D-v0; this evaluation compares "
@@ -288,7 +288,8 @@ def evaluate(policy=None, *, task: str | None = None, episodes: int = 5, prototy
     lo, hi = spec.crank_speed_range
     speeds = constant_speeds(grid, (lo, hi))
     axis, wt, ws = two_speed_grid(two_speed_grid_points, (lo, hi))
-    const, two, pol = run_all(speeds, wt, ws, policy, int(episodes), seed=seed, env_kwargs=kw)
+    const, two, pol = run_all(speeds, wt, ws, policy, int(episodes), seed=seed, env_kwargs=kw,
+                              progress="evaluate" if progress else None)
 
     report: dict[str, Any] = {
         "task": task, "prototype": str(prototype), "policy": str(policy_path) if policy_path else None,

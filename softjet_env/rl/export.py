@@ -208,34 +208,72 @@ def sb3_predict(policy, obs) -> np.ndarray:
     return np.asarray(a, dtype=np.float64).reshape(len(obs), -1)
 
 
+def export_targets(out: str | os.PathLike, source: str | os.PathLike | None = None, *,
+                   onnx: bool = True) -> dict[str, Path]:
+    """The files :func:`export_policy` writes for ``out``, checked before any work.
+
+    ``out`` is a path stem (a ``.npz`` or ``.onnx`` suffix is dropped), or a folder (an existing
+    one, or a path ending in ``/``), into which ``<source stem>.npz`` (+ ``.onnx``) go. Refused,
+    naming ``--out``: a folder without a source to name the files after, a path under a file, an
+    unwritable folder.
+    """
+    from ..atomic_files import check_output_dir, check_output_file
+
+    text = str(out)
+    if text.endswith(("/", os.sep)) or Path(out).is_dir():
+        if source is None:
+            raise ParameterError("--out", f"{text!r} is a folder; give the output stem (PATH writes PATH.npz)")
+        folder = check_output_dir(out, key="--out")
+        stem = folder / Path(source).stem
+    else:
+        stem = Path(out)
+        if stem.suffix in (".npz", ".onnx"):
+            stem = stem.with_suffix("")
+    kinds = ("npz", "onnx") if onnx else ("npz",)
+    return {k: check_output_file(stem.with_name(f"{stem.name}.{k}"), key="--out") for k in kinds}
+
+
+def _check_exportable(path: Path) -> None:
+    """Export takes an SB3 model zip; a numpy export or an optimized law is refused by name."""
+    from .optimize import is_law_file
+
+    if path.suffix == ".npz":
+        raise ParameterError("policy", f"{path} is already a numpy export; export takes a stable-baselines3 model"
+                             " zip (or a shipped policy's name)")
+    if path.suffix == ".json":
+        what = "an optimized law (softjet optimize), not a network" if is_law_file(path) else "not a model zip"
+        raise ParameterError("policy", f"{path} is {what}; export takes a stable-baselines3 model zip (or a shipped"
+                             " policy's name)")
+
+
 def export_policy(policy, out: str | os.PathLike, *, onnx: bool = True, n_check: int = 1000,
                   seed: int = 0) -> dict[str, Path]:
     """Export a policy (a loaded one, or a zip path / shipped name) to ``<out>.npz`` (+ ``.onnx``).
 
-    ``out`` is a path stem (a ``.npz`` or ``.onnx`` suffix is dropped). With ``n_check`` > 0 both
-    exports are compared with SB3's ``predict(deterministic=True)`` on that many observations and
-    a difference above :data:`CHECK_ATOL` is an error (the files are then removed).
+    ``out`` is a path stem or a folder (:func:`export_targets`; checked before the policy is
+    loaded). With ``n_check`` > 0 both exports are compared with SB3's
+    ``predict(deterministic=True)`` on that many observations and a difference above
+    :data:`CHECK_ATOL` is an error (the files are then removed).
     """
-    from .policies import load_policy
+    from .policies import load_policy, resolve_policy
 
     meta: dict[str, Any] = {}
-    if not hasattr(policy, "predict"):
-        from ..resources import resolve
-
-        path = resolve("policy", policy, key="policy")
-        meta["source"] = path.name
-        policy = load_policy(path)
     if isinstance(n_check, bool) or not isinstance(n_check, (int, np.integer)) or n_check < 0:
         raise ParameterError("check", f"must be an integer >= 0 (observations), got {n_check!r}")
+    path = None
+    if not hasattr(policy, "predict"):
+        path = resolve_policy(policy)
+        _check_exportable(path)
+        meta["source"] = path.name
+    targets = export_targets(out, path, onnx=onnx)
+    if path is not None:
+        policy = load_policy(path)
     if onnx:
         _refuse_onnx_residual(policy)
-    stem = Path(out)
-    if stem.suffix in (".npz", ".onnx"):
-        stem = stem.with_suffix("")
     npol = to_numpy_policy(policy, meta)
-    written = {"npz": save_numpy_policy(npol, stem.with_name(stem.name + ".npz"))}
+    written = {"npz": save_numpy_policy(npol, targets["npz"])}
     if onnx:
-        written["onnx"] = export_onnx(policy, stem.with_name(stem.name + ".onnx"))
+        written["onnx"] = export_onnx(policy, targets["onnx"])
     if n_check:
         obs = check_observations(policy, int(n_check), seed)
         ref = sb3_predict(policy, obs)
@@ -251,5 +289,5 @@ def export_policy(policy, out: str | os.PathLike, *, onnx: bool = True, n_check:
     return written
 
 
-__all__ = ["CHECK_ATOL", "check_observations", "export_onnx", "export_policy", "onnx_predict", "sb3_predict",
+__all__ = ["CHECK_ATOL", "check_observations", "export_onnx", "export_policy", "export_targets", "onnx_predict", "sb3_predict",
            "save_numpy_policy", "to_numpy_policy"]

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -150,10 +151,18 @@ class NumpyPolicy:
         try:
             with np.load(p, allow_pickle=False) as z:
                 d = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as exc:
-            raise ParameterError("policy", f"{p} is not a numpy policy file ({exc})") from None
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:  # truncated or not an .npz
+            raise ParameterError("policy", f"{p} is not a numpy policy file (truncated or not .npz: {exc})") from None
         if str(d.get("format", "")) != FORMAT:
             raise ParameterError("policy", f"{p} is not a numpy policy file of format {FORMAT!r}")
+        try:
+            return cls._from_arrays(d)
+        except (KeyError, ValueError, TypeError) as exc:
+            raise ParameterError("policy", f"{p} is an incomplete numpy policy file ({type(exc).__name__}:"
+                                 f" {exc})") from None
+
+    @classmethod
+    def _from_arrays(cls, d: dict[str, Any]) -> NumpyPolicy:
         n = int(d["n_layers"])
         norm = bool(d["normalize_obs"])
         return cls([d[f"W{k}"] for k in range(n)], [d[f"b{k}"] for k in range(n)], str(d["activation"]),

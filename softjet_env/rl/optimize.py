@@ -47,6 +47,14 @@ PERIOD_RANGE_S = (0.2, 8.0)
 _OBS_INDEX = {e.name: i for i, e in enumerate(VEHICLE_OBSERVATION)}
 #: The format tag of the result JSON.
 FORMAT = "softjet-optimized-law-1"
+#: Largest search :func:`optimize` runs, in simulated vehicle-seconds ((constant_grid + popsize x
+#: iterations) x vehicles episodes of episode_seconds): 50,000 episodes of 25 s. A 25-s vehicle
+#: episode costs 0.25 s (batches of 64 and more) to 0.7 s (batches of 12) on the 2-core machine,
+#: so the bound is 3.5-10 hours (docs/TRAINING.md, "Optimized baselines"); a larger budget is
+#: refused before any work.
+MAX_VEHICLE_SECONDS = 1_250_000.0
+#: Largest batch (popsize x vehicles vehicles simulated together).
+MAX_BATCH = 4096
 
 
 def _rows(params, dim: int, key: str = "params") -> np.ndarray:
@@ -244,18 +252,34 @@ def _evaluate(law_name, params, bins, spec, kw, seed, vehicles) -> tuple[np.ndar
     return ret, dist
 
 
+def budget_episodes(popsize: int, iterations: int, vehicles: int, constant_grid: int) -> int:
+    """Vehicle episodes a search simulates: (constant_grid + popsize x iterations) x vehicles."""
+    return (int(constant_grid) + int(popsize) * int(iterations)) * int(vehicles)
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
 def optimize(task: str = "cruise", *, law: str = "crank_angle", bins: int = 12, popsize: int = 12,
              iterations: int = 20, sigma0: float = 0.3, vehicles: int = 1, constant_grid: int = 11,
              seed: int = 0, prototype="prototype3", env_kwargs: dict[str, Any] | None = None,
-             progress_bar: bool = True) -> OptimizationResult:
+             progress_bar: bool = True, log=None) -> OptimizationResult:
     """CMA-ES over a crank law for a SoftJet-v0 task's mean episode return (maximized).
 
     ``bins`` K (crank-angle bins per cable state, or segments of the period); ``popsize``
     candidates per generation, each on ``vehicles`` vehicles (seeds ``seed + r``); ``iterations``
     generations; ``sigma0`` the initial step size in normalized-action units; ``constant_grid``
-    constant speeds evaluated first, the best of which is the start point. ``env_kwargs`` are
+    constant speeds evaluated first, the best of which is the start point (and the timed probe
+    of the time estimate). ``env_kwargs`` are
     SoftJet-v0 options (``episode_seconds``, ``domain_randomization``, ...; unknown names are
-    refused by the environment's config).
+    refused by the environment's config). The budget, :func:`budget_episodes`, is bounded by
+    :data:`MAX_VEHICLE_SECONDS`; ``log`` (if given) is told it, and the time it will take as timed on the
+    constant grid.
     """
     import cma
 
@@ -270,12 +294,31 @@ def optimize(task: str = "cruise", *, law: str = "crank_angle", bins: int = 12, 
         raise ParameterError("sigma0", f"must be a step size in (0, 2] (normalized action units), got {sigma0!r}")
     if env_kwargs is not None and not isinstance(env_kwargs, dict):
         raise ParameterError("env_kwargs", f"expected a mapping of SoftJet-v0 options, got {env_kwargs!r}")
+    episodes = budget_episodes(popsize, iterations, vehicles, constant_grid)
+    if popsize * vehicles > MAX_BATCH:
+        raise ParameterError("popsize", f"popsize x vehicles = {popsize * vehicles} vehicles in one batch; at most"
+                             f" {MAX_BATCH}")
     kw = {**(env_kwargs or {}), "task": task, "prototype": prototype}
     spec = episode_spec(kw)  # validates the task and every option
+    if episodes * spec.episode_seconds > MAX_VEHICLE_SECONDS:
+        raise ParameterError("iterations", f"the budget is {episodes:,} vehicle episodes ((constant_grid + popsize x"
+                             f" iterations) x vehicles) of {spec.episode_seconds:g} s = {episodes * spec.episode_seconds:.3g}"
+                             f" simulated s; at most {MAX_VEHICLE_SECONDS:.3g} s (50,000 25-s episodes, 3.5-10 h on 2"
+                             " cores)")
+    if log is not None:
+        log(f"budget: {episodes:,} vehicle episodes of {spec.episode_seconds:g} s ({constant_grid} constant"
+            f" speeds, then {iterations} generations of {popsize} candidates) x {vehicles} vehicle(s)")
+    t_probe = time.perf_counter()
 
     # The constant grid: one law per speed with every parameter (the period's too) equal.
     levels = np.linspace(-1.0, 1.0, constant_grid)
     c_ret, c_dist = _evaluate(law, np.repeat(levels[:, None], dim, axis=1), bins, spec, kw, seed, vehicles)
+    if log is not None:
+        # the constant grid is the probe: a batch costs about its vehicles' share of this time
+        dt = time.perf_counter() - t_probe
+        per_gen = dt * popsize / constant_grid
+        log(f"the constant grid took {dt:.1f} s; the {iterations} generations will take about"
+            f" {_duration(per_gen * iterations)}")
     ic = int(np.argmax(c_ret))
     lo, hi = spec.crank_speed_range
     constant = {"speeds_rad_s": (lo + (levels + 1.0) * (hi - lo) / 2.0).tolist(), "returns": c_ret.tolist(),
@@ -386,5 +429,5 @@ def law_env_kwargs(path: str | os.PathLike) -> dict[str, Any]:
     return dict(d["env_kwargs"])
 
 
-__all__ = ["FORMAT", "LAWS", "PERIOD_RANGE_S", "CrankAngleLaw", "OptimizationResult", "PeriodicSchedule",
-           "is_law_file", "law_dim", "law_env_kwargs", "load_law", "make_law", "optimize", "write_result"]
+__all__ = ["FORMAT", "LAWS", "MAX_BATCH", "MAX_VEHICLE_SECONDS", "PERIOD_RANGE_S", "CrankAngleLaw", "OptimizationResult", "PeriodicSchedule",
+           "budget_episodes", "is_law_file", "law_dim", "law_env_kwargs", "load_law", "make_law", "optimize", "write_result"]

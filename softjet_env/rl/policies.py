@@ -1,8 +1,10 @@
 """Loading trained SoftJet-v0 policies (stable-baselines3 zips), with their VecNormalize statistics.
 
-``load_policy(path)`` returns the SB3 model itself, or, when a sibling ``*vecnormalize*.pkl``
-exists (:func:`vecnormalize_path_for`), a :class:`NormalizedPolicy` whose ``predict`` normalizes
-the raw SoftJet-v0 observation first. An exported numpy policy (``.npz``,
+``load_policy(path)`` returns the SB3 model itself, or, when the zip carries VecNormalize
+statistics (:data:`VECNORMALIZE_MEMBER`, plain JSON written by ``softjet train``) or a sibling
+``*vecnormalize*.pkl`` exists (:func:`vecnormalize_path_for`), a :class:`NormalizedPolicy` whose
+``predict`` normalizes the raw SoftJet-v0 observation first. A zip whose run information says it
+was trained with VecNormalize but that has neither is refused (never run unnormalized). An exported numpy policy (``.npz``,
 :mod:`softjet_env.rl.numpy_policy`) and an optimized law (``.json`` of ``softjet optimize``,
 :mod:`softjet_env.rl.optimize`) load too; when torch is not importable, a zip with its exported
 ``<stem>.npz`` beside it loads as that numpy policy. All take one observation ``(n_obs,)`` or a batch
@@ -93,13 +95,36 @@ def _torch_available() -> bool:
         return False
 
 
+def shipped_laws() -> list[str]:
+    """Names of the shipped optimized laws (``softjet optimize`` results beside the policies)."""
+    from ..resources import resource_dir
+    from .optimize import is_law_file
+
+    d = resource_dir("law")
+    return sorted(p.stem for p in d.glob("*.json") if is_law_file(p)) if d is not None else []
+
+
+def resolve_policy(name_or_path, *, key: str = "policy") -> Path:
+    """A shipped policy (zip) or optimized law (JSON) by name, or a user's policy file by path."""
+    from ..resources import available, resolve
+
+    try:
+        return resolve("policy", name_or_path, key=key)
+    except ParameterError as exc:
+        text = str(name_or_path)
+        if text in shipped_laws():
+            return resolve("law", text, key=key)
+        if "no policy file" in str(exc):
+            raise
+        known = ", ".join(available("policy") + shipped_laws()) or "(none shipped with this installation)"
+        raise ParameterError(key, f"unknown policy {text!r}; shipped: {known}; or give the path of a file") from None
+
+
 def needs_torch(policy) -> bool:
     """Whether loading ``policy`` (a path or shipped name) needs torch and stable-baselines3: a zip
     with no exported ``.npz`` beside it. Unknown names and paths are left to the loader's errors."""
-    from ..resources import resolve
-
     try:
-        p = resolve("policy", policy, key="policy")
+        p = resolve_policy(policy)
     except ParameterError:
         return False
     return p.suffix not in (".npz", ".json") and numpy_export_for(p) is None
@@ -160,15 +185,21 @@ def detect_algo(path: str | os.PathLike) -> str:
 
 
 class NormalizedPolicy:
-    """An SB3 model plus frozen observation-normalization statistics (from VecNormalize)."""
+    """An SB3 model plus frozen observation-normalization statistics (from VecNormalize).
 
-    def __init__(self, model, obs_rms, clip_obs: float, epsilon: float, vecnormalize_path: Path | None = None):
+    ``source`` (also ``vecnormalize_path``) is the file the statistics came from: the model zip
+    itself when they travel inside it (:data:`VECNORMALIZE_MEMBER`), else the sibling pickle.
+    """
+
+    def __init__(self, model, mean, var, clip_obs: float, epsilon: float, source: Path | None = None,
+                 count: float | None = None):
         self.model = model
-        self.mean = np.asarray(obs_rms.mean, dtype=np.float64)
-        self.var = np.asarray(obs_rms.var, dtype=np.float64)
+        self.mean = np.asarray(mean, dtype=np.float64)
+        self.var = np.asarray(var, dtype=np.float64)
         self.clip_obs = float(clip_obs)
         self.epsilon = float(epsilon)
-        self.vecnormalize_path = vecnormalize_path
+        self.count = None if count is None else float(count)
+        self.vecnormalize_path = source
         self.observation_space = model.observation_space
         self.action_space = model.action_space
 
@@ -194,12 +225,119 @@ def _load_vecnormalize_stats(path: Path):
     return vn.obs_rms, float(vn.clip_obs), float(vn.epsilon), bool(getattr(vn, "norm_obs", True))
 
 
-def _constant_zero(_progress_remaining: float) -> float:
-    return 0.0
+# -- normalization statistics inside the model zip (plain JSON, no pickle) ---------------------------
+
+#: The zip member that carries a policy's VecNormalize observation statistics as plain JSON. SB3's
+#: loader reads only ``data``, the ``*.pth`` files and its version and system files, so plain
+#: ``<Algo>.load`` ignores it; :func:`load_policy` and ``softjet export`` use it.
+VECNORMALIZE_MEMBER = "softjet_vecnormalize.json"
+VECNORMALIZE_FORMAT = "softjet-vecnormalize-1"
+
+
+def vecnormalize_stats(vec_normalize) -> dict[str, Any] | None:
+    """The plain-data statistics of a VecNormalize (or its unpickled object); None for a Dict
+    observation space (not used by these environments, so not embedded)."""
+    rms = vec_normalize.obs_rms
+    if not hasattr(rms, "mean"):
+        return None
+    return {"format": VECNORMALIZE_FORMAT, "norm_obs": bool(getattr(vec_normalize, "norm_obs", True)),
+            "obs_mean": np.asarray(rms.mean, dtype=np.float64).tolist(),
+            "obs_var": np.asarray(rms.var, dtype=np.float64).tolist(), "obs_count": float(rms.count),
+            "clip_obs": float(vec_normalize.clip_obs), "epsilon": float(vec_normalize.epsilon)}
+
+
+def embed_vecnormalize(zip_path: str | os.PathLike, stats: dict[str, Any]) -> None:
+    """Add (or replace) :data:`VECNORMALIZE_MEMBER` in a model zip, in place (call it on the
+    temporary file of an atomic write)."""
+    zip_path = Path(zip_path)
+    text = json.dumps(stats, allow_nan=False)
+    with zipfile.ZipFile(zip_path) as zf:
+        present = VECNORMALIZE_MEMBER in zf.namelist()
+    if not present:
+        with zipfile.ZipFile(zip_path, "a", compression=zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr(VECNORMALIZE_MEMBER, text)
+        return
+    members = {}
+    with zipfile.ZipFile(zip_path) as zf:
+        for info in zf.infolist():
+            members[info.filename] = (info, zf.read(info.filename))
+    with zipfile.ZipFile(zip_path, "w") as zf:
+        for name, (info, data) in members.items():
+            zf.writestr(info, text if name == VECNORMALIZE_MEMBER else data)
+
+
+def embedded_vecnormalize(zip_path: str | os.PathLike) -> dict[str, Any] | None:
+    """The statistics inside a model zip (:data:`VECNORMALIZE_MEMBER`), checked, or None."""
+    try:
+        with zipfile.ZipFile(zip_path) as zf:
+            if VECNORMALIZE_MEMBER not in zf.namelist():
+                return None
+            raw = zf.read(VECNORMALIZE_MEMBER)
+    except (OSError, zipfile.BadZipFile) as exc:
+        raise ParameterError("policy", f"{zip_path} is not a stable-baselines3 model zip ({exc})") from None
+    try:
+        stats = json.loads(raw.decode("utf-8"))
+        mean = np.asarray(stats["obs_mean"], dtype=np.float64)
+        var = np.asarray(stats["obs_var"], dtype=np.float64)
+        ok = (stats.get("format") == VECNORMALIZE_FORMAT and mean.ndim == 1 and mean.shape == var.shape
+              and np.all(np.isfinite(mean)) and np.all(np.isfinite(var)) and np.all(var >= 0)
+              and float(stats["clip_obs"]) > 0 and float(stats["epsilon"]) >= 0)
+    except (UnicodeDecodeError, ValueError, KeyError, TypeError):
+        ok = False
+    if not ok:
+        raise ParameterError("policy", f"{zip_path}: its {VECNORMALIZE_MEMBER} is not valid normalization"
+                             f" statistics ({VECNORMALIZE_FORMAT}: finite obs_mean, obs_var >= 0, clip_obs > 0)")
+    return stats
+
+
+def save_model_atomic(model, path: str | os.PathLike) -> Path:
+    """``model.save`` to a temporary zip in the same folder (its VecNormalize statistics embedded,
+    :data:`VECNORMALIZE_MEMBER`), then ``os.replace`` onto ``path``."""
+    from ..atomic_files import atomic_write
+
+    vn = model.get_vec_normalize_env()
+    stats = vecnormalize_stats(vn) if vn is not None else None
+
+    def write(tmp: Path) -> None:
+        model.save(tmp)
+        if stats is not None:
+            embed_vecnormalize(tmp, stats)
+
+    return atomic_write(path, write)
+
+
+def _was_normalized(info: dict[str, Any] | None) -> bool:
+    """Whether a run's information says it trained with VecNormalize on observations."""
+    value = ((info or {}).get("hyperparams") or {}).get("normalize", False)
+    if isinstance(value, str):
+        return "norm_obs=false" not in value.replace(" ", "").lower()
+    return bool(value)
+
+
+def _normalization(path: Path) -> tuple[dict[str, Any] | None, Path | None]:
+    """(statistics, their file) of a model zip: embedded, else the sibling pickle's; (None, None)
+    for a zip trained without normalization. A zip whose run information says it was normalized
+    but that has neither is refused, naming the missing file."""
+    stats = embedded_vecnormalize(path)
+    if stats is not None:
+        return stats, path
+    vn_path = vecnormalize_path_for(path)
+    if vn_path is not None:
+        rms, clip_obs, epsilon, norm_obs = _load_vecnormalize_stats(vn_path)
+        return {"norm_obs": norm_obs, "obs_mean": rms.mean, "obs_var": rms.var, "obs_count": float(rms.count),
+                "clip_obs": clip_obs, "epsilon": epsilon}, vn_path
+    info, info_file = _run_info(path)
+    if _was_normalized(info):
+        missing = path.parent / f"{_stem(path)}_vecnormalize.pkl"
+        raise ParameterError("policy", f"{path} was trained with VecNormalize ({info_file} says so) but carries no"
+                             f" normalization statistics and {missing} is missing: copy that file beside the"
+                             " zip, or re-save the zip with softjet train (it embeds them)")
+    return None, None
 
 
 def load_policy(path: str | os.PathLike, algo: str | None = None, device: str = "cpu"):
-    """Load an SB3 model zip; wrap it in :class:`NormalizedPolicy` if it has VecNormalize stats beside it.
+    """Load an SB3 model zip; wrap it in :class:`NormalizedPolicy` if it has VecNormalize statistics
+    (inside it, else beside it); refused if its run information says it has some but none is found.
 
     A ``.npz`` loads as a :class:`~softjet_env.rl.numpy_policy.NumpyPolicy`, an optimized-law
     ``.json`` as its law; a zip loads as its exported ``<stem>.npz`` when torch or
@@ -226,18 +364,20 @@ def load_policy(path: str | os.PathLike, algo: str | None = None, device: str = 
     classes = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}
     if algo not in classes:
         raise ParameterError("algo", f"unknown algorithm {algo!r}")
-    # Inference only: the schedules are training state, pickled under the module path of the code
-    # that trained the policy (the shipped ones name softjet_env.training, a path that no longer
-    # exists); SB3's documented way round is to replace them on load.
-    inference_only = {"learning_rate": 0.0, "lr_schedule": _constant_zero, "clip_range": _constant_zero,
-                      "clip_range_vf": None}
+    # Inference only: the schedules are training state. Shipped and new zips hold SB3's own
+    # schedule classes, but older zips pickled a project class under a module path that has
+    # moved; replacing them on load is SB3's documented way round (with SB3's classes, so that a
+    # re-saved model names no project module).
+    from stable_baselines3.common.utils import ConstantSchedule, FloatSchedule
+
+    inference_only = {"learning_rate": 0.0, "lr_schedule": FloatSchedule(ConstantSchedule(0.0)),
+                      "clip_range": FloatSchedule(ConstantSchedule(0.0)), "clip_range_vf": None}
+    stats, source = _normalization(path)
     model = classes[algo].load(str(path), device=device, custom_objects=inference_only)
     policy = model
-    vn_path = vecnormalize_path_for(path)
-    if vn_path is not None:
-        obs_rms, clip_obs, epsilon, norm_obs = _load_vecnormalize_stats(vn_path)
-        if norm_obs:
-            policy = NormalizedPolicy(model, obs_rms, clip_obs, epsilon, vecnormalize_path=vn_path)
+    if stats is not None and stats["norm_obs"]:
+        policy = NormalizedPolicy(model, stats["obs_mean"], stats["obs_var"], stats["clip_obs"], stats["epsilon"],
+                                  source=source, count=stats.get("obs_count"))
     spec = residual_spec_for(path, model)
     if spec is not None:
         from .residual import ResidualPolicy

@@ -54,14 +54,15 @@ def episode_spec(env_kwargs: dict[str, Any] | None = None) -> EpisodeSpec:
 
 
 def rollout(controller, n: int, *, env_kwargs: dict[str, Any] | None = None, seed: int = 0,
-            seeds=None, record: bool = True) -> dict[str, Any]:
+            seeds=None, record: bool = True, progress: str | None = None) -> dict[str, Any]:
     """Run ``n`` vehicles for one episode; ``controller(obs, info) -> normalized actions (n,)``.
 
     Returns per-step arrays of shape (steps, n): ``t`` (end of step, s; shape (steps,)), ``x``
     (m from the start), ``step_speed`` (m/s, the control step's mean), ``command`` and
     ``crank_speed`` (rad/s), ``taut``, ``pulses``, and ``jet_energy`` / ``electrical_energy`` (J
     since the reset) where the info has them; plus ``distance`` (n,), ``episode_return``
-    (n,) and, for a task with a target, ``target`` (n,).
+    (n,) and, for a task with a target, ``target`` (n,). ``progress``: a label for a progress bar
+    on stderr (tqdm, simulated seconds), or None for none.
     """
     import gymnasium as gym
 
@@ -78,7 +79,10 @@ def rollout(controller, n: int, *, env_kwargs: dict[str, Any] | None = None, see
         rec: dict[str, list] = {k: [] for k in _RECORDED + _ENERGIES if k in _RECORDED or k in info}
         ret = np.zeros(n)
         target = np.asarray(info["target_speed"], float).copy() if spec.has_target else None
+        bar = _progress_bar(progress, n, spec)
         for _ in range(spec.max_episode_steps):
+            if bar is not None:
+                bar.update(1)
             a = np.asarray(controller(obs, info), dtype=np.float64).reshape(n)
             obs, reward, term, trunc, info = venv.step(a)
             ret += reward
@@ -97,6 +101,8 @@ def rollout(controller, n: int, *, env_kwargs: dict[str, Any] | None = None, see
             if np.any(term):
                 raise RuntimeError("a vehicle's state became non-finite during the rollout")
     finally:
+        if bar is not None:
+            bar.close()
         venv.close()
     out: dict[str, Any] = {k: np.asarray(v) for k, v in rec.items()}
     out["t"] = spec.control_dt * np.arange(1, spec.max_episode_steps + 1)
@@ -106,6 +112,18 @@ def rollout(controller, n: int, *, env_kwargs: dict[str, Any] | None = None, see
     if target is not None:
         out["target"] = target
     return out
+
+
+def _progress_bar(label: str | None, n: int, spec: EpisodeSpec):
+    """A tqdm bar over the episode's control steps (on stderr), or None without a label or tqdm."""
+    if label is None:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:  # tqdm comes with the train and viz extras; without it, no bar
+        return None
+    return tqdm(total=spec.max_episode_steps, desc=f"{label}: {n} vehicles x {spec.episode_seconds:g} s",
+                unit="step", mininterval=0.5, dynamic_ncols=True, leave=False)
 
 
 def split(res: dict[str, Any], start: int, stop: int) -> dict[str, Any]:
@@ -120,7 +138,7 @@ def split(res: dict[str, Any], start: int, stop: int) -> dict[str, Any]:
     return out
 
 
-def rollout_stacked(parts, *, seeds, **kw) -> list[dict[str, Any]]:
+def rollout_stacked(parts, *, seeds, **kw) -> list[dict[str, Any]]:  # kw: rollout's options
     """Several controllers (each with an ``n``) in one batch; one result per controller."""
     from .baselines import Stacked
 

@@ -32,9 +32,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..atomic_files import atomic_write, atomic_write_json
+from ..atomic_files import atomic_write, atomic_write_json, check_output_dir
 from ..errors import ParameterError
-from .policies import RUN_INFO, vecnormalize_path_for
+from .policies import RUN_INFO, save_model_atomic, vecnormalize_path_for
 
 ENV_ID = "SoftJet-v0"
 #: The environment ids a config may train, each with its SB3 VecEnv and options class.
@@ -46,19 +46,6 @@ _ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "poli
 #: softjet's own config keys (not rl-zoo3's, not algorithm arguments): ``residual`` trains a
 #: residual policy over a base controller (:mod:`softjet_env.rl.residual`).
 _SOFTJET_KEYS = ("residual",)
-
-
-class LinearSchedule:
-    """``lin_<v>``: the value falls linearly from v to 0 over the run (picklable)."""
-
-    def __init__(self, initial_value: float):
-        self.initial_value = float(initial_value)
-
-    def __call__(self, progress_remaining: float) -> float:
-        return progress_remaining * self.initial_value
-
-    def __repr__(self) -> str:
-        return f"LinearSchedule({self.initial_value})"
 
 
 def _algo_class(algo: str):
@@ -209,8 +196,13 @@ def _eval_dict(text, key: str) -> dict[str, Any]:
 
 
 def _schedule(value):
+    """rl-zoo3's ``lin_<v>`` (v falling linearly to 0 over the run) as SB3's own LinearSchedule: a
+    saved model pickles its schedules, and a project class there would tie every zip to this
+    module's path (plain ``PPO.load`` in an interpreter without softjet_env must work)."""
     if isinstance(value, str) and value.startswith("lin_"):
-        return LinearSchedule(float(value[4:]))
+        from stable_baselines3.common.utils import LinearSchedule
+
+        return LinearSchedule(float(value[4:]), 0.0, 1.0)
     if isinstance(value, str):
         return float(value)
     return value
@@ -269,11 +261,6 @@ def _add_action_noise(algo: str, algo_kwargs: dict[str, Any], n_actions: int) ->
     else:
         raise ParameterError("noise_type", f"unknown {noise_type!r}")
     return kwargs
-
-
-def save_model_atomic(model, path: str | os.PathLike) -> Path:
-    """``model.save`` to a temporary zip in the same folder, then ``os.replace`` onto ``path``."""
-    return atomic_write(path, lambda tmp: model.save(tmp))
 
 
 def save_vecnormalize_atomic(vec_normalize, path: str | os.PathLike) -> Path:
@@ -379,6 +366,18 @@ def _residual_spec(value, env_id: str, env_kwargs: dict[str, Any], resume_path: 
     from .residual import parse_residual
 
     return parse_residual(value, env_id=env_id, env_kwargs=env_kwargs)
+
+
+def _fresh_schedules(algo_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The config's schedules (SB3 classes) for a resumed model, in place of the pickled ones: a
+    zip from before they were SB3's names a project class that has moved, and the resumed run must
+    not save it again."""
+    from stable_baselines3.common.utils import FloatSchedule
+
+    out = {k: algo_kwargs[k] for k in ("learning_rate", "clip_range", "clip_range_vf") if k in algo_kwargs}
+    if "learning_rate" in out:
+        out["lr_schedule"] = FloatSchedule(out["learning_rate"])
+    return out
 
 
 def _read_info(run_dir: Path) -> dict[str, Any]:
@@ -487,6 +486,7 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
                else f" (train_freq x n_envs {nenv})"))
     if resume_path is None:
         run_dir = Path(out) if out is not None else Path("runs") / f"{algo}_{config.stem}_s{seed}"
+    check_output_dir(run_dir, key="out")  # before the environments are built and anything trained
     gamma = hp["algo_kwargs"].get("gamma", 0.99)
 
     vn_path = vecnormalize_path_for(resume_path) if resume_path is not None else None
@@ -501,7 +501,8 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
     run_dir.mkdir(parents=True, exist_ok=True)
     tb_dir = str(run_dir / "tb") if tensorboard else None
     if resume_path is not None:
-        model = cls.load(str(resume_path), env=venv, device=device, tensorboard_log=tb_dir)
+        model = cls.load(str(resume_path), env=venv, device=device, tensorboard_log=tb_dir,
+                         custom_objects=_fresh_schedules(hp["algo_kwargs"]))
         if seed is not None:
             model.set_random_seed(seed + model.num_timesteps)
         # The zip holds the last observation of the interrupted episodes, but not their physics
