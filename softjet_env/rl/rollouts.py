@@ -123,7 +123,7 @@ def _progress_bar(label: str | None, n: int, spec: EpisodeSpec):
     except ImportError:  # tqdm comes with the train and viz extras; without it, no bar
         return None
     return tqdm(total=spec.max_episode_steps, desc=f"{label}: {n} vehicles x {spec.episode_seconds:g} s",
-                unit="step", mininterval=0.5, dynamic_ncols=True, leave=False)
+                unit="step", mininterval=0.5, dynamic_ncols=True, leave=True)
 
 
 def split(res: dict[str, Any], start: int, stop: int) -> dict[str, Any]:
