@@ -4,11 +4,21 @@ The numpy code of each model is the reference; a compiled kernel is a fast path 
 equal to it (docs/SCALING.md, "Speed"). Kernels are used when numba imports and the environment
 variable ``SOFTJET_COMPILED`` is not ``0``; :func:`set_enabled` switches them at run time (the tests
 compare both paths in one process). Without numba everything runs on the numpy path.
+
+The first use compiles the kernels (about 10 s, 20 s on a busy 2-core machine) and caches them in
+:func:`cache_dir` (``$XDG_CACHE_HOME/softjet_env/numba``, else ``~/.cache/softjet_env/numba``;
+``NUMBA_CACHE_DIR`` overrides it), never in the installed package. While that cache is cold, the
+first use in a process says so once, as a WARNING of the ``softjet_env.compiled`` logger (shown
+on stderr by default; ``logging.getLogger("softjet_env.compiled").setLevel(logging.ERROR)``
+silences it).
 """
 
 from __future__ import annotations
 
+import logging
 import os
+import tempfile
+from pathlib import Path
 
 try:  # an optional dependency: the environment itself needs only mujoco, gymnasium, numpy, scipy
     import numba as _numba
@@ -16,6 +26,59 @@ except ImportError:  # pragma: no cover - exercised where numba is absent
     _numba = None
 
 _enabled = _numba is not None and os.environ.get("SOFTJET_COMPILED", "1").strip() != "0"
+_announced = False
+_log = logging.getLogger(__name__)
+#: The module whose kernels take the compile time; its index files mark a warm cache.
+_MAIN_KERNELS = "actuator_kernel"
+
+
+def cache_dir() -> Path:
+    """Where the compiled kernels are cached: ``NUMBA_CACHE_DIR`` if set, else
+    ``$XDG_CACHE_HOME/softjet_env/numba`` (``~/.cache/softjet_env/numba`` without XDG_CACHE_HOME)."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return Path(os.environ["NUMBA_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "softjet_env" / "numba"
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError:
+        return False
+    return True
+
+
+def _in_cache_dir(make):
+    """Create a cached dispatcher with numba's cache folder set to :func:`cache_dir` (numba reads
+    it when the dispatcher is made; set only around our kernels, so other libraries' numba caches
+    stay where they were). An unwritable folder leaves numba's own choice."""
+    if os.environ.get("NUMBA_CACHE_DIR") or not _writable(cache_dir()):
+        return make()
+    config = _numba.config
+    previous = config.CACHE_DIR
+    config.CACHE_DIR = str(cache_dir())
+    try:
+        return make()
+    finally:
+        config.CACHE_DIR = previous
+
+
+def _cache_is_warm() -> bool:
+    pattern = f"{_MAIN_KERNELS}.*.nbi"
+    if os.environ.get("NUMBA_CACHE_DIR") or _writable(cache_dir()):
+        return any(cache_dir().glob(f"*/{pattern}"))
+    # numba's own fallback: the package's __pycache__
+    return any((Path(__file__).resolve().parent / "physics" / "__pycache__").glob(pattern))
+
+
+def _announce_first_compile() -> None:
+    global _announced
+    _announced = True
+    if not _cache_is_warm():
+        _log.warning("softjet_env: compiling the numba kernels on first use (about 10-20 s, once); they are"
+                     " cached in %s (SOFTJET_COMPILED=0 runs without them)", cache_dir())
 
 
 def available() -> bool:
@@ -24,7 +87,10 @@ def available() -> bool:
 
 
 def enabled() -> bool:
-    """True when the compiled kernels are used."""
+    """True when the compiled kernels are used (the first call, with a cold cache, says that they
+    compile now)."""
+    if _enabled and not _announced:
+        _announce_first_compile()
     return _enabled
 
 
@@ -41,16 +107,20 @@ def set_enabled(on: bool) -> bool:
 
 
 def njit(*args, **kwargs):
-    """``numba.njit`` (nopython, cached to disk) when numba is installed, else None.
+    """``numba.njit`` (nopython, cached to disk in :func:`cache_dir`) when numba is installed, else None.
 
-    Modules define their kernels under ``if available():`` so that nothing is compiled or even
-    defined without numba; the cache goes to numba's default place (the package's
-    ``__pycache__``, or ``NUMBA_CACHE_DIR``), never the current folder.
+    Used bare (``@njit``) or with options (``njit(nogil=True)`` returns the decorator). Modules
+    define their kernels under ``if available():`` so that nothing is compiled or even defined
+    without numba; the cache never goes into the installed package or the current folder.
     """
     if _numba is None:
         return None
     kwargs.setdefault("cache", True)
-    return _numba.njit(*args, **kwargs)
+    if len(args) == 1 and callable(args[0]):
+        func = args[0]
+        return _in_cache_dir(lambda: _numba.njit(**kwargs)(func))
+    decorator = _numba.njit(*args, **kwargs)
+    return lambda func: _in_cache_dir(lambda: decorator(func))
 
 
-__all__ = ["available", "enabled", "njit", "set_enabled"]
+__all__ = ["available", "cache_dir", "enabled", "njit", "set_enabled"]
