@@ -484,3 +484,66 @@ def test_new_run_zips_pickle_no_project_object_and_carry_their_statistics(tiny_r
             vn = pickle.load(f)
         assert stats["obs_mean"] == vn.obs_rms.mean.tolist() and stats["obs_var"] == vn.obs_rms.var.tolist()
         assert stats["obs_count"] == vn.obs_rms.count and stats["clip_obs"] == vn.clip_obs == 10.0
+
+
+def _pickles_naming_the_project(z: Path) -> list[str]:
+    import base64
+
+    with zipfile.ZipFile(z) as zf:
+        data = json.loads(zf.read("data"))
+    return [k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v
+            and b"softjet_env" in base64.b64decode(v[":serialized:"])]
+
+
+def test_resume_from_a_zip_whose_schedule_names_a_moved_module(tiny_run, tmp_path):
+    """A checkpoint from before issue 23 pickled softjet_env.training.LinearSchedule (a module that no
+    longer exists): --resume replaces the schedules by the config's SB3 ones and saves none of it."""
+    import base64
+    import shutil
+    import sys
+    import types
+
+    import cloudpickle
+    from stable_baselines3 import PPO
+
+    cfg, out, _ = tiny_run
+    ckpt = sorted((out / "checkpoints").glob("ppo_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))[0]
+    run = tmp_path / "old"
+    (run / "checkpoints").mkdir(parents=True)
+    old = run / "checkpoints" / ckpt.name
+    for f in ckpt.parent.glob(ckpt.stem + "*"):
+        shutil.copy(f, run / "checkpoints" / f.name)
+    shutil.copy(out / "run_info.json", run / "run_info.json")
+
+    fake = types.ModuleType("softjet_env.training")
+
+    class LinearSchedule:  # the former project class, under its former module path
+        def __init__(self, v):
+            self.initial_value = v
+
+        def __call__(self, p):
+            return p * self.initial_value
+
+    LinearSchedule.__module__, LinearSchedule.__qualname__ = fake.__name__, "LinearSchedule"  # by reference
+    fake.LinearSchedule = LinearSchedule
+    sys.modules[fake.__name__] = fake
+    try:
+        blob = base64.b64encode(cloudpickle.dumps(LinearSchedule(3e-4))).decode()
+    finally:
+        del sys.modules[fake.__name__]
+    with zipfile.ZipFile(ckpt) as zin, zipfile.ZipFile(old, "w") as zout:
+        for info in zin.infolist():
+            body = zin.read(info.filename)
+            if info.filename == "data":
+                data = json.loads(body)
+                data["learning_rate"] = {":type:": "<class 'softjet_env.training.LinearSchedule'>", ":serialized:": blob}
+                data["lr_schedule"] = data["learning_rate"]
+                body = json.dumps(data).encode()
+            zout.writestr(info, body)
+    assert _pickles_naming_the_project(old) == ["learning_rate", "lr_schedule"]
+    with pytest.raises(ModuleNotFoundError, match="softjet_env.training"):  # what plain SB3 meets
+        PPO.load(str(old))
+    res = training.train(cfg, resume=old, n_timesteps=1024, checkpoint_freq=10**9, progress_bar=False,
+                         tensorboard=False, eval_freq=0)
+    assert res["num_timesteps"] >= 1024 and res["start_num_timesteps"] == int(ckpt.stem.split("_")[1])
+    assert _pickles_naming_the_project(run / "model.zip") == []
