@@ -20,7 +20,13 @@ pytest.importorskip("yaml")
 
 from softjet_env.cli import main  # noqa: E402
 from softjet_env.resources import resource_dir  # noqa: E402
-from softjet_env.rl.policies import VECNORMALIZE_MEMBER, NormalizedPolicy, load_policy  # noqa: E402
+from softjet_env.rl.policies import (  # noqa: E402
+    RUN_INFO_MEMBER,
+    VECNORMALIZE_MEMBER,
+    NormalizedPolicy,
+    load_policy,
+    run_info_to_embed,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted(resource_dir("policy").glob("*.zip"))
@@ -65,18 +71,16 @@ def test_every_shipped_zip_loads_with_plain_sb3_in_a_fresh_interpreter(tmp_path)
 
 
 @pytest.mark.parametrize("zip_path", SHIPPED, ids=[p.stem for p in SHIPPED])
-def test_shipped_zips_carry_the_statistics_of_their_pickles(zip_path):
+def test_shipped_zips_carry_the_statistics_and_run_information_beside_them(zip_path):
     with zipfile.ZipFile(zip_path) as zf:
         stats = json.loads(zf.read(VECNORMALIZE_MEMBER))
+        info = json.loads(zf.read(RUN_INFO_MEMBER))
+    beside = json.loads(zip_path.with_name(zip_path.stem + "_run_info.json").read_text())
+    assert info == run_info_to_embed(beside) and info["env_kwargs"]["task"] in zip_path.stem
     with open(zip_path.with_name(zip_path.stem + "_vecnormalize.pkl"), "rb") as f:
         vn = pickle.load(f)
     assert stats["obs_mean"] == vn.obs_rms.mean.tolist() and stats["obs_var"] == vn.obs_rms.var.tolist()
     assert (stats["clip_obs"], stats["epsilon"], stats["norm_obs"]) == (vn.clip_obs, vn.epsilon, vn.norm_obs)
-
-
-def _distance(capsys, argv) -> float:
-    assert main(argv) == 0
-    return json.loads(capsys.readouterr().out)["policy_result"]["distances_m"][0]
 
 
 def test_shipped_zip_copied_alone_swims_as_far_as_in_place(tmp_path, capsys):
@@ -85,24 +89,29 @@ def test_shipped_zip_copied_alone_swims_as_far_as_in_place(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ppo_cruise.zip"]
     pol = load_policy(alone)
     assert isinstance(pol, NormalizedPolicy) and pol.vecnormalize_path == alone
-    in_place = _distance(capsys, ["evaluate", "--policy", "ppo_cruise", *QUICK])
-    copied = _distance(capsys, ["evaluate", "--policy", str(alone), "--task", "cruise", *QUICK])
-    assert copied == pytest.approx(in_place, rel=1e-9) and 6.5 < copied < 6.8
+    assert main(["evaluate", "--policy", str(alone), *QUICK]) == 0  # the task from the zip's run information
+    report = json.loads(capsys.readouterr().out)
+    copied = report["policy_result"]["distances_m"][0]
+    # in place: the published first episode (tests/test_training.py evaluates it the same way)
+    published = json.loads((ROOT / "eval" / "results" / "ppo_cruise.json").read_text())["policy_result"]
+    assert report["task"] == "cruise" and 6.6 < copied < 6.61
+    assert copied == pytest.approx(published["distances_m"][0], rel=1e-6)
 
 
 def _legacy_copy(tmp_path: Path) -> Path:
-    """ppo_cruise as it shipped before issue 23: no embedded statistics; run info beside it, no pickle."""
+    """ppo_cruise as it shipped before issue 23 (nothing embedded), its run info beside it, no pickle."""
     src = resource_dir("policy") / "ppo_cruise.zip"
     dst = tmp_path / "old.zip"
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
         for info in zin.infolist():
-            if info.filename != VECNORMALIZE_MEMBER:
+            if info.filename not in (VECNORMALIZE_MEMBER, RUN_INFO_MEMBER):
                 zout.writestr(info, zin.read(info.filename))
     shutil.copy(src.with_name("ppo_cruise_run_info.json"), tmp_path / "old_run_info.json")
     return dst
 
 
 def test_a_normalized_zip_without_its_statistics_is_refused_by_evaluate_and_export(tmp_path, capsys):
+    """(Before issue 23 both ran it unnormalized: 0.73 m instead of 6.61 m, exit 0.)"""
     old = _legacy_copy(tmp_path)
     before = sorted(p.name for p in tmp_path.iterdir())
     assert main(["evaluate", "--policy", str(old), *QUICK]) == 2

@@ -468,7 +468,7 @@ def test_new_run_zips_pickle_no_project_object_and_carry_their_statistics(tiny_r
     import base64
     import pickle
 
-    from softjet_env.rl.policies import VECNORMALIZE_MEMBER
+    from softjet_env.rl.policies import RUN_INFO_MEMBER, VECNORMALIZE_MEMBER
 
     _, out, _ = tiny_run
     zips = [out / "model.zip", *sorted((out / "checkpoints").glob("*.zip"))]
@@ -477,6 +477,9 @@ def test_new_run_zips_pickle_no_project_object_and_carry_their_statistics(tiny_r
         with zipfile.ZipFile(z) as zf:
             data = json.loads(zf.read("data"))
             stats = json.loads(zf.read(VECNORMALIZE_MEMBER))
+            info = json.loads(zf.read(RUN_INFO_MEMBER))
+        assert info["env_kwargs"] == {"task": "cruise", "episode_seconds": 2.0, "command_change_cost": 0.001}
+        assert info["env_id"] == "SoftJet-v0" and info["hyperparams"]["normalize"].startswith("dict(norm_obs=True")
         pickled = [base64.b64decode(v[":serialized:"]) for v in data.values()
                    if isinstance(v, dict) and ":serialized:" in v]
         assert pickled and not [p for p in pickled if b"softjet_env" in p], z

@@ -8,7 +8,10 @@
    (v * progress_remaining, what the project class computed) inside ``FloatSchedule``.
 2. The policy's VecNormalize statistics, read from the sibling ``<stem>_vecnormalize.pkl``, are
    added as the plain-JSON member ``softjet_vecnormalize.json``
-   (:data:`softjet_env.rl.policies.VECNORMALIZE_MEMBER`), so a zip copied alone still normalizes.
+   (:data:`softjet_env.rl.policies.VECNORMALIZE_MEMBER`), so a zip copied alone still normalizes;
+   and the part of the sibling ``<stem>_run_info.json`` a policy needs (environment, options,
+   hyper-parameters: :func:`softjet_env.rl.policies.run_info_to_embed`) as
+   ``softjet_run_info.json``, so that it also knows its task.
 
 Every other member (the network and optimizer parameters) is copied byte for byte, so the pinned
 returns do not move. Usage, from the checkout::
@@ -32,7 +35,14 @@ from stable_baselines3.common.save_util import data_to_json
 from stable_baselines3.common.utils import FloatSchedule, LinearSchedule
 
 from softjet_env.atomic_files import atomic_write
-from softjet_env.rl.policies import VECNORMALIZE_MEMBER, vecnormalize_path_for, vecnormalize_stats
+from softjet_env.rl.policies import (
+    RUN_INFO_MEMBER,
+    VECNORMALIZE_MEMBER,
+    run_info_path_for,
+    run_info_to_embed,
+    vecnormalize_path_for,
+    vecnormalize_stats,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEDULE_KEYS = ("learning_rate", "lr_schedule", "clip_range", "clip_range_vf")
@@ -83,21 +93,27 @@ def rewrite(zip_path: Path) -> str:
     if vn is not None and VECNORMALIZE_MEMBER not in members:
         with open(vn, "rb") as f:
             new_stats = vecnormalize_stats(pickle.load(f))
-    if not changed and new_stats is None:
+    new_info = None
+    info_file = run_info_path_for(zip_path)
+    if info_file is not None and RUN_INFO_MEMBER not in members:
+        new_info = run_info_to_embed(json.loads(info_file.read_text(encoding="utf-8")))
+    if not changed and new_stats is None and new_info is None:
         return "unchanged"
 
     def write(tmp: Path) -> None:
         with zipfile.ZipFile(tmp, "w") as out:
             for info in infos:
                 out.writestr(info, members[info.filename])
-            if new_stats is not None:
-                out.writestr(VECNORMALIZE_MEMBER, json.dumps(new_stats, allow_nan=False),
-                             compress_type=zipfile.ZIP_DEFLATED)
+            for member, body in ((VECNORMALIZE_MEMBER, new_stats), (RUN_INFO_MEMBER, new_info)):
+                if body is not None:
+                    out.writestr(member, json.dumps(body, allow_nan=False), compress_type=zipfile.ZIP_DEFLATED)
 
     atomic_write(zip_path, write)
     what = [f"schedules {', '.join(changed)} -> SB3 classes"] if changed else []
     if new_stats is not None:
         what.append(f"embedded {vn.name} as {VECNORMALIZE_MEMBER}")
+    if new_info is not None:
+        what.append(f"embedded {info_file.name} ({', '.join(new_info)}) as {RUN_INFO_MEMBER}")
     return "; ".join(what)
 
 

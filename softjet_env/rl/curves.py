@@ -274,7 +274,7 @@ def make_curve_callback(eval_env, train_env, *, eval_freq: int, run_dir, run_inf
             info = {**run_info, "num_timesteps": entry["timesteps"], "validation_return_mean": entry["return_mean"],
                     "validation_seeds": [seed + k for k in range(n)], "best_of": CURVE_FILE}
             atomic_write_json(run_dir / BEST_RUN_INFO, info)
-            save_model_atomic(self.model, run_dir / BEST_MODEL)
+            save_model_atomic(self.model, run_dir / BEST_MODEL, run_info=info)
             self.best = {"timesteps": entry["timesteps"], "return_mean": entry["return_mean"], "model": BEST_MODEL}
 
         def write(self) -> None:

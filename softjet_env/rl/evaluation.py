@@ -276,7 +276,7 @@ def evaluate(policy=None, *, task: str | None = None, episodes: int = 5, prototy
     if task is None:
         task = trained_task
         if task is None:
-            raise ParameterError("task", "cannot tell the policy's task (no run information beside it):"
+            raise ParameterError("task", "cannot tell the policy's task (no run information beside or inside it):"
                                  " give it (--task cruise or --task track)" if policy is not None
                                  else "give a task when evaluating the baselines without a policy")
     elif trained_task is not None and trained_task != task:

@@ -15,8 +15,8 @@ base controller reads it raw, and ``predict`` returns clip(base + scale * residu
 
 :func:`policy_env_kwargs` reads the environment options a policy was trained with from its run
 information: ``run_info.json`` of its run folder (written by ``softjet train``), or a
-``<stem>_run_info.json`` beside the zip (the shipped policies carry one). Nothing here imports the
-training code.
+``<stem>_run_info.json`` beside the zip (the shipped policies carry one), else the copy inside the
+zip (:data:`RUN_INFO_MEMBER`, written by ``softjet train``). Nothing here imports the training code.
 """
 
 from __future__ import annotations
@@ -157,13 +157,33 @@ def policy_env_id(model_path: str | os.PathLike) -> str:
 
 
 def _run_info(model_path) -> tuple[dict[str, Any] | None, Path | None]:
+    """(run information, its file): the file beside the zip or of its run folder, else the copy
+    inside the zip (:data:`RUN_INFO_MEMBER`; the file is then the zip)."""
     f = run_info_path_for(model_path)
     if f is None:
-        return None, None
+        embedded = _member_json(model_path, RUN_INFO_MEMBER)
+        if not isinstance(embedded, dict):
+            return None, None
+        return embedded, Path(model_path)
     try:
         return json.loads(f.read_text(encoding="utf-8")), f
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ParameterError("policy", f"cannot read the run information {f}: {exc}") from None
+
+
+def _member_json(zip_path, member: str) -> Any:
+    """The JSON of one member of a model zip; None when the file is no zip or has no such member."""
+    try:
+        with zipfile.ZipFile(zip_path) as zf:
+            if member not in zf.namelist():
+                return None
+            raw = zf.read(member)
+    except (OSError, zipfile.BadZipFile):
+        return None
+    try:
+        return json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise ParameterError("policy", f"{zip_path}: its {member} is not JSON") from None
 
 
 
@@ -232,6 +252,10 @@ def _load_vecnormalize_stats(path: Path):
 #: ``<Algo>.load`` ignores it; :func:`load_policy` and ``softjet export`` use it.
 VECNORMALIZE_MEMBER = "softjet_vecnormalize.json"
 VECNORMALIZE_FORMAT = "softjet-vecnormalize-1"
+#: The zip member with the run information a policy needs to be used (:data:`RUN_INFO_KEYS`),
+#: so that a zip copied alone knows its environment, task and normalization.
+RUN_INFO_MEMBER = "softjet_run_info.json"
+RUN_INFO_KEYS = ("algo", "env_id", "env_kwargs", "hyperparams", "residual", "seed", "config")
 
 
 def vecnormalize_stats(vec_normalize) -> dict[str, Any] | None:
@@ -246,24 +270,29 @@ def vecnormalize_stats(vec_normalize) -> dict[str, Any] | None:
             "clip_obs": float(vec_normalize.clip_obs), "epsilon": float(vec_normalize.epsilon)}
 
 
-def embed_vecnormalize(zip_path: str | os.PathLike, stats: dict[str, Any]) -> None:
-    """Add (or replace) :data:`VECNORMALIZE_MEMBER` in a model zip, in place (call it on the
-    temporary file of an atomic write)."""
+def embed_member(zip_path: str | os.PathLike, member: str, data: Any) -> None:
+    """Add (or replace) a plain-JSON member of a model zip, in place (call it on the temporary file
+    of an atomic write)."""
     zip_path = Path(zip_path)
-    text = json.dumps(stats, allow_nan=False)
+    text = json.dumps(data, allow_nan=False)
     with zipfile.ZipFile(zip_path) as zf:
-        present = VECNORMALIZE_MEMBER in zf.namelist()
+        present = member in zf.namelist()
     if not present:
         with zipfile.ZipFile(zip_path, "a", compression=zipfile.ZIP_DEFLATED) as zf:
-            zf.writestr(VECNORMALIZE_MEMBER, text)
+            zf.writestr(member, text)
         return
     members = {}
     with zipfile.ZipFile(zip_path) as zf:
         for info in zf.infolist():
             members[info.filename] = (info, zf.read(info.filename))
     with zipfile.ZipFile(zip_path, "w") as zf:
-        for name, (info, data) in members.items():
-            zf.writestr(info, text if name == VECNORMALIZE_MEMBER else data)
+        for name, (info, body) in members.items():
+            zf.writestr(info, text if name == member else body)
+
+
+def run_info_to_embed(info: dict[str, Any]) -> dict[str, Any]:
+    """The part of a run's information that travels inside its zips (:data:`RUN_INFO_KEYS`)."""
+    return {k: info[k] for k in RUN_INFO_KEYS if k in info}
 
 
 def embedded_vecnormalize(zip_path: str | os.PathLike) -> dict[str, Any] | None:
@@ -290,9 +319,10 @@ def embedded_vecnormalize(zip_path: str | os.PathLike) -> dict[str, Any] | None:
     return stats
 
 
-def save_model_atomic(model, path: str | os.PathLike) -> Path:
-    """``model.save`` to a temporary zip in the same folder (its VecNormalize statistics embedded,
-    :data:`VECNORMALIZE_MEMBER`), then ``os.replace`` onto ``path``."""
+def save_model_atomic(model, path: str | os.PathLike, run_info: dict[str, Any] | None = None) -> Path:
+    """``model.save`` to a temporary zip in the same folder, with its VecNormalize statistics
+    (:data:`VECNORMALIZE_MEMBER`) and ``run_info`` (:func:`run_info_to_embed`,
+    :data:`RUN_INFO_MEMBER`) embedded, then ``os.replace`` onto ``path``."""
     from ..atomic_files import atomic_write
 
     vn = model.get_vec_normalize_env()
@@ -301,7 +331,9 @@ def save_model_atomic(model, path: str | os.PathLike) -> Path:
     def write(tmp: Path) -> None:
         model.save(tmp)
         if stats is not None:
-            embed_vecnormalize(tmp, stats)
+            embed_member(tmp, VECNORMALIZE_MEMBER, stats)
+        if run_info is not None:
+            embed_member(tmp, RUN_INFO_MEMBER, run_info_to_embed(run_info))
 
     return atomic_write(path, write)
 

@@ -15,7 +15,8 @@ rl-zoo3 does not know it, so such a file is for ``softjet train`` only).
 A run directory holds::
 
     run_info.json                       algorithm, hyperparameters, seed, steps, wall time
-    model.zip, model_vecnormalize.pkl   the final policy and its normalization statistics
+    model.zip, model_vecnormalize.pkl   the final policy and its normalization statistics (the zip
+                                        also carries them, and its run information, as plain JSON)
     checkpoints/<algo>_<steps>_steps.zip (+ _vecnormalize.pkl)   written atomically
     tb/                                 TensorBoard logs
 
@@ -286,6 +287,7 @@ def _make_checkpoint_callback(save_freq: int, save_path, name_prefix: str, verbo
             self.name_prefix = name_prefix
             self._next = None
             self.saved: list[Path] = []
+            self.run_info: dict[str, Any] | None = None  # embedded in each zip (set by train)
 
         def _init_callback(self) -> None:
             self.save_path.mkdir(parents=True, exist_ok=True)
@@ -297,7 +299,7 @@ def _make_checkpoint_callback(save_freq: int, save_path, name_prefix: str, verbo
             vn = self.model.get_vec_normalize_env()
             if vn is not None:  # statistics first: a visible zip always has its pkl beside it
                 save_vecnormalize_atomic(vn, self.save_path / f"{self.name_prefix}_{n}_steps_vecnormalize.pkl")
-            save_model_atomic(self.model, path)
+            save_model_atomic(self.model, path, run_info=self.run_info)
             self.saved.append(path)
             if self.verbose:
                 print(f"checkpoint: {path}")
@@ -531,6 +533,7 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
         "eval_freq": curve_freq, "eval_episodes": curve_episodes if curve_freq else None,
         "eval_freq_override": eval_freq, "eval_episodes_override": eval_episodes,
     }
+    ckpt.run_info = summary
     t0 = time.perf_counter()
 
     def write_info(status: str, steps: int) -> None:
@@ -549,7 +552,7 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
             eval_env, venv, eval_freq=curve_freq, run_dir=run_dir, t0=t0, prev_wall_s=prev_wall,
             resume=resume_path is not None, verbose=verbose,
             run_info={k: summary[k] for k in ("algo", "config", "env_id", "env_kwargs", "seed", "n_envs",
-                                                "residual")}))
+                                                "residual", "hyperparams")}))
         summary["curve"] = str(run_dir / "curve.json")
     try:
         if remaining > 0:
@@ -562,7 +565,7 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
     vn = model.get_vec_normalize_env()
     if vn is not None:
         save_vecnormalize_atomic(vn, run_dir / "model_vecnormalize.pkl")
-    save_model_atomic(model, run_dir / "model.zip")
+    save_model_atomic(model, run_dir / "model.zip", run_info=summary)
     write_info("done", int(model.num_timesteps))
     summary["model"] = str(run_dir / "model.zip")
     summary["steps_per_second"] = (summary["num_timesteps"] - start_steps) / max(
