@@ -51,6 +51,8 @@ def _cases(tmp):
          "softjet evaluate: error: --out: cannot write '/proc/softjet': folder '/proc' is not writable"),
         (["evaluate", "--policy", "ppo_cruise", "--out", str(tmp), "--name", "a/b"],
          "softjet evaluate: error: --name: must be a plain file stem, got 'a/b'"),
+        (["evaluate", "--policy", "ppo_track", "--out", str(f.parent / "res")],  # res/ppo_track.json is a folder
+         f"softjet evaluate: error: --out: '{tmp / 'res' / 'ppo_track.json'}' is a folder; give a file name"),
         (["evaluate", "--policy", "ppo_cruise", "--video", str(tmp / "x.avi")],
          f"softjet evaluate: error: --video: '{tmp / 'x.avi'}' must end in .mp4 or .gif"),
         (["evaluate", "--policy", "ppo_cruise", "--video", str(f / "x.mp4")],
@@ -69,13 +71,15 @@ def _cases(tmp):
     ]
 
 
-@pytest.mark.parametrize("i", range(14))
+@pytest.mark.parametrize("i", range(15))
 def test_bad_output_paths_are_refused_before_the_work(tmp_path, capsys, no_work, i):
     (tmp_path / "afile").write_text("x")
+    (tmp_path / "res" / "ppo_track.json").mkdir(parents=True)
     argv, first = _cases(tmp_path)[i]
     assert main(argv) == 2
     assert _first_line(capsys) == first
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "res"]
+    assert [p.name for p in (tmp_path / "res").iterdir()] == ["ppo_track.json"]
 
 
 def test_export_refuses_what_it_does_not_take(tmp_path, capsys):

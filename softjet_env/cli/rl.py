@@ -136,13 +136,25 @@ def _check_evaluate_outputs(args) -> None:
 
     if args.out is not None:
         out = check_output_dir(args.out, key="--out")
-        if args.name is not None:
-            if not args.name or Path(args.name).name != args.name:
-                raise ParameterError("--name", f"must be a plain file stem, got {args.name!r}")
-            for suffix in (".json",) + (() if args.no_plots else (".png",)):
-                check_output_file(out / f"{args.name}{suffix}", key="--name")
+        if args.name is not None and (not args.name or Path(args.name).name != args.name):
+            raise ParameterError("--name", f"must be a plain file stem, got {args.name!r}")
+        name = args.name or _default_stem(args)
+        for suffix in (".json",) + (() if args.no_plots or name is None else (".png",)):
+            if name is not None:
+                check_output_file(out / f"{name}{suffix}", key="--name" if args.name else "--out")
     if args.video:
         check_output_file(args.video, key="--video", suffixes=(".mp4", ".gif"))
+
+
+def _default_stem(args) -> str | None:
+    """The file stem ``--out`` gets without ``--name`` (None where the task is not known yet: the
+    evaluation then refuses before any work)."""
+    from ..rl.policies import policy_env_kwargs, resolve_policy
+    from ..viz.evaluation_plots import default_stem
+
+    path = resolve_policy(args.policy)
+    task = args.task or (policy_env_kwargs(path) or {}).get("task")
+    return default_stem({"policy": str(path), "task": task}) if task else None
 
 
 def _require_evaluate_extra(policy) -> None:

@@ -297,21 +297,16 @@ def run_info_to_embed(info: dict[str, Any]) -> dict[str, Any]:
 
 def embedded_vecnormalize(zip_path: str | os.PathLike) -> dict[str, Any] | None:
     """The statistics inside a model zip (:data:`VECNORMALIZE_MEMBER`), checked, or None."""
+    stats = _member_json(zip_path, VECNORMALIZE_MEMBER)
+    if stats is None:
+        return None
     try:
-        with zipfile.ZipFile(zip_path) as zf:
-            if VECNORMALIZE_MEMBER not in zf.namelist():
-                return None
-            raw = zf.read(VECNORMALIZE_MEMBER)
-    except (OSError, zipfile.BadZipFile) as exc:
-        raise ParameterError("policy", f"{zip_path} is not a stable-baselines3 model zip ({exc})") from None
-    try:
-        stats = json.loads(raw.decode("utf-8"))
         mean = np.asarray(stats["obs_mean"], dtype=np.float64)
         var = np.asarray(stats["obs_var"], dtype=np.float64)
         ok = (stats.get("format") == VECNORMALIZE_FORMAT and mean.ndim == 1 and mean.shape == var.shape
               and np.all(np.isfinite(mean)) and np.all(np.isfinite(var)) and np.all(var >= 0)
               and float(stats["clip_obs"]) > 0 and float(stats["epsilon"]) >= 0)
-    except (UnicodeDecodeError, ValueError, KeyError, TypeError):
+    except (AttributeError, ValueError, KeyError, TypeError):
         ok = False
     if not ok:
         raise ParameterError("policy", f"{zip_path}: its {VECNORMALIZE_MEMBER} is not valid normalization"
@@ -407,6 +402,9 @@ def load_policy(path: str | os.PathLike, algo: str | None = None, device: str = 
     stats, source = _normalization(path)
     model = classes[algo].load(str(path), device=device, custom_objects=inference_only)
     policy = model
+    if stats is not None and np.shape(stats["obs_mean"]) != model.observation_space.shape:
+        raise ParameterError("policy", f"{source} holds statistics of {np.shape(stats['obs_mean'])[0]} observation"
+                             f" entries; the model {path} takes {model.observation_space.shape}")
     if stats is not None and stats["norm_obs"]:
         policy = NormalizedPolicy(model, stats["obs_mean"], stats["obs_var"], stats["clip_obs"], stats["epsilon"],
                                   source=source, count=stats.get("obs_count"))
