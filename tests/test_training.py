@@ -75,7 +75,10 @@ def test_config_parsing_rl_zoo_format(tmp_path):
         assert (hp["residual"] is not None) == residual
         assert training.algo_from_config_path(f) in training.ALGOS
     hp = training.parse_hyperparams(training.load_config(_write(tmp_path, TINY)))
-    assert isinstance(hp["algo_kwargs"]["learning_rate"], training.LinearSchedule)
+    from stable_baselines3.common.utils import LinearSchedule
+
+    lr = hp["algo_kwargs"]["learning_rate"]  # SB3's class (issue 23): a zip names no project module
+    assert isinstance(lr, LinearSchedule) and lr(1.0) == pytest.approx(3e-4) and lr(0.25) == pytest.approx(7.5e-5)
     assert hp["policy_kwargs"]["net_arch"] == {"pi": [16], "vf": [16]}
     assert hp["normalize"] and hp["normalize_kwargs"] == {"norm_obs": True, "norm_reward": True}
 
@@ -159,11 +162,7 @@ def test_resume_keeps_num_timesteps_and_normalization(tiny_run, tmp_path):
     assert after.num_timesteps == res["num_timesteps"]
     # The running statistics continued from the checkpoint's, they were not restarted.
     assert isinstance(before, NormalizedPolicy) and isinstance(after, NormalizedPolicy)
-    from softjet_env.rl.policies import _load_vecnormalize_stats
-
-    c0 = _load_vecnormalize_stats(before.vecnormalize_path)[0].count
-    c1 = _load_vecnormalize_stats(after.vecnormalize_path)[0].count
-    assert c1 > c0 > 1
+    assert after.count > before.count > 1
 
 
 def test_load_policy_normalizes_like_vecnormalize(tiny_run):
@@ -461,3 +460,93 @@ def test_episode_returns_match_single_environments_when_episodes_end_early():
         assert got["return"][i] == pytest.approx(total, rel=1e-6, abs=1e-6)
     env.close()
     assert got["steps"].min() < 160  # at least one course finished before the time limit
+
+
+# -- issue 23: a run's zips load with plain SB3 and carry their normalization ----------------------
+
+def test_new_run_zips_pickle_no_project_object_and_carry_their_statistics(tiny_run):
+    import base64
+    import pickle
+
+    from softjet_env.rl.policies import RUN_INFO_MEMBER, VECNORMALIZE_MEMBER
+
+    _, out, _ = tiny_run
+    zips = [out / "model.zip", *sorted((out / "checkpoints").glob("*.zip"))]
+    assert len(zips) >= 3
+    for z in zips:
+        with zipfile.ZipFile(z) as zf:
+            data = json.loads(zf.read("data"))
+            stats = json.loads(zf.read(VECNORMALIZE_MEMBER))
+            info = json.loads(zf.read(RUN_INFO_MEMBER))
+        assert info["env_kwargs"] == {"task": "cruise", "episode_seconds": 2.0, "command_change_cost": 0.001}
+        assert info["env_id"] == "SoftJet-v0" and info["hyperparams"]["normalize"].startswith("dict(norm_obs=True")
+        pickled = [base64.b64decode(v[":serialized:"]) for v in data.values()
+                   if isinstance(v, dict) and ":serialized:" in v]
+        assert pickled and not [p for p in pickled if b"softjet_env" in p], z
+        with open(training.vecnormalize_path_for(z), "rb") as f:
+            vn = pickle.load(f)
+        assert stats["obs_mean"] == vn.obs_rms.mean.tolist() and stats["obs_var"] == vn.obs_rms.var.tolist()
+        assert stats["obs_count"] == vn.obs_rms.count and stats["clip_obs"] == vn.clip_obs == 10.0
+
+
+def _pickles_naming_the_project(z: Path) -> list[str]:
+    import base64
+
+    with zipfile.ZipFile(z) as zf:
+        data = json.loads(zf.read("data"))
+    return [k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v
+            and b"softjet_env" in base64.b64decode(v[":serialized:"])]
+
+
+def test_resume_from_a_zip_whose_schedule_names_a_moved_module(tiny_run, tmp_path):
+    """A checkpoint from before issue 23 pickled softjet_env.training.LinearSchedule (a module that no
+    longer exists): --resume replaces the schedules by the config's SB3 ones and saves none of it."""
+    import base64
+    import shutil
+    import sys
+    import types
+
+    import cloudpickle
+    from stable_baselines3 import PPO
+
+    cfg, out, _ = tiny_run
+    ckpt = sorted((out / "checkpoints").glob("ppo_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))[0]
+    run = tmp_path / "old"
+    (run / "checkpoints").mkdir(parents=True)
+    old = run / "checkpoints" / ckpt.name
+    for f in ckpt.parent.glob(ckpt.stem + "*"):
+        shutil.copy(f, run / "checkpoints" / f.name)
+    shutil.copy(out / "run_info.json", run / "run_info.json")
+
+    fake = types.ModuleType("softjet_env.training")
+
+    class LinearSchedule:  # the former project class, under its former module path
+        def __init__(self, v):
+            self.initial_value = v
+
+        def __call__(self, p):
+            return p * self.initial_value
+
+    LinearSchedule.__module__, LinearSchedule.__qualname__ = fake.__name__, "LinearSchedule"  # by reference
+    fake.LinearSchedule = LinearSchedule
+    sys.modules[fake.__name__] = fake
+    try:
+        blob = base64.b64encode(cloudpickle.dumps(LinearSchedule(3e-4))).decode()
+    finally:
+        del sys.modules[fake.__name__]
+    with zipfile.ZipFile(ckpt) as zin, zipfile.ZipFile(old, "w") as zout:
+        for info in zin.infolist():
+            body = zin.read(info.filename)
+            if info.filename == "data":
+                data = json.loads(body)
+                data["learning_rate"] = {":type:": "<class 'softjet_env.training.LinearSchedule'>", ":serialized:": blob}
+                data["lr_schedule"] = data["learning_rate"]
+                body = json.dumps(data).encode()
+            zout.writestr(info, body)
+    assert _pickles_naming_the_project(old) == ["learning_rate", "lr_schedule"]
+    with pytest.raises(ModuleNotFoundError, match="softjet_env.training"):  # what plain SB3 meets
+        PPO.load(str(old))
+    res = training.train(cfg, resume=old, n_timesteps=1024, checkpoint_freq=10**9, progress_bar=False,
+                         tensorboard=False, eval_freq=0)
+    assert res["num_timesteps"] >= 1024 and res["start_num_timesteps"] == int(ckpt.stem.split("_")[1])
+    assert _pickles_naming_the_project(run / "model.zip") == []

@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 
+from .. import compiled
 from ..errors import ParameterError
 from ..limits import MAX_CRANK_SPEED, check_crank_speed
 from . import actuator_kernel as kernel
@@ -109,6 +110,7 @@ class Actuator:
                  c_tau=None, reengagement=None, refill=None, loaded_speed=None, speed_drop=None):
         if int(n) < 1:
             raise ParameterError("n", f"number of vehicles must be >= 1, got {n!r}")
+        compiled.announce_first_compile()  # the kernels compile at their first call, below
         model = getattr(prototype, "model", None) or {}
         self.reengagement = check_reading("reengagement", model.get("reengagement", "profile")
                                           if reengagement is None else reengagement)

@@ -15,7 +15,8 @@ rl-zoo3 does not know it, so such a file is for ``softjet train`` only).
 A run directory holds::
 
     run_info.json                       algorithm, hyperparameters, seed, steps, wall time
-    model.zip, model_vecnormalize.pkl   the final policy and its normalization statistics
+    model.zip, model_vecnormalize.pkl   the final policy and its normalization statistics (the zip
+                                        also carries them, and its run information, as plain JSON)
     checkpoints/<algo>_<steps>_steps.zip (+ _vecnormalize.pkl)   written atomically
     tb/                                 TensorBoard logs
 
@@ -32,9 +33,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..atomic_files import atomic_write, atomic_write_json
+from ..atomic_files import atomic_write, atomic_write_json, check_output_dir
 from ..errors import ParameterError
-from .policies import RUN_INFO, vecnormalize_path_for
+from .policies import RUN_INFO, save_model_atomic, vecnormalize_path_for
 
 ENV_ID = "SoftJet-v0"
 #: The environment ids a config may train, each with its SB3 VecEnv and options class.
@@ -46,19 +47,6 @@ _ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "poli
 #: softjet's own config keys (not rl-zoo3's, not algorithm arguments): ``residual`` trains a
 #: residual policy over a base controller (:mod:`softjet_env.rl.residual`).
 _SOFTJET_KEYS = ("residual",)
-
-
-class LinearSchedule:
-    """``lin_<v>``: the value falls linearly from v to 0 over the run (picklable)."""
-
-    def __init__(self, initial_value: float):
-        self.initial_value = float(initial_value)
-
-    def __call__(self, progress_remaining: float) -> float:
-        return progress_remaining * self.initial_value
-
-    def __repr__(self) -> str:
-        return f"LinearSchedule({self.initial_value})"
 
 
 def _algo_class(algo: str):
@@ -209,8 +197,13 @@ def _eval_dict(text, key: str) -> dict[str, Any]:
 
 
 def _schedule(value):
+    """rl-zoo3's ``lin_<v>`` (v falling linearly to 0 over the run) as SB3's own LinearSchedule: a
+    saved model pickles its schedules, and a project class there would tie every zip to this
+    module's path (plain ``PPO.load`` in an interpreter without softjet_env must work)."""
     if isinstance(value, str) and value.startswith("lin_"):
-        return LinearSchedule(float(value[4:]))
+        from stable_baselines3.common.utils import LinearSchedule
+
+        return LinearSchedule(float(value[4:]), 0.0, 1.0)
     if isinstance(value, str):
         return float(value)
     return value
@@ -271,11 +264,6 @@ def _add_action_noise(algo: str, algo_kwargs: dict[str, Any], n_actions: int) ->
     return kwargs
 
 
-def save_model_atomic(model, path: str | os.PathLike) -> Path:
-    """``model.save`` to a temporary zip in the same folder, then ``os.replace`` onto ``path``."""
-    return atomic_write(path, lambda tmp: model.save(tmp))
-
-
 def save_vecnormalize_atomic(vec_normalize, path: str | os.PathLike) -> Path:
     return atomic_write(path, lambda tmp: vec_normalize.save(tmp))
 
@@ -299,6 +287,7 @@ def _make_checkpoint_callback(save_freq: int, save_path, name_prefix: str, verbo
             self.name_prefix = name_prefix
             self._next = None
             self.saved: list[Path] = []
+            self.run_info: dict[str, Any] | None = None  # embedded in each zip (set by train)
 
         def _init_callback(self) -> None:
             self.save_path.mkdir(parents=True, exist_ok=True)
@@ -310,7 +299,7 @@ def _make_checkpoint_callback(save_freq: int, save_path, name_prefix: str, verbo
             vn = self.model.get_vec_normalize_env()
             if vn is not None:  # statistics first: a visible zip always has its pkl beside it
                 save_vecnormalize_atomic(vn, self.save_path / f"{self.name_prefix}_{n}_steps_vecnormalize.pkl")
-            save_model_atomic(self.model, path)
+            save_model_atomic(self.model, path, run_info=self.run_info)
             self.saved.append(path)
             if self.verbose:
                 print(f"checkpoint: {path}")
@@ -379,6 +368,18 @@ def _residual_spec(value, env_id: str, env_kwargs: dict[str, Any], resume_path: 
     from .residual import parse_residual
 
     return parse_residual(value, env_id=env_id, env_kwargs=env_kwargs)
+
+
+def _fresh_schedules(algo_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The config's schedules (SB3 classes) for a resumed model, in place of the pickled ones: a
+    zip from before they were SB3's names a project class that has moved, and the resumed run must
+    not save it again."""
+    from stable_baselines3.common.utils import FloatSchedule
+
+    out = {k: algo_kwargs[k] for k in ("learning_rate", "clip_range", "clip_range_vf") if k in algo_kwargs}
+    if "learning_rate" in out:
+        out["lr_schedule"] = FloatSchedule(out["learning_rate"])
+    return out
 
 
 def _read_info(run_dir: Path) -> dict[str, Any]:
@@ -487,6 +488,7 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
                else f" (train_freq x n_envs {nenv})"))
     if resume_path is None:
         run_dir = Path(out) if out is not None else Path("runs") / f"{algo}_{config.stem}_s{seed}"
+    check_output_dir(run_dir, key="out")  # before the environments are built and anything trained
     gamma = hp["algo_kwargs"].get("gamma", 0.99)
 
     vn_path = vecnormalize_path_for(resume_path) if resume_path is not None else None
@@ -501,7 +503,8 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
     run_dir.mkdir(parents=True, exist_ok=True)
     tb_dir = str(run_dir / "tb") if tensorboard else None
     if resume_path is not None:
-        model = cls.load(str(resume_path), env=venv, device=device, tensorboard_log=tb_dir)
+        model = cls.load(str(resume_path), env=venv, device=device, tensorboard_log=tb_dir,
+                         custom_objects=_fresh_schedules(hp["algo_kwargs"]))
         if seed is not None:
             model.set_random_seed(seed + model.num_timesteps)
         # The zip holds the last observation of the interrupted episodes, but not their physics
@@ -530,6 +533,7 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
         "eval_freq": curve_freq, "eval_episodes": curve_episodes if curve_freq else None,
         "eval_freq_override": eval_freq, "eval_episodes_override": eval_episodes,
     }
+    ckpt.run_info = summary
     t0 = time.perf_counter()
 
     def write_info(status: str, steps: int) -> None:
@@ -548,7 +552,7 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
             eval_env, venv, eval_freq=curve_freq, run_dir=run_dir, t0=t0, prev_wall_s=prev_wall,
             resume=resume_path is not None, verbose=verbose,
             run_info={k: summary[k] for k in ("algo", "config", "env_id", "env_kwargs", "seed", "n_envs",
-                                                "residual")}))
+                                                "residual", "hyperparams")}))
         summary["curve"] = str(run_dir / "curve.json")
     try:
         if remaining > 0:
@@ -561,7 +565,7 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
     vn = model.get_vec_normalize_env()
     if vn is not None:
         save_vecnormalize_atomic(vn, run_dir / "model_vecnormalize.pkl")
-    save_model_atomic(model, run_dir / "model.zip")
+    save_model_atomic(model, run_dir / "model.zip", run_info=summary)
     write_info("done", int(model.num_timesteps))
     summary["model"] = str(run_dir / "model.zip")
     summary["steps_per_second"] = (summary["num_timesteps"] - start_steps) / max(
