@@ -20,7 +20,7 @@ def check_output_file(path: str | os.PathLike, *, key: str = "--out", suffixes: 
     Refused with a :class:`~softjet_env.errors.ParameterError` naming ``key``: an existing folder
     at ``path``; a parent that is a file or that cannot be created or written; a suffix outside
     ``suffixes`` (when given, lowercase with the dot); an existing file when ``overwrite`` is False.
-    Nothing is created but the missing parent folders (as the write itself would create them).
+    Nothing is left behind: no folder is created, and the probe of the nearest existing folder is removed.
     """
     p = Path(path).expanduser()
     text = str(path)
@@ -39,7 +39,7 @@ def check_output_dir(path: str | os.PathLike, *, key: str = "--out", must_be_emp
 
     Refused, naming ``key``: an existing file at ``path`` or at one of its parents, a folder that
     cannot be created or written, and, with ``must_be_empty``, a folder that holds anything.
-    Creates nothing.
+    Leaves nothing behind.
     """
     p = Path(path).expanduser()
     text = str(path)
@@ -48,7 +48,7 @@ def check_output_dir(path: str | os.PathLike, *, key: str = "--out", must_be_emp
     if p.is_dir():
         if must_be_empty and any(p.iterdir()):
             raise ParameterError(key, f"folder {text!r} is not empty; give a new or empty folder")
-        if not os.access(p, os.W_OK | os.X_OK):
+        if not _can_create_in(p):
             raise ParameterError(key, f"folder {text!r} is not writable")
         return p
     _check_writable_folder(p.parent, key, text)
@@ -64,8 +64,20 @@ def _check_writable_folder(folder: Path, key: str, text: str) -> None:
         ancestor = ancestor.parent
     if ancestor.exists() and not ancestor.is_dir():
         raise ParameterError(key, f"cannot write {text!r}: {str(ancestor)!r} is a file, not a folder")
-    if not os.access(ancestor, os.W_OK | os.X_OK):
+    if not _can_create_in(ancestor):
         raise ParameterError(key, f"cannot write {text!r}: folder {str(ancestor)!r} is not writable")
+
+
+def _can_create_in(folder: Path) -> bool:
+    """Whether a file can be created in ``folder``: tried, since permission bits do not bind root and a
+    read-only or virtual file system (/proc) refuses what os.access allows. The probe is removed."""
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".softjet-probe.", dir=folder)
+    except OSError:
+        return False
+    os.close(fd)
+    os.unlink(probe)
+    return True
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[Path], None]) -> Path:

@@ -1,4 +1,4 @@
-"""Cross-section of the cable-collapsed shell (paper eqs 1-4, MODEL_NOTES 1).
+"""Cross-section of the cable-collapsed shell (paper eqs 1-4, docs/MODEL.md section 1).
 
 The expectations are independent of the library: closed forms (full circle, M closed lobes, the
 fixed-spot region A_FP), invariances (rotation, scaling) and a reference implementation of eqs 2-4

@@ -1,6 +1,6 @@
 """Prototype files, their SI conversion and validation, the ejected volume (eq 5) and calibration.
 
-Paper numbers (MODEL_NOTES 3 and 7) are typed in here, not read from the files under test.
+Paper numbers (docs/MODEL.md sections 6 and 7, the paper's tables and measurements) are typed in here, not read from the files under test.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Cross-section of the elastic shell collapsed by cables (paper eqs 1-4).
 
 Frame: the section lies in the paper's yz-plane with its centre C at the origin; a point is stored
-as (y, z) in metres and angles are measured in degrees from +y, counter-clockwise (MODEL_NOTES 1).
+as (y, z) in metres and angles are measured in degrees from +y, counter-clockwise (docs/MODEL.md, section 1).
 Each cable attachment point moves by the contraction ``eps`` straight toward the fixed pulley O;
 fixed spots never move. Every deformable arc between neighbouring vertices keeps its length and is
 redrawn as a circular arc through its displaced end points (eqs 1-3). The water area is the
