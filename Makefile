@@ -83,7 +83,10 @@ clean:
 MUTATION_DIR ?= /tmp/softjet-mutation
 MUTATION_JOBS ?= 1
 MUTATION_MODULES ?= physics.actuator physics.jet envs.tasks physics.geometry physics.hull physics.energy \
-  physics.added_mass physics.motor physics.free_hull physics.lookup_tables physics.reference
+  physics.added_mass physics.motor physics.free_hull physics.lookup_tables physics.reference \
+  sim.free_body sim.single sim.batched sim.mjcf sim.sweep \
+  envs.core envs.config envs.tasks3d envs.softjet3d envs.randomization envs.gym_env envs.vector_env \
+  envs.adapter envs.rendering
 MUTATION_SAMPLE ?=
 MUTATION_SEED ?= 0
 MUTATION_KEEP ?=
