@@ -96,6 +96,25 @@ def test_balance_without_the_jet_is_pure_drag_decay():
     assert b.drag_energy == pytest.approx(-b.kinetic_energy_change, rel=1e-6)
 
 
+def test_mass_flux_term_is_exact_where_u_squared_is_linear_in_time():
+    """A hull driven at constant power without drag gains kinetic energy linearly: U^2 = c t. The
+    mass-flux term's mean of the squares over each step (the trapezoid of U^2 at the step ends) is
+    then exact, int 1/2 rho Q U^2 dt = 1/2 rho Q c T^2 / 2, on steps as coarse as one likes; the
+    square of the step's mean speed would miss by 1/2 rho Q (Delta U)^2 / 4 dt per step (here 4.2%
+    of the total; at a simulator's 1 ms steps that is below any balance tolerance, docs/TESTING.md)."""
+    c = _constants("prototype1")
+    n, dt, rate, q = 4, 0.5, 0.02, 1e-4  # steps, s, c (m^2/s^3), Q (m^3/s)
+    t = (np.arange(n) + 1) * dt
+    u = np.sqrt(rate * t)
+    b = en.energy_balance(np.zeros(n), np.full(n, q), np.full(n, 5e-5), u, dt, c, u0=0.0)
+    total = n * dt
+    assert b.mass_flux_energy == pytest.approx(0.5 * c.rho * q * rate * total**2 / 2.0, rel=1e-12)
+    powers = en.step_powers(np.zeros(n), np.full(n, q), np.full(n, 5e-5), u, c, u0=0.0)
+    u_a = np.concatenate([[0.0], u[:-1]])
+    np.testing.assert_allclose(powers["mass_flux"], 0.5 * c.rho * q * rate * (t - 0.5 * dt), rtol=1e-12)
+    assert np.all(powers["mass_flux"] - 0.5 * c.rho * q * (0.5 * (u_a + u)) ** 2 > 0.0)  # the two differ
+
+
 # -- instantaneous quantities against hand formulas ----------------------------------------------
 def test_jet_power_closed_form_both_directions():
     p = load_prototype("prototype3")
