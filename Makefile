@@ -72,8 +72,8 @@ bench:
 clean:
 	rm -rf build softjet_env.egg-info
 
-# Mutation testing, outside CI (slow: an hour or more on two cores for every mutant). Runs mutmut 3
-# over the physics and environment core ([tool.mutmut] in pyproject.toml) in a copy of this tree
+# Mutation testing, outside CI (slow: many hours on two cores for every mutant). Runs mutmut 3
+# over physics/, sim/ and envs/ ([tool.mutmut] in pyproject.toml) in a copy of this tree
 # under $(MUTATION_DIR), so nothing is written into the repository, one module at a time in the
 # order of MUTATION_MODULES; MUTATION_SAMPLE=N evaluates a seeded random sample of N mutants per
 # module (MUTATION_SEED). The score goes to $(MUTATION_DIR)/score.json (per module and in total),
