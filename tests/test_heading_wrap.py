@@ -49,17 +49,20 @@ def test_heading_error_observation_and_reward_across_the_cut(target):
     config = SoftJet3DConfig.from_kwargs(task="heading", heading_range=math.pi)
     task = Heading3D(config, n)
     task.target_heading[:] = target
-    p = np.tile([0.0, 0.0, -config.start_depth], (n, 1))  # at the commanded depth (1 m by default)
+    p = np.tile([0.0, 0.0, -config.start_depth - 0.03], (n, 1))  # 3 cm below the commanded depth
     R = _yaw(psi)
     expected = np.array([_error(target, x) for x in psi])
     eh, ed = task.errors(p, R)
     np.testing.assert_allclose(eh, expected, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(ed, 0.0, atol=1e-15)
-    np.testing.assert_allclose(task.columns(p, R)[0], expected / math.pi, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ed, -0.03, rtol=1e-9)  # z* - depth
+    heading_entry, depth_entry = task.columns(p, R)
+    np.testing.assert_allclose(heading_entry, expected / math.pi, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(depth_entry, -0.3, rtol=1e-9)  # / 0.1 m
     a = np.zeros((n, 3))
     reward, terms, done = task.reward(Step3D(p, p, R, 0.05, a, a))  # no progress, no command change
     np.testing.assert_allclose(terms["reward_heading_error"], -np.abs(expected) / math.pi, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(reward, -np.abs(expected) / math.pi, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(terms["reward_depth_error"], -0.3, rtol=1e-9)
+    np.testing.assert_allclose(reward, -np.abs(expected) / math.pi - 0.3, rtol=0, atol=1e-12)
     assert not done.any()
     assert np.max(np.abs(expected)) < 1.0  # every heading here is within 1 rad of the target
     half = psi.size // 2

@@ -379,3 +379,46 @@ def test_instability_writes_no_mujoco_log(tmp_path, monkeypatch):
     env.simulator.data.qvel[0] = math.inf
     assert env.step(np.zeros(3))[2]
     assert list(tmp_path.iterdir()) == []  # MuJoCo's warnings go to the logger, not MUJOCO_LOG.TXT
+
+
+def test_markers_are_the_jet_arrow_and_the_goals_with_their_reach_radius():
+    """Without a GL context: vehicle_markers' jet arrow starts at the nozzle and points along the
+    jet (opposite to the thrust), its length a (0.4 + min(2, 10 tau)); each waypoint gets a
+    2 cm sphere and a translucent one of the reach radius, the current goal green (issue 29)."""
+    import mujoco
+
+    from softjet_env.envs.softjet3d import vehicle_markers
+    from softjet_env.sim.free_body import euler_to_quat, quat_to_mat
+
+    env = _make(prototype="prototype1", task="waypoint")
+    env.reset(seed=2)
+    hull, task = env.core.simulator.hull, env.task
+    R = quat_to_mat(euler_to_quat(0.1, -0.2, 0.7))
+    position = np.array([0.3, -0.1, -0.9])
+    pitch, yaw = 0.2, -0.3
+    out = vehicle_markers(position, R, (pitch, yaw), hull, 0.05, task, 0)
+    a = hull.semi_axes[0]
+    arrow = out[0]
+    assert arrow["type"] == mujoco.mjtGeom.mjGEOM_ARROW
+    np.testing.assert_allclose(arrow["pos"], position + R @ np.asarray(hull.nozzle_position), atol=1e-15)
+    thrust = R @ np.array([math.cos(pitch) * math.cos(yaw), math.cos(pitch) * math.sin(yaw), -math.sin(pitch)])
+    mat = arrow["mat"].reshape(3, 3)
+    np.testing.assert_allclose(mat[:, 2], -thrust, atol=1e-12)  # the arrow's axis: the jet
+    np.testing.assert_allclose(mat.T @ mat, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(arrow["size"], [0.1 * a, 0.1 * a, a * (0.4 + 0.5)], rtol=1e-12)
+    assert vehicle_markers(position, R, (pitch, yaw), hull, 1.0, task, 0)[0]["size"][2] == pytest.approx(2.4 * a)
+    spheres = out[1:]
+    assert len(spheres) == 2 * task.count
+    for j, g in enumerate(task.goals[0]):
+        dot, reach = spheres[2 * j], spheres[2 * j + 1]
+        np.testing.assert_allclose(dot["pos"], g)
+        np.testing.assert_allclose(reach["pos"], g)
+        np.testing.assert_allclose(dot["size"], [0.02] * 3)
+        np.testing.assert_allclose(reach["size"], [task.radius] * 3)
+        assert reach["rgba"][3] < dot["rgba"][3]
+    np.testing.assert_allclose(spheres[0]["rgba"][:3], [0.2, 0.9, 0.3])  # the current goal
+    # a jet straight down (|z| > 0.9) takes the other branch and is still drawn along the jet
+    down = vehicle_markers(position, quat_to_mat(euler_to_quat(0.0, -math.pi / 2, 0.0)), (0.0, 0.0), hull, 0.0,
+                           task, 0)[0]["mat"].reshape(3, 3)
+    np.testing.assert_allclose(np.abs(down[:, 2]), [0.0, 0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(down.T @ down, np.eye(3), atol=1e-12)
