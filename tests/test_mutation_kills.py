@@ -351,3 +351,79 @@ def test_uniform_cubic_reproduces_a_cubic_with_its_derivative():
         UniformCubic(0.0, 1.0, [1.0, 2.0, 3.0])
     with pytest.raises(ValueError):
         UniformCubic(1.0, 1.0, np.ones(5))
+
+
+# -- sim/ and envs/ (issue 29) ----------------------------------------------------------------
+def test_cruise3d_reports_its_progress_term():
+    """SoftJet3D-v0's cruise: info["reward_progress"] is the distance along the initial heading
+    per 0.1 m/s of the control step, and the terms add up to the reward."""
+    import gymnasium as gym
+
+    import softjet_env  # noqa: F401  (registers the environments)
+
+    env = gym.make("SoftJet3D-v0", prototype="prototype3", task="cruise").unwrapped
+    env.reset(seed=0)
+    for _ in range(20):  # 1 s at full crank speed
+        p0 = env.core.simulator.position.copy()
+        _, r, _, _, info = env.step(np.array([1.0, 0.0, 0.0], dtype=np.float32))
+    progress = (info["position"][0] - p0[0]) / (0.1 * env.control_dt)  # heading +x at reset
+    assert progress > 0.1
+    assert info["reward_progress"] == pytest.approx(progress, rel=1e-9)
+    assert info["reward_command_change"] == 0.0  # the same action twice
+    assert r == pytest.approx(info["reward_progress"] + info["reward_command_change"], rel=1e-12)
+
+
+def test_randomization_range_errors_state_the_bound_in_the_keys_sense():
+    """C_s needs low > 0 (strictly), X_AM low >= 0: the message says which, with the upper bound
+    and the unit, on its first line."""
+    from softjet_env.envs.randomization import DomainRandomization
+
+    p = load_prototype("prototype1")
+    with pytest.raises(ParameterError) as err:
+        DomainRandomization({"c_s": (0.0, 0.5)}, p)
+    cs_max = p.geometric_limit / (2.0 * p.crank_length)
+    assert str(err.value).splitlines()[0] == (f"domain_randomization.c_s: need low > 0, low <= high <= {cs_max:g}"
+                                              " (-), got (0.0, 0.5)")
+    with pytest.raises(ParameterError) as err:
+        DomainRandomization({"x_am": (-0.01, 0.1)}, p)
+    assert str(err.value).splitlines()[0] == ("domain_randomization.x_am: need low >= 0, low <= high <= inf (kg),"
+                                              " got (-0.01, 0.1)")
+    assert DomainRandomization({"x_am": (0.0, 0.1)}, p).ranges == {"x_am": (0.0, 0.1)}  # 0 is allowed there
+
+
+def test_randomization_sample_for_a_batch_draws_each_vehicle_independently():
+    """``sample(rng, n)``: arrays of n independent uniform draws per coefficient, in the fixed key
+    order of RANDOMIZABLE, from the one generator."""
+    from softjet_env.envs.randomization import RANDOMIZABLE, DomainRandomization
+
+    p = load_prototype("prototype2")
+    dr = DomainRandomization(True, p)
+    n = 2000
+    out = dr.sample(np.random.default_rng(5), n)
+    ref = np.random.default_rng(5)
+    assert list(out) == [k for k in RANDOMIZABLE if k in dr.ranges]
+    for key, (lo, hi) in dr.ranges.items():
+        draws = out[key]
+        assert draws.shape == (n,)
+        np.testing.assert_array_equal(draws, ref.uniform(lo, hi, size=n))
+        assert draws.min() >= lo and draws.max() <= hi
+        assert abs(draws.mean() - 0.5 * (lo + hi)) < 4.0 * (hi - lo) / np.sqrt(12.0 * n)
+    one = dr.sample(np.random.default_rng(5))
+    assert all(isinstance(v, float) for v in one.values())
+
+
+def test_the_tank_floor_and_wall_span_the_tank():
+    """The 1-DOF model's tank: the floor and the back wall run from 0.4 m behind the start to the
+    tank's end (``tank_length``), whatever its length (rendering; no contact, no mass)."""
+    import mujoco
+
+    from softjet_env.sim.mjcf import build_mjcf
+
+    p = load_prototype("prototype1")
+    for length in (3.0, 5.0):
+        model = mujoco.MjModel.from_xml_string(build_mjcf(p, tank_length=length))
+        for name in ("floor", "back_wall"):
+            g = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+            lo, hi = model.geom_pos[g][0] - model.geom_size[g][0], model.geom_pos[g][0] + model.geom_size[g][0]
+            assert (lo, hi) == pytest.approx((-0.4, length), abs=1e-12)
+            assert model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0
