@@ -422,3 +422,14 @@ def test_markers_are_the_jet_arrow_and_the_goals_with_their_reach_radius():
                            task, 0)[0]["mat"].reshape(3, 3)
     np.testing.assert_allclose(np.abs(down[:, 2]), [0.0, 0.0, 1.0], atol=1e-12)
     np.testing.assert_allclose(down.T @ down, np.eye(3), atol=1e-12)
+    # the env's own markers: the vehicle's pose, servo angles and the last step's mean thrust
+    _, _, _, _, info = env.step(np.array([1.0, 0.3, -0.4], dtype=np.float32))
+    sim = env.core.simulator
+    mine = env.markers()
+    assert info["thrust"] > 0.0
+    expected = vehicle_markers(info["position"], sim.rotation, info["nozzle_angles"], hull, info["thrust"], task, 0)
+    assert len(mine) == len(expected)
+    for m, e in zip(mine, expected, strict=True):
+        for key in ("pos", "size", "rgba"):
+            np.testing.assert_allclose(m[key], e[key], rtol=1e-12)
+    np.testing.assert_allclose(mine[0]["mat"], expected[0]["mat"], rtol=1e-12)
