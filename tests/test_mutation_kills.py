@@ -414,7 +414,8 @@ def test_randomization_sample_for_a_batch_draws_each_vehicle_independently():
 
 def test_the_tank_floor_and_wall_span_the_tank():
     """The 1-DOF model's tank: the floor and the back wall run from 0.4 m behind the start to the
-    tank's end (``tank_length``), whatever its length (rendering; no contact, no mass)."""
+    tank's end (``tank_length``), whatever its length; the nozzle's visual (rendering only, no
+    contact, no mass)."""
     import mujoco
 
     from softjet_env.sim.mjcf import build_mjcf
@@ -427,3 +428,88 @@ def test_the_tank_floor_and_wall_span_the_tank():
             lo, hi = model.geom_pos[g][0] - model.geom_size[g][0], model.geom_pos[g][0] + model.geom_size[g][0]
             assert (lo, hi) == pytest.approx((-0.4, length), abs=1e-12)
             assert model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0
+    # the nozzle: a massless cylinder a fifth of the hull's half-length a long, its exit site at its
+    # aft end, 0.15 a behind the hull's tail
+    a = 0.5 * p.shell_length
+    g = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "nozzle")
+    s = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "nozzle")
+    assert 2.0 * model.geom_size[g][1] == pytest.approx(0.2 * a, rel=1e-12)
+    assert model.site_pos[s][0] == pytest.approx(model.geom_pos[g][0] - model.geom_size[g][1], rel=1e-12)
+    assert model.site_pos[s][0] == pytest.approx(-1.15 * a, rel=1e-12)
+    assert model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0
+
+
+def test_free_body_refuses_a_negative_or_infinite_surge_added_mass():
+    from softjet_env.sim.free_body import FreeBodyPhysics
+
+    sim = FreeBodyPhysics(load_prototype("prototype1"))
+    for bad in (-0.1, float("inf"), float("nan")):
+        with pytest.raises(ParameterError) as err:
+            sim.set_coefficients(added_mass=bad)
+        assert str(err.value).startswith("added_mass: m11 must be finite and >= 0 kg, got")
+    sim.set_coefficients(added_mass=0.0)  # no added mass is allowed
+    assert sim.added_mass_m11.tolist() == [0.0]
+
+
+def test_config_errors_name_the_option_and_its_bound():
+    from softjet_env.envs.config import VectorEnvConfig
+
+    with pytest.raises(ParameterError) as err:
+        EnvConfig(crank_speed_range=(1.0, 2.0, 3.0))
+    assert str(err.value) == "crank_speed_range: expected (low, high) in rad/s, got (1.0, 2.0, 3.0)"
+    with pytest.raises(ParameterError) as err:
+        EnvConfig(crank_speed_range=(True, 2.0))  # a bool is no speed
+    assert str(err.value) == "crank_speed_range: expected (low, high) in rad/s, got (True, 2.0)"
+    with pytest.raises(ParameterError) as err:
+        VectorEnvConfig(num_envs=1_000_001)
+    assert str(err.value) == "num_envs: must lie in [1, 1000000], got 1000001"
+    assert VectorEnvConfig(num_envs=1_000_000).num_envs == 1_000_000
+
+
+def test_default_randomization_is_ten_percent_either_side_of_the_nominal_values():
+    from softjet_env.envs.randomization import DomainRandomization
+
+    p = load_prototype("prototype3")
+    ranges = DomainRandomization(True, p).ranges
+    cs_max = p.geometric_limit / (2.0 * p.crank_length)
+    nominal = {"c_s": p.c_s, "v_e": p.v_e, "c_d": p.c_d, "x_am": p.added_mass, "c_tau": p.c_tau}
+    cap = {"c_s": cs_max, "c_tau": 1.0}
+    assert set(ranges) == set(nominal)
+    for key, value in nominal.items():
+        lo, hi = ranges[key]
+        assert lo == pytest.approx(0.9 * value, rel=1e-12)
+        assert hi == pytest.approx(min(1.1 * value, cap.get(key, np.inf)), rel=1e-12)
+    assert ranges["v_e"][1] == pytest.approx(1.1 * p.v_e, rel=1e-12)  # uncapped: the full +10%
+
+
+def test_softjet3d_randomized_motor_lag_reaches_the_actuator_and_reset_clears_the_terms():
+    import gymnasium as gym
+
+    import softjet_env  # noqa: F401  (registers the environments)
+
+    env = gym.make("SoftJet3D-v0", prototype="prototype1", task="cruise",
+                   domain_randomization={"motor_time_constant": (0.2, 0.3)}).unwrapped
+    env.reset(seed=4)
+    lag = env.core.coefficients["motor_time_constant"][0]
+    assert 0.2 <= lag <= 0.3
+    assert env.core.simulator.actuator.motor_time_constant[0] == lag
+    env.step(np.array([1.0, 0.0, 0.0], dtype=np.float32))
+    env.reset(seed=5)
+    assert all(float(v[0]) == 0.0 for v in env.core.reward_terms.values())
+    assert env.core.simulator.actuator.motor_time_constant[0] == env.core.coefficients["motor_time_constant"][0]
+
+
+def test_vector_env_reset_with_one_seed_per_vehicle():
+    """reset(seed=[s0, s1]): vehicle i follows a single env reset with s_i."""
+    import gymnasium as gym
+
+    import softjet_env  # noqa: F401
+
+    kw = dict(task="track", reset_noise_scale=1.0)
+    venv = gym.make_vec("SoftJet-v0", num_envs=2, vectorization_mode="vector_entry_point", **kw)
+    obs, _ = venv.reset(seed=[11, 4])
+    for i, seed in enumerate((11, 4)):
+        single, _ = gym.make("SoftJet-v0", **kw).reset(seed=seed)
+        np.testing.assert_array_equal(obs[i], single)
+    assert not np.array_equal(obs[0], obs[1])
+    venv.close()

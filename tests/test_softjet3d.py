@@ -433,3 +433,31 @@ def test_markers_are_the_jet_arrow_and_the_goals_with_their_reach_radius():
         for key in ("pos", "size", "rgba"):
             np.testing.assert_allclose(m[key], e[key], rtol=1e-12)
     np.testing.assert_allclose(mine[0]["mat"], expected[0]["mat"], rtol=1e-12)
+
+
+def test_single_render_draws_the_markers_and_a_rendered_vector_env_pickles(headless_gl):
+    """The single env's frame carries its markers (the jet arrow, the goals): without them it
+    differs. A (SoftJet-v0) vector env that has rendered still pickles (its GL renderer is left
+    out) and the copy steps on identically (issue 29)."""
+    import pickle
+
+    env = _make(prototype="prototype1", task="waypoint", render_mode="rgb_array", width=64, height=48)
+    env.reset(seed=3)
+    for _ in range(4):
+        env.step(np.array([1.0, 0.0, 0.5], dtype=np.float32))
+    with_markers = env.render()
+    env.markers = list  # no markers
+    plain = env.render()
+    assert np.abs(with_markers.astype(int) - plain.astype(int)).sum() > 0
+    env.close()
+    # SoftJet-v0's vector env (the free-body batch has no snapshot): the same render state
+    venv = gym.make_vec("SoftJet-v0", num_envs=2, vectorization_mode="vector_entry_point", nthread=1,
+                        render_mode="rgb_array", width=32, height=24)
+    venv.reset(seed=1)
+    venv.render()
+    copy = pickle.loads(pickle.dumps(venv.unwrapped))
+    actions = np.array([[0.4], [-0.2]])
+    a, *_ = venv.step(actions)
+    b, *_ = copy.step(actions)
+    np.testing.assert_array_equal(a, b)
+    venv.close()
