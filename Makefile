@@ -72,8 +72,8 @@ bench:
 clean:
 	rm -rf build softjet_env.egg-info
 
-# Mutation testing, outside CI (slow: an hour or more on two cores for every mutant). Runs mutmut 3
-# over the physics and environment core ([tool.mutmut] in pyproject.toml) in a copy of this tree
+# Mutation testing, outside CI (slow: many hours on two cores for every mutant). Runs mutmut 3
+# over physics/, sim/ and envs/ ([tool.mutmut] in pyproject.toml) in a copy of this tree
 # under $(MUTATION_DIR), so nothing is written into the repository, one module at a time in the
 # order of MUTATION_MODULES; MUTATION_SAMPLE=N evaluates a seeded random sample of N mutants per
 # module (MUTATION_SEED). The score goes to $(MUTATION_DIR)/score.json (per module and in total),
@@ -83,7 +83,10 @@ clean:
 MUTATION_DIR ?= /tmp/softjet-mutation
 MUTATION_JOBS ?= 1
 MUTATION_MODULES ?= physics.actuator physics.jet envs.tasks physics.geometry physics.hull physics.energy \
-  physics.added_mass physics.motor physics.free_hull physics.lookup_tables physics.reference
+  physics.added_mass physics.motor physics.free_hull physics.lookup_tables physics.reference \
+  sim.free_body sim.single sim.batched sim.mjcf sim.sweep \
+  envs.core envs.config envs.tasks3d envs.softjet3d envs.randomization envs.gym_env envs.vector_env \
+  envs.adapter envs.rendering
 MUTATION_SAMPLE ?=
 MUTATION_SEED ?= 0
 MUTATION_KEEP ?=
