@@ -148,6 +148,9 @@ def test_sb3_vecenv_attr_plumbing_and_training_smoke():
     assert venv.get_attr("frame_skip") == [50] * 4
     assert venv.env_is_wrapped(gym.Wrapper) == [False] * 4
     model = PPO("MlpPolicy", VecNormalize(VecMonitor(venv)), n_steps=32, batch_size=64, seed=0)
+    from softjet_env.rl.training import logger_without_folder
+
+    model.set_logger(logger_without_folder(0))  # SB3's default would leave an empty SB3-<date> folder in /tmp
     model.learn(256)
     assert model.num_timesteps == 256
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import tempfile
 import zipfile
 from pathlib import Path
 
@@ -113,6 +114,7 @@ def test_checkpoint_writer_is_atomic(tmp_path, monkeypatch):
     venv = VecNormalize(VecMonitor(SoftJetVecEnv(2, **SHORT)))
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu",
                 policy_kwargs={"net_arch": [8]})
+    model.set_logger(training.logger_without_folder(0))  # no empty SB3-<date> folder in /tmp
     replaced = []
     real_replace = os.replace
 
@@ -145,14 +147,20 @@ def test_checkpoint_writer_is_atomic(tmp_path, monkeypatch):
     assert list((tmp_path / "ck2").iterdir()) == []
 
 
-def test_resume_keeps_num_timesteps_and_normalization(tiny_run, tmp_path):
+def test_resume_keeps_num_timesteps_and_normalization(tiny_run, tmp_path, monkeypatch):
     cfg, out, summary = tiny_run
     ckpts = sorted((out / "checkpoints").glob("ppo_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))
     first = ckpts[0]
     n0 = int(first.stem.split("_")[1])
     before = load_policy(first)
+    # Without tensorboard nothing goes to the temporary folder (SB3's default logger made an empty
+    # SB3-<date> folder there on every learn).
+    system_tmp = tmp_path / "system-tmp"
+    system_tmp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(system_tmp))
     res = training.train(cfg, resume=first, out=tmp_path / "resumed", n_timesteps=1024,
                          checkpoint_freq=10**9, progress_bar=False, tensorboard=False)
+    assert list(system_tmp.iterdir()) == []
     assert res["start_num_timesteps"] == n0
     assert res["num_timesteps"] >= 1024
     after = load_policy(tmp_path / "resumed" / "model.zip")

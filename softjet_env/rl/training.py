@@ -271,6 +271,19 @@ def _add_action_noise(algo: str, algo_kwargs: dict[str, Any], n_actions: int) ->
     return kwargs
 
 
+def logger_without_folder(verbose: int):
+    """An SB3 logger that writes no files: printing only when ``verbose``.
+
+    Without tensorboard SB3's own default logger still creates an empty ``SB3-<date>`` folder in
+    the system's temporary folder on every ``learn`` (stable_baselines3.common.logger.configure).
+    """
+    import sys
+
+    from stable_baselines3.common.logger import HumanOutputFormat, Logger
+
+    return Logger(folder=None, output_formats=[HumanOutputFormat(sys.stdout)] if verbose else [])
+
+
 def save_model_atomic(model, path: str | os.PathLike) -> Path:
     """``model.save`` to a temporary zip in the same folder, then ``os.replace`` onto ``path``."""
     return atomic_write(path, lambda tmp: model.save(tmp))
@@ -516,6 +529,8 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
             from .residual import prepare_model
 
             prepare_model(model, residual)
+    if tb_dir is None:
+        model.set_logger(logger_without_folder(verbose))
     start_steps = int(model.num_timesteps)
     remaining = total - start_steps
     ckpt = make_checkpoint_callback(checkpoint_freq, run_dir / "checkpoints", name_prefix=algo)
