@@ -27,9 +27,9 @@ venv: $(VPY)
 $(VPY):
 	$(PYTHON) -m venv $(VENV) || { echo "error: '$(PYTHON) -m venv' failed; on Debian/Ubuntu install python3-venv" >&2; exit 1; }
 
-# A fresh wheel every run: setuptools' build/lib would otherwise carry files deleted from the sources.
+# A fresh wheel every run (hatchling builds out of tree; only the wheel lands in $(WHEEL_DIR)).
 wheel: $(VPY)
-	rm -rf build/lib build/bdist.* $(WHEEL_DIR) softjet_env.egg-info
+	rm -rf $(WHEEL_DIR)
 	$(VPIP) wheel . --no-deps -w $(WHEEL_DIR)
 
 # Uninstall first so that a stale installed copy never hides a file missing from the new wheel.
@@ -50,8 +50,12 @@ develop: $(VPY)
 
 # The venv's pytest executable (not `python -m pytest`), so that the checkout is not on sys.path and
 # the tests import the installed package; SOFTJET_TEST_INSTALLED=1 makes tests/test_install.py check it.
+# Two pytest-xdist workers (TEST_WORKERS), one per core; --dist loadgroup keeps the tests marked
+# xdist_group together on one worker (the Ray tests share one local Ray runtime).
+TEST_WORKERS ?= 2
 test: install-dev
-	SOFTJET_TEST_INSTALLED=1 MUJOCO_GL=egl $(VENV)/bin/pytest -q -p no:cacheprovider
+	SOFTJET_TEST_INSTALLED=1 MUJOCO_GL=egl $(VENV)/bin/pytest -q -p no:cacheprovider \
+	  -n $(TEST_WORKERS) --dist loadgroup --durations=20
 	$(MAKE) --no-print-directory smoke
 
 # The installed wheel, used as a user would, from a temporary folder outside the checkout.
@@ -70,7 +74,7 @@ bench:
 	$(if $(wildcard $(VPY)),$(VPY),$(PYTHON)) eval/bench_step.py
 
 clean:
-	rm -rf build softjet_env.egg-info
+	rm -rf build dist
 
 # Mutation testing, outside CI (slow: an hour or more on two cores for every mutant). Runs mutmut 3
 # over the physics and environment core ([tool.mutmut] in pyproject.toml) in a copy of this tree

@@ -89,6 +89,9 @@ def test_wheel_ships_every_source_file(tmp_path):
                                "-w", str(tmp_path / "dist")], capture_output=True, text=True, timeout=600)
         assert proc.returncode == 0, proc.stdout + proc.stderr
         (wheel,) = (tmp_path / "dist").glob("softjet_env-*.whl")
+        # The backend builds out of tree: nothing is left in the sources (setuptools left build/ and
+        # softjet_env.egg-info in the checkout on every `pip install .`).
+        assert sorted(p.name for p in src.iterdir()) == sorted({f.split("/")[0] for f in (*files, *BUILD_FILES)})
     with zipfile.ZipFile(wheel) as zf:
         names = set(zf.namelist())
         missing = [f for f in files if _wheel_name(f) not in names]
