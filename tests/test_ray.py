@@ -14,6 +14,10 @@ pytest.importorskip("pyarrow")
 from softjet_env.errors import ParameterError  # noqa: E402
 from softjet_env.sim import sweep  # noqa: E402
 
+# Under pytest-xdist (make test: --dist loadgroup) these tests run on one worker, so one local Ray
+# runtime of 2 CPUs (the module's fixture) serves them all instead of one per worker.
+pytestmark = pytest.mark.xdist_group("ray")
+
 
 @pytest.fixture(scope="module")
 def local_ray():

@@ -44,12 +44,45 @@ def check(name: str, ok: bool, detail: str = "") -> None:
         raise SystemExit(f"wheel smoke test failed: {name} {detail}")
 
 
+STARTED: list[subprocess.Popen] = []
+
+
+def start(*args: str, code: str | None = None) -> subprocess.Popen:
+    """Start ``softjet ARGS`` (or ``python -c CODE``) in the background; :func:`finish` collects it.
+
+    The long commands run side by side, on both cores, while the in-process checks go on. Their
+    output goes to unnamed temporary files (a full pipe would stall them until collected).
+    """
+    cmd = [sys.executable, "-c", code] if code is not None else [str(SOFTJET), *args]
+    out, err = tempfile.TemporaryFile("w+"), tempfile.TemporaryFile("w+")
+    proc = subprocess.Popen(cmd, stdout=out, stderr=err, text=True)
+    proc.output_files = (out, err)  # (Popen's own .stdout is None for a file)
+    STARTED.append(proc)
+    return proc
+
+
+def finish(proc: subprocess.Popen, name: str, *, must_succeed: bool = True) -> subprocess.CompletedProcess:
+    try:
+        proc.wait(timeout=600)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        check(name, False, "timed out after 600 s")
+    out, err = (read_back(f) for f in proc.output_files)
+    if must_succeed and proc.returncode != 0:
+        sys.stderr.write(out + err)
+        check(name, False, f"exit code {proc.returncode}")
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
+def read_back(f) -> str:
+    f.seek(0)
+    text = f.read()
+    f.close()
+    return text
+
+
 def run(*args: str) -> str:
-    proc = subprocess.run([str(SOFTJET), *args], capture_output=True, text=True, timeout=600)
-    if proc.returncode != 0:
-        sys.stderr.write(proc.stdout + proc.stderr)
-        check(f"softjet {' '.join(args)}", False, f"exit code {proc.returncode}")
-    return proc.stdout
+    return finish(start(*args), f"softjet {' '.join(args)}").stdout
 
 
 def main() -> int:
@@ -65,6 +98,20 @@ def main() -> int:
     for kind in ("prototype", "policy", "config"):
         d = resources.resource_dir(kind)
         check(f"shipped {kind} files inside the package", d is not None and PACKAGE in d.parents, str(d))
+
+    # The three long commands start now and are checked below, in the order of the checks.
+    tmp = tempfile.TemporaryDirectory()
+    reproduce_out = Path(tmp.name) / "reproduce"
+    reproduce = start("reproduce", "--quick", "--no-progress", "--out", str(reproduce_out))
+    # One episode through the command line, the policy given by name (small baseline grids).
+    evaluate_args = ("evaluate", "--policy", "ppo_cruise", "--episodes", "1", "--json", "--grid", "3",
+                     "--two-speed-grid", "2")
+    evaluate = start(*evaluate_args)
+    # The same episode with torch made unimportable: the exported ppo_cruise.npz runs it (issue 16).
+    code = ("import sys; sys.modules['torch'] = None; sys.modules['stable_baselines3'] = None\n"
+            "from softjet_env.cli import main\n"
+            f"sys.exit(main({list(evaluate_args)!r}))")
+    evaluate_numpy = start(code=code)
 
     for prototype in ("prototype1", "prototype2", "prototype3"):
         for task in ("cruise", "track"):
@@ -96,9 +143,9 @@ def main() -> int:
     check("softjet info prototype3 --json", info["name"] == "prototype3" and PACKAGE in source.parents,
           f"source {source}")
 
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "reproduce"
-        run("reproduce", "--quick", "--no-progress", "--out", str(out))
+    with tmp:
+        out = reproduce_out
+        finish(reproduce, "softjet reproduce --quick")
         report = json.loads((out / "report.json").read_text())
         pngs = sorted(p.name for p in out.glob("*.png"))
         check("softjet reproduce --quick: report.json and figures",
@@ -112,19 +159,12 @@ def main() -> int:
     policy = load_policy(path)
     check("ppo_cruise loaded with its VecNormalize statistics", hasattr(policy, "normalize"),
           type(policy).__name__)
-    # One episode through the command line, the policy given by name (small baseline grids).
-    report = json.loads(run("evaluate", "--policy", "ppo_cruise", "--episodes", "1", "--json",
-                            "--grid", "3", "--two-speed-grid", "2"))
+    report = json.loads(finish(evaluate, "softjet " + " ".join(evaluate_args)).stdout)
     distance = float(report["policy_result"]["distances_m"][0])
     check("softjet evaluate --policy ppo_cruise: one episode on prototype3",
           distance > POLICY_MIN_DISTANCE_M and PACKAGE in Path(report["policy"]).resolve().parents,
           f"{distance:.2f} m in {report['episode_seconds']:.0f} s (> {POLICY_MIN_DISTANCE_M} m expected)")
-    # The same episode with torch made unimportable: the exported ppo_cruise.npz runs it (issue 16).
-    code = ("import sys; sys.modules['torch'] = None; sys.modules['stable_baselines3'] = None\n"
-            "from softjet_env.cli import main\n"
-            "sys.exit(main(['evaluate', '--policy', 'ppo_cruise', '--episodes', '1', '--json', '--grid', '3',"
-            " '--two-speed-grid', '2']))")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    proc = finish(evaluate_numpy, "softjet evaluate without torch", must_succeed=False)
     ok = proc.returncode == 0
     d_np = float(json.loads(proc.stdout)["policy_result"]["distances_m"][0]) if ok else float("nan")
     check("softjet evaluate --policy ppo_cruise without torch (numpy policy)", ok and abs(d_np - distance) < 1e-4,
@@ -135,4 +175,9 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    finally:  # a failed check leaves no command running behind it
+        for p in STARTED:
+            if p.poll() is None:
+                p.kill()
