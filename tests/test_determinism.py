@@ -4,6 +4,7 @@ randomization (issue 10)."""
 
 import copy
 import hashlib
+import os
 import pickle
 import subprocess
 import sys
@@ -13,6 +14,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from subprocess_env import package_pythonpath
 
 import softjet_env  # noqa: F401
 
@@ -56,7 +58,7 @@ def _digest(a: np.ndarray) -> str:
 
 @pytest.mark.parametrize("case", list(CASES))
 @pytest.mark.parametrize("kind", ["single", "vector"])
-def test_same_seed_same_trajectory_in_process_and_across_processes(kind, case):
+def test_same_seed_same_trajectory_in_process_and_across_processes(kind, case, tmp_path):
     kw = CASES[case]
     make = make_single if kind == "single" else make_vector
     shape = (1,) if kind == "single" else (N, 1)
@@ -66,16 +68,17 @@ def test_same_seed_same_trajectory_in_process_and_across_processes(kind, case):
     np.testing.assert_array_equal(a, b)
     if kw:  # a draw depends on the seed (without randomization every seed starts from rest)
         assert not np.array_equal(a, rollout(make(kw), 8, acts))
+    # The package under test (the installed wheel under `make test`, not the checkout: the checkout's
+    # copy would also get numba's cache files written into it), from a folder outside the checkout.
     script = textwrap.dedent(f"""
         import sys
-        sys.path.insert(0, {str(ROOT)!r})
-        sys.path.insert(0, {str(ROOT / 'tests')!r})
+        sys.path[:0] = {package_pythonpath(ROOT / 'tests').split(os.pathsep)!r}
         import test_determinism as t
         make = t.make_single if {kind!r} == "single" else t.make_vector
         print(t._digest(t.rollout(make(t.CASES[{case!r}]), 7, t._actions({shape!r}))))
     """)
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300,
-                         cwd=str(ROOT))
+                         cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == _digest(a)
 

@@ -45,7 +45,9 @@ def sac_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("sac")
     cfg = root / "sac_tiny.yaml"
     cfg.write_text(SAC_TINY)
-    training.train(cfg, out=root / "run", seed=2, checkpoint_freq=10**6, progress_bar=False, tensorboard=False)
+    # one learning-curve evaluation of 2 episodes (the default: 20 of 8, most of the time)
+    training.train(cfg, out=root / "run", seed=2, checkpoint_freq=10**6, progress_bar=False, tensorboard=False,
+                   eval_freq=300, eval_episodes=2)
     return root / "run" / "model.zip"
 
 

@@ -135,6 +135,7 @@ def test_tune_asha_stops_the_worse_trials_and_keeps_the_best_model(local_ray, tm
     model = Path(best["checkpoint"]) / "model.zip"
     info = json.loads((model.parent / "run_info.json").read_text())
     assert info["num_timesteps"] == 96 and info["seed"] == 5
+    assert info["eval_freq"] == 0  # no learning curve inside a trial: it reports its own metric
     assert info["hyperparams"]["learning_rate"] == best["hyperparams"]["learning_rate"]
     # Its reported metric is the mean return of fixed-seed deterministic episodes of that model,
     # re-run here in this process.

@@ -68,7 +68,7 @@ def test_choose_headless_backend_sets_egl_only_when_unset(monkeypatch):
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="EGL is the Linux headless backend")
-def test_rgb_array_without_mujoco_gl_and_display_renders_headless():
+def test_rgb_array_without_mujoco_gl_and_display_renders_headless(tmp_path):
     """In a fresh interpreter without MUJOCO_GL, DISPLAY or WAYLAND_DISPLAY (as a user's script)."""
     env = {k: v for k, v in os.environ.items()
            if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY")}
@@ -81,7 +81,9 @@ def test_rgb_array_without_mujoco_gl_and_display_renders_headless():
         "f = e.render()\n"
         "print(f.shape, f.dtype, float(f.std()) > 5.0, os.environ.get('MUJOCO_GL'))\n"
     )
+    # cwd outside the checkout: `python -c` puts the cwd first on sys.path, and the checkout's
+    # package would be imported instead of the installed wheel under `make test`.
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300,
-                         env=env, cwd=str(ROOT))
+                         env=env, cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip().splitlines()[-1] == "(60, 80, 3) uint8 True egl"

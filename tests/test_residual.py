@@ -342,7 +342,9 @@ def test_3d_heading_controller_residual_trains_exports_and_matches(tmp_path):
 
     cfg = tmp_path / "sac_tiny_residual.yaml"
     cfg.write_text(TINY_3D)
-    training.train(cfg, out=tmp_path / "run", seed=0, checkpoint_freq=10**6, progress_bar=False, tensorboard=False)
+    # one learning-curve evaluation of 2 episodes (the default: 20 of 8, most of the time)
+    training.train(cfg, out=tmp_path / "run", seed=0, checkpoint_freq=10**6, progress_bar=False, tensorboard=False,
+                   eval_freq=256, eval_episodes=2)
     pol = load_policy(tmp_path / "run" / "model.zip")
     assert isinstance(pol, ResidualPolicy) and pol.spec["gains"]["k_psi"] == 1.5 and pol.spec["task"] == "heading"
     written = export_policy(pol, tmp_path / "y", onnx=False, n_check=1000)
@@ -367,8 +369,10 @@ def test_each_shipped_residual_config_trains_exports_and_evaluates(name, env_id,
     assert training.config_env_id(name) == env_id
     task = training.load_config(name)["env_kwargs"]["task"]
     short = {"episode_seconds": 0.5}
+    # The learning curve evaluates once on 2 episodes (tests/test_curves.py tests the curve): by
+    # default, a twentieth of the run apart on 8 episodes, it was most of the time (SAC: every 5 steps).
     training.train(name, out=tmp_path / "run", seed=0, n_timesteps=100, n_envs=2, env_kwargs=short,
-                   checkpoint_freq=10**6, progress_bar=False, tensorboard=False)
+                   checkpoint_freq=10**6, progress_bar=False, tensorboard=False, eval_freq=100, eval_episodes=2)
     info = json.loads((tmp_path / "run" / "run_info.json").read_text())
     assert info["residual"]["kind"] == kind and info["residual"]["env_id"] == env_id
     pol = load_policy(tmp_path / "run" / "model.zip")

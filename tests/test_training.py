@@ -420,8 +420,12 @@ def test_each_task_config_trains_saves_exports_and_evaluates(name, env_id, tmp_p
     assert training.config_env_id(name) == env_id
     task = training.load_config(name)["env_kwargs"]["task"]
     short = {"episode_seconds": 0.5}
+    # The learning curve evaluates once on 2 episodes (tests/test_curves.py tests the curve): by
+    # default, a twentieth of the run apart on 8 episodes, it was most of the time (SAC: every 5 steps).
     summary = training.train(name, out=tmp_path / "run", seed=0, n_timesteps=100, n_envs=2, env_kwargs=short,
-                             checkpoint_freq=10**6, progress_bar=False, tensorboard=False)
+                             checkpoint_freq=10**6, progress_bar=False, tensorboard=False,
+                             eval_freq=100, eval_episodes=2)
+    assert len(json.loads((tmp_path / "run" / "curve.json").read_text())["entries"]) >= 1
     info = json.loads((tmp_path / "run" / "run_info.json").read_text())
     assert info["env_id"] == env_id and info["status"] == "done" and info["env_kwargs"]["task"] == task
     assert summary["num_timesteps"] >= 100

@@ -160,9 +160,11 @@ def _train_trial_in(work: Path, hyperparams, setup: TrialSetup, tune, train) -> 
                 if (Path(d) / name).is_file():
                     shutil.copy2(Path(d) / name, run_dir / name)
         done = int(_read_json(run_dir / "run_info.json")["num_timesteps"])
+    # No learning curve (eval_freq 0): the trial reports its own metric (policy_return below), and
+    # a curve.json would be evaluated on every increment only to be removed with this folder.
     common = dict(algo=setup.algo, out=run_dir, seed=setup.seed, n_envs=setup.n_envs,
                   env_kwargs=setup.env_kwargs or None, progress_bar=False, tensorboard=False,
-                  checkpoint_freq=10 * setup.max_steps)
+                  checkpoint_freq=10 * setup.max_steps, eval_freq=0)
     budget = setup.steps_per_report
     while done < setup.max_steps:
         while budget <= done:  # train() rounds up to whole rollouts: skip budgets already passed
