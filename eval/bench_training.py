@@ -121,6 +121,7 @@ def run(config: str = "ppo_cruise", steps: int = 20_000, seed: int = 0, n_envs: 
     model = cls(hp["policy"], venv, seed=seed, device="cpu", verbose=0,
                 policy_kwargs=hp["policy_kwargs"] or None, **kwargs)
     model.train = train_clock.wrap(model.train)
+    model.set_logger(tr.logger_without_folder(0))  # SB3's default leaves an empty SB3-<date> folder in /tmp
     rollouts = Rollouts()
     t0 = time.perf_counter()
     model.learn(total_timesteps=total_steps, callback=rollouts, progress_bar=False)
