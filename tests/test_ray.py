@@ -14,6 +14,10 @@ pytest.importorskip("pyarrow")
 from softjet_env.errors import ParameterError  # noqa: E402
 from softjet_env.sim import sweep  # noqa: E402
 
+# Under pytest-xdist (make test: --dist loadgroup) these tests run on one worker, so one local Ray
+# runtime of 2 CPUs (the module's fixture) serves them all instead of one per worker.
+pytestmark = pytest.mark.xdist_group("ray")
+
 
 @pytest.fixture(scope="module")
 def local_ray():
@@ -131,6 +135,7 @@ def test_tune_asha_stops_the_worse_trials_and_keeps_the_best_model(local_ray, tm
     model = Path(best["checkpoint"]) / "model.zip"
     info = json.loads((model.parent / "run_info.json").read_text())
     assert info["num_timesteps"] == 96 and info["seed"] == 5
+    assert info["eval_freq"] == 0  # no learning curve inside a trial: it reports its own metric
     assert info["hyperparams"]["learning_rate"] == best["hyperparams"]["learning_rate"]
     # Its reported metric is the mean return of fixed-seed deterministic episodes of that model,
     # re-run here in this process.

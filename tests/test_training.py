@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import tempfile
 import zipfile
 from pathlib import Path
 
@@ -116,6 +117,7 @@ def test_checkpoint_writer_is_atomic(tmp_path, monkeypatch):
     venv = VecNormalize(VecMonitor(SoftJetVecEnv(2, **SHORT)))
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu",
                 policy_kwargs={"net_arch": [8]})
+    model.set_logger(training.logger_without_folder(0))  # no empty SB3-<date> folder in /tmp
     replaced = []
     real_replace = os.replace
 
@@ -148,14 +150,20 @@ def test_checkpoint_writer_is_atomic(tmp_path, monkeypatch):
     assert list((tmp_path / "ck2").iterdir()) == []
 
 
-def test_resume_keeps_num_timesteps_and_normalization(tiny_run, tmp_path):
+def test_resume_keeps_num_timesteps_and_normalization(tiny_run, tmp_path, monkeypatch):
     cfg, out, summary = tiny_run
     ckpts = sorted((out / "checkpoints").glob("ppo_*_steps.zip"), key=lambda p: int(p.stem.split("_")[1]))
     first = ckpts[0]
     n0 = int(first.stem.split("_")[1])
     before = load_policy(first)
+    # Without tensorboard nothing goes to the temporary folder (SB3's default logger made an empty
+    # SB3-<date> folder there on every learn).
+    system_tmp = tmp_path / "system-tmp"
+    system_tmp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(system_tmp))
     res = training.train(cfg, resume=first, out=tmp_path / "resumed", n_timesteps=1024,
                          checkpoint_freq=10**9, progress_bar=False, tensorboard=False)
+    assert list(system_tmp.iterdir()) == []
     assert res["start_num_timesteps"] == n0
     assert res["num_timesteps"] >= 1024
     after = load_policy(tmp_path / "resumed" / "model.zip")
@@ -411,8 +419,12 @@ def test_each_task_config_trains_saves_exports_and_evaluates(name, env_id, tmp_p
     assert training.config_env_id(name) == env_id
     task = training.load_config(name)["env_kwargs"]["task"]
     short = {"episode_seconds": 0.5}
+    # The learning curve evaluates once on 2 episodes (tests/test_curves.py tests the curve): by
+    # default, a twentieth of the run apart on 8 episodes, it was most of the time (SAC: every 5 steps).
     summary = training.train(name, out=tmp_path / "run", seed=0, n_timesteps=100, n_envs=2, env_kwargs=short,
-                             checkpoint_freq=10**6, progress_bar=False, tensorboard=False)
+                             checkpoint_freq=10**6, progress_bar=False, tensorboard=False,
+                             eval_freq=100, eval_episodes=2)
+    assert len(json.loads((tmp_path / "run" / "curve.json").read_text())["entries"]) >= 1
     info = json.loads((tmp_path / "run" / "run_info.json").read_text())
     assert info["env_id"] == env_id and info["status"] == "done" and info["env_kwargs"]["task"] == task
     assert summary["num_timesteps"] >= 100
