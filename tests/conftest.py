@@ -2,7 +2,7 @@
 
 Hypothesis runs a bounded, derandomized number of examples without a deadline so that the suite
 stays fast and deterministic on CI; the physics test modules also pass explicit ``settings``.
-Headless rendering uses EGL (MODEL_NOTES 5), as the CLI does.
+Headless rendering uses EGL (README.md, "Set-up"), as the CLI does.
 """
 
 from __future__ import annotations
