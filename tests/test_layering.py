@@ -22,7 +22,7 @@ LAYERS = {
     "prototypes": 2,
     "sim": 3,
     "envs": 4,
-    "paper": 5, "rl": 5, "viz": 5, "fitting": 5,
+    "paper": 5, "rl": 5, "viz": 5, "fitting": 5, "verification": 5,
     "cli": 6,
     "__init__": 7, "__main__": 7,  # the public API and `python -m softjet_env`, above everything
 }

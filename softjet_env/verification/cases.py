@@ -1,0 +1,487 @@
+"""The verification catalogue behind ``softjet verify`` (docs/VERIFICATION.md).
+
+Each case is a function ``case(quick: bool) -> CaseResult``: what it checks, the expected value and
+its source, this project's measured value, its error and tolerance, and, where the case applies to
+it, the same case on MuJoCo's native fluid model (:func:`native_model`: the hull alone with
+``fluidshape="ellipsoid"`` and water's density, no buoyancy force and no added-mass acceleration).
+The native column is information, not a pass criterion: it shows what plain MuJoCo gets wrong.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+
+import mujoco
+import numpy as np
+
+from ..physics.added_mass import lamb_coefficients
+from ..physics.free_hull import GRAVITY, FreeHull
+from ..physics.reference import simulate_reference
+from ..prototypes.prototype import RHO_WATER, Prototype, load_prototype
+from ..sim.free_body import FreeBodyPhysics, quat_to_mat
+from ..sim.mjcf import route_mujoco_warnings
+from ..sim.single import MujocoSimulator
+
+#: Lamb, Hydrodynamics (6th ed., 1932) §373: k1, k2, k' of a prolate spheroid against a/b (his
+#: table, to three decimals).
+LAMB_TABLE = (
+    (1.5, 0.305, 0.621, 0.094),
+    (2.0, 0.210, 0.704, 0.240),
+    (3.0, 0.122, 0.803, 0.465),
+    (4.0, 0.082, 0.860, 0.608),
+    (10.0, 0.021, 0.960, 0.883),
+)
+
+PROTOTYPE = "prototype1"
+DT = 1e-3  # s, every case's physics step unless it says otherwise
+
+
+@dataclass
+class NativeResult:
+    """The same case on MuJoCo's native fluid model; ``measured`` None when it has no such value
+    (``note`` says why)."""
+
+    measured: float | None
+    error: float | None
+    passed: bool
+    note: str = ""
+
+
+@dataclass
+class CaseResult:
+    """One verification case; ``error`` is relative when ``relative`` else absolute (in ``unit``)."""
+
+    name: str
+    checks: str
+    source: str
+    unit: str
+    expected: float
+    measured: float
+    error: float
+    tolerance: float
+    relative: bool
+    native: NativeResult | None = None
+    #: a curve worth plotting: {"x": [...], "y": [...], "x_label": ..., "y_label": ..., "native_y": [...]}
+    curve: dict | None = field(default=None, repr=False)
+
+    @property
+    def passed(self) -> bool:
+        return bool(math.isfinite(self.error) and abs(self.error) <= self.tolerance)
+
+    def to_dict(self, curves: bool = False) -> dict:
+        d = asdict(self)
+        d["passed"] = self.passed
+        if not curves:
+            d.pop("curve")
+        return d
+
+
+def _error(measured: float, expected: float, relative: bool) -> float:
+    if relative:
+        return (measured - expected) / abs(expected)
+    return measured - expected
+
+
+def _native(measured: float | None, expected: float, relative: bool, tolerance: float,
+            note: str = "") -> NativeResult:
+    if measured is None or not math.isfinite(measured):
+        return NativeResult(None, None, False, note)
+    err = _error(measured, expected, relative)
+    return NativeResult(float(measured), float(err), bool(abs(err) <= tolerance), note)
+
+
+def native_model(p: Prototype, hull: FreeHull, *, physics_dt: float = DT, drag: bool = True,
+                 gravity: bool = True) -> mujoco.MjModel:
+    """The hull alone in plain MuJoCo: the same rigid body (mass, spheroid inertia, centre of mass
+    h below O) as a free ellipsoid with MuJoCo's ellipsoid fluid model, water's density, the same
+    drag coefficients as this project's hull and MuJoCo's own virtual masses; no buoyancy, no
+    added-mass acceleration, no armature. Semi-implicit Euler, as the project's hull."""
+    a, b, _ = hull.semi_axes
+    water = p.v_max
+    inertia = [float(i) for i in hull.inertia(water)]
+    blunt = hull.blunt_drag_coefficient if drag else 0.0
+    angular = 1.5 if drag else 0.0
+    route_mujoco_warnings()  # never MuJoCo's default: a MUJOCO_LOG.TXT in the current folder
+    xml = f"""<mujoco><option timestep="{physics_dt!r}" density="{RHO_WATER!r}" viscosity="0"
+      gravity="0 0 {-GRAVITY if gravity else 0.0!r}" integrator="Euler"/>
+      <worldbody><body name="hull"><freejoint/>
+      <inertial pos="0 0 {-hull.cb_offset!r}" mass="{float(hull.mass(water))!r}"
+        diaginertia="{inertia[0]!r} {inertia[1]!r} {inertia[2]!r}"/>
+      <geom type="ellipsoid" size="{a!r} {b!r} {b!r}" mass="0" fluidshape="ellipsoid"
+        fluidcoef="{blunt!r} 0 {angular!r} 0 0" contype="0" conaffinity="0"/>
+      </body></worldbody></mujoco>"""
+    return mujoco.MjModel.from_xml_string(xml)
+
+
+def _native_virtual(model: mujoco.MjModel) -> np.ndarray:
+    """MuJoCo's virtual masses of the native hull (kg, kg m^2): geom_fluid stores them per unit density."""
+    return model.geom_fluid[0, 6:12] * RHO_WATER
+
+
+def _native_energy(model, data) -> float:
+    """Kinetic energy (J) of the native body plus MuJoCo's own virtual masses, body axes at O."""
+    mujoco.mj_forward(model, data)
+    m = np.zeros((6, 6))
+    mujoco.mj_fullM(model, data, m)
+    R = quat_to_mat(data.qpos[3:7])
+    t = np.zeros((6, 6))
+    t[:3, :3] = R
+    t[3:, 3:] = np.eye(3)
+    mb = t.T @ m @ t + np.diag(_native_virtual(model))
+    nu = np.concatenate([R.T @ data.qvel[:3], data.qvel[3:6]])
+    return 0.5 * float(nu @ mb @ nu)
+
+
+def _native_unstable(data) -> bool:
+    """MuJoCo flagged a bad acceleration, position or speed (the native hull tumbling away)."""
+    return bool(data.warning.number[[int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQPOS),
+                                     int(mujoco.mjtWarning.mjWARN_BADQVEL)]].sum() > 0)
+
+
+def _reset_native(model, *, velocity=(0.0, 0.0, 0.0), pitch: float = 0.0):
+    data = mujoco.MjData(model)
+    q = np.array([math.cos(pitch / 2), 0.0, math.sin(pitch / 2), 0.0])
+    data.qpos[3:7] = q
+    data.qvel[:3] = quat_to_mat(q) @ np.asarray(velocity, float)
+    mujoco.mj_forward(model, data)
+    return data
+
+
+# -- the cases, fastest first -------------------------------------------------------------------
+def _acceleration_case(axis: int) -> Callable[[bool], CaseResult]:
+    label = "xyz"[axis]
+
+    def case(quick: bool) -> CaseResult:
+        p = load_prototype(PROTOTYPE)
+        hull = FreeHull.from_prototype(p, cb_offset=0.0)
+        mass, m_a = float(hull.mass(p.v_max)), hull.added_mass[axis]
+        force = np.zeros(3)
+        force[axis] = F = 0.05
+        sim = FreeBodyPhysics(p, hull=hull)
+        sim.external_force[:] = force
+        sim.step(0.0, 1)
+        measured = float(sim.body_velocity[axis] / DT)  # Euler from rest: v_1 = dt a_0
+        expected = F / (mass + m_a)
+        model = native_model(p, hull)
+        data = _reset_native(model)
+        data.xfrc_applied[1, :3] = force  # body upright: body axes are world axes
+        # the native body is heavy (no buoyancy); gravity's share of the acceleration is taken off
+        mujoco.mj_step(model, data)
+        native = float(data.qvel[axis] / DT) + (GRAVITY if axis == 2 else 0.0)
+        return CaseResult(
+            f"acceleration_{label}", f"{label}-force 0.05 N from rest: acceleration F / (M + m_a{axis + 1}{axis + 1})",
+            "Newton with added mass (docs/VERIFICATION.md 1); m11 = X_AM, m22 = m33 Lamb", "m/s^2",
+            expected, measured, _error(measured, expected, True), 1e-9, True,
+            _native(native, expected, True, 1e-9, "MuJoCo has no added-mass acceleration term: F / M"))
+    case.__name__ = f"acceleration_{label}"
+    return case
+
+
+def neutral_buoyancy(quick: bool) -> CaseResult:
+    """Released at rest, crank still: the neutral hull keeps its depth."""
+    p = load_prototype(PROTOTYPE)
+    hull = FreeHull.from_prototype(p)
+    seconds = 2.0
+    sim = FreeBodyPhysics(p, hull=hull)
+    n = int(round(seconds / DT))
+    t, z = [], []
+    for _ in range(n // 50):
+        sim.step(0.0, 50)
+        t.append(sim.time)
+        z.append(float(sim.position[2]))
+    model = native_model(p, hull)
+    data = _reset_native(model)
+    zn = []
+    for _ in range(n // 50):
+        mujoco.mj_step(model, data, nstep=50)
+        zn.append(float(data.qpos[2]))
+    return CaseResult(
+        "neutral_buoyancy", f"depth change after {seconds:g} s at rest (buoyancy rho g (V_s + V) = M g)",
+        "Archimedes; V_s = M_th / rho (docs/MODEL_6DOF.md)", "m", 0.0, z[-1], z[-1], 1e-9, False,
+        _native(zn[-1], 0.0, False, 1e-9, "no buoyancy in MuJoCo: it sinks"),
+        dict(x=t, y=z, native_y=zn, x_label="time (s)", y_label="depth change z (m)"))
+
+
+def terminal_velocity(quick: bool) -> CaseResult:
+    """A hull 10% heavier than the water it displaces sinks at the quadratic-drag terminal speed."""
+    p = load_prototype(PROTOTYPE)
+    hull0 = FreeHull.from_prototype(p)
+    heavy = 0.1 * p.mass  # kg of net weight: solid volume 10% of M_th / rho smaller
+    hull = FreeHull.from_prototype(p, solid_volume=(p.mass - heavy) / RHO_WATER)
+    a, b, _ = hull.semi_axes
+    area = math.pi * a * b  # the ellipsoid's projected area across z
+    expected = -math.sqrt(heavy * GRAVITY / (RHO_WATER * hull.blunt_drag_coefficient * area))
+    # time constant of the approach (M + m33) / (rho C_blunt A |w_t|) ~ 1 s; 12 of them: tanh -> 1 - 8e-11
+    tau = (float(hull.mass(p.v_max)) + hull.added_mass[2]) / (RHO_WATER * hull.blunt_drag_coefficient
+                                                             * area * abs(expected))
+    seconds = 12.0 * tau
+    sim = FreeBodyPhysics(p, hull=hull)
+    t, w = [], []
+    for _ in range(int(seconds / (50 * DT))):
+        sim.step(0.0, 50)
+        t.append(sim.time)
+        w.append(float(sim.velocity[2]))
+    model = native_model(p, hull0)
+    data = _reset_native(model)
+    wn = []
+    for _ in range(len(t)):
+        mujoco.mj_step(model, data, nstep=50)
+        wn.append(float(data.qvel[2]))
+    return CaseResult(
+        "terminal_velocity", "sinking speed of a hull 10% heavy: sqrt(W_net / (rho C_blunt pi a b))",
+        "quadratic drag, C_blunt = C_d / 2 on the projected area pi a b (docs/VERIFICATION.md 3)", "m/s",
+        expected, w[-1], _error(w[-1], expected, True), 1e-4, True,
+        _native(wn[-1], expected, True, 1e-4,
+                "no buoyancy: the whole weight M g sinks it (the native hull has no V_s to set)"),
+        dict(x=t, y=w, native_y=wn, x_label="time (s)", y_label="vertical velocity (m/s)"))
+
+
+def pendulum_period(theta0: float, inertia: float, mass: float, h: float) -> float:
+    """Period (s) of the metacentric pitch pendulum released at ``theta0`` (rad): the small-amplitude
+    2 pi sqrt(J / (M g h)) (J in kg m^2, M in kg, h in m) times the finite-amplitude series
+    1 + theta0^2 / 16 + 11 theta0^4 / 3072 of the pendulum's complete elliptic integral."""
+    small = 2.0 * math.pi * math.sqrt(inertia / (mass * GRAVITY * h))
+    return small * (1.0 + theta0**2 / 16.0 + 11.0 * theta0**4 / 3072.0)
+
+
+def _down_crossings(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    down = np.nonzero((y[:-1] > 0) & (y[1:] <= 0))[0]
+    return t[down] + (t[down + 1] - t[down]) * y[down] / (y[down] - y[down + 1])
+
+
+def pitch_period(quick: bool) -> CaseResult:
+    """Released at 10 degrees of pitch in still water (drag off: the amplitude holds)."""
+    p = load_prototype(PROTOTYPE)
+    hull = FreeHull.from_prototype(p)
+    h, theta0 = hull.cb_offset, math.radians(10.0)
+    mass = float(hull.mass(p.v_max))
+    m11, m55 = hull.added_mass[0], hull.added_mass[4]
+    J = float(hull.inertia(p.v_max)[1]) + m55 + mass * h * h * m11 / (mass + m11)
+    expected = pendulum_period(theta0, J, mass, h)
+    sim = FreeBodyPhysics(p, hull=hull, drag=False)
+    sim.reset(attitude=(0.0, theta0, 0.0))
+    n = int(4.5 * expected / (10 * DT))
+    t, pitch = np.empty(n), np.empty(n)
+    for k in range(n):
+        sim.step(0.0, 10)
+        t[k], pitch[k] = sim.time, sim.euler[1]
+    measured = float(np.mean(np.diff(_down_crossings(t, pitch))))
+    model = native_model(p, hull, drag=False)
+    data = _reset_native(model, pitch=theta0)
+    pn = np.full(n, np.nan)
+    quiet = logging.getLogger("softjet_env.mujoco")
+    level = quiet.level
+    quiet.setLevel(logging.ERROR)  # the expected instability is reported in the note, not as a warning
+    try:
+        for k in range(n):
+            mujoco.mj_step(model, data, nstep=10)
+            if _native_unstable(data):
+                break
+            R = quat_to_mat(data.qpos[3:7])
+            pn[k] = math.asin(max(-1.0, min(1.0, -R[2, 0])))
+    finally:
+        quiet.setLevel(level)
+    # Without buoyancy the native hull sinks at g, and the Munk moment of the sinking, tilted body
+    # spins it up until MuJoCo flags the state: whatever crossings it has are no pendulum's.
+    native = None
+    note = "no buoyancy, no restoring moment: it does not oscillate"
+    if _native_unstable(data):
+        note = (f"no buoyancy: it sinks, the Munk moment tumbles it and MuJoCo flags the state"
+                f" unstable after {t[k - 1]:.2f} s; no pitch oscillation")
+    return CaseResult(
+        "pitch_period", "pitch period released at 10 deg, centre of buoyancy h = 5 mm above the centre of mass",
+        "2 pi sqrt(J / (M g h)) (1 + theta0^2/16 + 11 theta0^4/3072), J = I_yy + m55 + M h^2 m11/(M + m11)"
+        " (docs/MODEL_6DOF.md)", "s", expected, measured, _error(measured, expected, True), 2e-3, True,
+        _native(native, expected, True, 2e-3, note),
+        dict(x=t.tolist(), y=np.degrees(pitch).tolist(), native_y=np.degrees(pn).tolist(),
+             x_label="time (s)", y_label="pitch (deg)"))
+
+
+def munk_moment(quick: bool) -> CaseResult:
+    """Moving at 0.1 m/s, 20 degrees off its axis, in ideal fluid: the Munk yaw moment's initial
+    angular acceleration, potential-flow coefficients throughout (m11 = Lamb's k1 rho V)."""
+    p = load_prototype(PROTOTYPE)
+    base = FreeHull.from_prototype(p, cb_offset=0.0)
+    a, b, _ = base.semi_axes
+    k1, k2, kr = lamb_coefficients(a / b)
+    vol = 4.0 / 3.0 * math.pi * a * b * b
+    hull = FreeHull.from_prototype(p, cb_offset=0.0, m11=k1 * RHO_WATER * vol)
+    U, aoa = 0.1, math.radians(20.0)
+    u, v = U * math.cos(aoa), U * math.sin(aoa)
+    izz = float(hull.inertia(p.v_max)[2])
+    m66 = kr * RHO_WATER * vol * (a * a + b * b) / 5.0
+    expected = (k1 - k2) * RHO_WATER * vol * u * v / (izz + m66)
+    sim = FreeBodyPhysics(p, hull=hull, drag=False, gravity=False)
+    sim.reset(velocity=(u, v, 0.0))
+    sim.step(0.0, 1)
+    measured = float(sim.angular_velocity[2] / DT)
+    model = native_model(p, hull, drag=False, gravity=False)
+    data = _reset_native(model, velocity=(u, v, 0.0))
+    mujoco.mj_step(model, data)
+    native = float(data.qvel[5] / DT)
+    return CaseResult(
+        "munk_moment", "initial yaw acceleration at 20 deg incidence, 0.1 m/s, ideal fluid",
+        "Munk: N = (m11 - m22) u v, r' = N / (I_zz + m66); Lamb's k1, k2, k' (docs/VERIFICATION.md 5)", "rad/s^2",
+        expected, measured, _error(measured, expected, True), 1e-9, True,
+        _native(native, expected, True, 1e-9, "right moment, no added inertia m66 (no armature)"))
+
+
+def lamb_table(quick: bool) -> CaseResult:
+    """Lamb's k1, k2, k' of a prolate spheroid at a/b = 1.5, 2, 3, 4, 10: the largest difference."""
+    worst, worst_native = 0.0, 0.0
+    for ratio, *table in LAMB_TABLE:
+        worst = max(worst, max(abs(g - e) for g, e in zip(lamb_coefficients(ratio), table, strict=True)))
+        b = 0.02
+        a = ratio * b
+        model = mujoco.MjModel.from_xml_string(
+            f'<mujoco><option density="{RHO_WATER!r}"/><worldbody><body><freejoint/><geom type="ellipsoid"'
+            f' size="{a!r} {b!r} {b!r}" fluidshape="ellipsoid"/></body></worldbody></mujoco>')
+        vm = _native_virtual(model)
+        vol = 4.0 / 3.0 * math.pi * a * b * b
+        native = (vm[0] / (RHO_WATER * vol), vm[1] / (RHO_WATER * vol),
+                  vm[5] / (RHO_WATER * vol * (a * a + b * b) / 5.0))
+        worst_native = max(worst_native, max(abs(g - e) for g, e in zip(native, table, strict=True)))
+    return CaseResult(
+        "lamb_coefficients", "k1, k2, k' at a/b = 1.5, 2, 3, 4, 10: largest |computed - table|",
+        "Lamb, Hydrodynamics (1932) §373, table (3 decimals)", "-", 0.0, worst, worst, 2e-3, False,
+        _native(worst_native, 0.0, False, 2e-3, "MuJoCo's virtual masses of the same ellipsoids"))
+
+
+def eq9_reference(quick: bool) -> CaseResult:
+    """SoftJet-v0's MuJoCo backend against the numpy reference integrator of eq 9: the 25 s mean
+    speed at 7.65 rad/s, P3 (quick) or the largest error over P1-P3."""
+    omega, seconds = 7.65, 25.0
+    names = ("prototype3",) if quick else ("prototype1", "prototype2", "prototype3")
+    worst = None
+    for name in names:
+        p = load_prototype(name)
+        sim = MujocoSimulator(p)
+        t, u = [], []
+        for k in range(int(round(seconds / (50 * DT)))):
+            sim.step(omega, 50)
+            t.append((k + 1) * 50 * DT)
+            u.append(float(sim.u[0]))
+        ref = simulate_reference(p, omega, seconds, DT)
+        measured, expected = float(sim.x[0]) / seconds, float(ref.mean_speed)
+        err = _error(measured, expected, True)
+        if worst is None or abs(err) > abs(worst[2]):
+            worst = (name, measured, err, expected, t, u, ref.U[49::50].tolist())
+    name, measured, err, expected, t, u, ref_u = worst
+    return CaseResult(
+        "eq9_reference", f"{name} 25 s mean speed at 7.65 rad/s: MuJoCo backend (SoftJet-v0) vs reference"
+        + ("" if quick else " (largest of P1-P3)"),
+        "eq 9 integrated in numpy (physics/reference.py), independent of MuJoCo", "m/s",
+        expected, measured, err, 1e-4, True, None,
+        dict(x=t, y=u, native_y=ref_u, native_label="reference integrator", x_label="time (s)",
+             y_label="surge speed (m/s)"))
+
+
+def _impulses(R, position, vb, w, rigid: np.ndarray, added: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World linear impulse (N s) and angular impulse about the world origin (N m s) of body plus
+    fluid (Kirchhoff: P = (M + A_v) v, Pi = (J + A_w) omega in body axes at O), for a body with
+    diagonal ``rigid`` (M, M, M, I_xx, I_yy, I_zz) and ``added`` masses, its centre of mass at O."""
+    m = np.asarray(rigid) + np.asarray(added)
+    lin = R @ (m[:3] * vb)
+    return lin, R @ (m[3:] * w) + np.cross(position, lin)
+
+
+def _ideal_fluid_runs(quick: bool) -> dict:
+    """Drag, gravity and thrust off, 10 s from 0.1 m/s at 20 degrees incidence, at dt = 1 and 2 ms,
+    and the native hull at 1 ms: relative energy drift curves and impulse drifts. Cached per
+    process (three cases read it)."""
+    if quick in _IDEAL_CACHE:
+        return _IDEAL_CACHE[quick]
+    p = load_prototype(PROTOTYPE)
+    hull = FreeHull.from_prototype(p, cb_offset=0.0)
+    U, aoa, seconds = 0.1, math.radians(20.0), 10.0
+    vel = (U * math.cos(aoa), U * math.sin(aoa), 0.0)
+    mass = float(hull.mass(p.v_max))
+    rigid = np.array([mass, mass, mass, *hull.inertia(p.v_max)])
+    length = hull.semi_axes[0]  # m: angular impulse drift is measured against |P0| a
+    out: dict = {}
+
+    def drift(lin0, ang0, lin, ang) -> float:
+        scale = float(np.linalg.norm(lin0))
+        return max(float(np.linalg.norm(lin - lin0)) / scale, float(np.linalg.norm(ang - ang0)) / (scale * length))
+
+    for dt in (DT, 2 * DT):
+        sim = FreeBodyPhysics(p, hull=hull, drag=False, gravity=False, physics_dt=dt)
+        sim.reset(velocity=vel)
+        e0 = sim.kinetic_energy()
+        state = lambda s=sim: _impulses(s.rotation, s.position, s.body_velocity, s.angular_velocity,  # noqa: E731
+                                        rigid, hull.added_mass)
+        lin0, ang0 = state()
+        t, e = [], []
+        for _ in range(int(round(seconds / (100 * dt)))):
+            sim.step(0.0, 100)
+            t.append(sim.time)
+            e.append(sim.kinetic_energy() / e0 - 1.0)
+        out[dt] = dict(t=t, e=e, impulse=drift(lin0, ang0, *state()))
+    model = native_model(p, hull, drag=False, gravity=False)
+    data = _reset_native(model, velocity=vel)
+    virtual = _native_virtual(model)
+
+    def native_state():
+        R = quat_to_mat(data.qpos[3:7])
+        return _impulses(R, data.qpos[:3].copy(), R.T @ data.qvel[:3], data.qvel[3:6].copy(), rigid, virtual)
+
+    e0 = _native_energy(model, data)
+    lin0, ang0 = native_state()
+    en = []
+    for _ in range(len(out[DT]["t"])):
+        mujoco.mj_step(model, data, nstep=100)
+        en.append(_native_energy(model, data) / e0 - 1.0)
+    out["native"] = dict(e=en, impulse=drift(lin0, ang0, *native_state()))
+    _IDEAL_CACHE[quick] = out
+    return out
+
+
+_IDEAL_CACHE: dict = {}
+_IDEAL_SOURCE = "Kirchhoff's equations of a body in ideal fluid (Lamb §124): T, P and the angular impulse are invariants"
+
+
+def ideal_fluid_energy(quick: bool) -> CaseResult:
+    """Kinetic energy of body plus added mass after 10 s in ideal fluid, relative to its start."""
+    runs = _ideal_fluid_runs(quick)
+    drift, native = runs[DT]["e"][-1], runs["native"]["e"][-1]
+    return CaseResult(
+        "ideal_fluid_energy", "kinetic-energy drift T(10 s) / T(0) - 1 in ideal fluid (drag, gravity, thrust off), dt = 1 ms",
+        _IDEAL_SOURCE, "-", 0.0, drift, drift, 1e-3, False,
+        _native(native, 0.0, False, 1e-3, "MuJoCo's virtual masses in the velocity terms only"),
+        dict(x=runs[DT]["t"], y=runs[DT]["e"], native_y=runs["native"]["e"], x_label="time (s)",
+             y_label="T / T0 - 1"))
+
+
+def ideal_fluid_impulse(quick: bool) -> CaseResult:
+    """Linear and angular impulse of body plus fluid after 10 s in ideal fluid: the larger drift."""
+    runs = _ideal_fluid_runs(quick)
+    drift = runs[DT]["impulse"]
+    return CaseResult(
+        "ideal_fluid_impulse", "max(|P - P0| / |P0|, |H - H0| / (|P0| a)) after 10 s in ideal fluid, dt = 1 ms",
+        _IDEAL_SOURCE, "-", 0.0, drift, drift, 1e-3, False,
+        _native(runs["native"]["impulse"], 0.0, False, 1e-3, "impulses with MuJoCo's virtual masses"))
+
+
+def ideal_fluid_order(quick: bool) -> CaseResult:
+    """The energy drift is the integrator's: log2 of the drifts at 2 dt and dt, expected 1."""
+    runs = _ideal_fluid_runs(quick)
+    order = math.log2(runs[2 * DT]["e"][-1] / runs[DT]["e"][-1])
+    return CaseResult(
+        "ideal_fluid_order", "order in the step of the energy drift (dt = 1 and 2 ms)",
+        "semi-implicit Euler is first order: the drift halves with the step, no model error", "-",
+        1.0, order, order - 1.0, 0.1, False, None)
+
+
+CASES: tuple[Callable[[bool], CaseResult], ...] = (
+    _acceleration_case(0), _acceleration_case(1), _acceleration_case(2),
+    munk_moment, lamb_table, neutral_buoyancy, pitch_period, terminal_velocity,
+    ideal_fluid_energy, ideal_fluid_impulse, ideal_fluid_order, eq9_reference,
+)
+
+
+def run_cases(quick: bool = False) -> list[CaseResult]:
+    """Run the catalogue, fastest first; ``quick`` shortens the runs that have a long form."""
+    return [case(quick) for case in CASES]
