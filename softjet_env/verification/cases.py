@@ -284,13 +284,13 @@ def pitch_period(quick: bool) -> CaseResult:
             pn[k] = math.asin(max(-1.0, min(1.0, -R[2, 0])))
     finally:
         quiet.setLevel(level)
-    # Without buoyancy the native hull sinks at g, and the Munk moment of the sinking, tilted body
-    # spins it up until MuJoCo flags the state: whatever crossings it has are no pendulum's.
+    # Without buoyancy the native hull sinks at g; the Munk moment of the sinking, tilted body rocks
+    # it about broadside ever faster, until MuJoCo flags the state: its crossings are no pendulum's.
     native = None
     note = "no buoyancy, no restoring moment: it does not oscillate"
     if _native_unstable(data):
-        note = (f"no buoyancy: it sinks, the Munk moment tumbles it and MuJoCo flags the state"
-                f" unstable after {t[k - 1]:.2f} s; no pitch oscillation")
+        note = (f"no buoyancy: it sinks at g, the Munk moment rocks it ever faster about broadside and"
+                f" MuJoCo flags the state unstable after {t[k - 1]:.2f} s; no pitch pendulum")
     return CaseResult(
         "pitch_period", "pitch period released at 10 deg, centre of buoyancy h = 5 mm above the centre of mass",
         "2 pi sqrt(J / (M g h)) (1 + theta0^2/16 + 11 theta0^4/3072), J = I_yy + m55 + M h^2 m11/(M + m11)"
