@@ -294,8 +294,8 @@ def pitch_period(quick: bool) -> CaseResult:
     return CaseResult(
         "pitch_period", "pitch period released at 10 deg, centre of buoyancy h = 5 mm above the centre of mass",
         "2 pi sqrt(J / (M g h)) (1 + theta0^2/16 + 11 theta0^4/3072), J = I_yy + m55 + M h^2 m11/(M + m11)"
-        " (docs/MODEL_6DOF.md)", "s", expected, measured, _error(measured, expected, True), 2e-3, True,
-        _native(native, expected, True, 2e-3, note),
+        " (docs/MODEL_6DOF.md)", "s", expected, measured, _error(measured, expected, True), 1e-4, True,
+        _native(native, expected, True, 1e-4, note),
         dict(x=t.tolist(), y=np.degrees(pitch).tolist(), native_y=np.degrees(pn).tolist(),
              x_label="time (s)", y_label="pitch (deg)"))
 
