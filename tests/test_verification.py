@@ -21,7 +21,7 @@ from softjet_env.verification.cases import CaseResult, pendulum_period
 QUICK_CASES = {
     "acceleration_x", "acceleration_y", "acceleration_z", "munk_moment", "lamb_coefficients",
     "neutral_buoyancy", "pitch_period", "terminal_velocity", "ideal_fluid_energy", "ideal_fluid_impulse",
-    "ideal_fluid_order", "eq9_reference",
+    "ideal_fluid_order", "shrinking_added_mass", "eq9_reference",
 }
 CASE_KEYS = {"name", "checks", "source", "unit", "expected", "measured", "error", "tolerance", "relative",
              "native", "passed"}
@@ -52,7 +52,8 @@ def test_verify_quick_passes_every_case_and_writes_its_json_and_plots(quick_run)
         assert c["source"] and c["checks"]
     assert json.loads((out / "verification.json").read_text()) == report
     pngs = {p.stem for p in out.glob("*.png")}
-    assert pngs == {"neutral_buoyancy", "pitch_period", "terminal_velocity", "ideal_fluid_energy", "eq9_reference"}
+    assert pngs == {"neutral_buoyancy", "pitch_period", "terminal_velocity", "ideal_fluid_energy",
+                    "shrinking_added_mass", "eq9_reference"}
     assert all((out / f"{n}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in pngs)
 
 
@@ -73,6 +74,7 @@ def test_the_two_columns_against_numbers_computed_here(quick_run):
     assert by_name["pitch_period"]["native"]["measured"] is None
     assert by_name["pitch_period"]["native"]["note"].startswith("no buoyancy")
     assert by_name["eq9_reference"]["native"] is None
+    assert by_name["shrinking_added_mass"]["checks"].endswith("(M + m_a swings by 7.1%)")  # the term matters
     assert by_name["lamb_coefficients"]["native"]["passed"] is True  # MuJoCo's virtual masses are Lamb's
 
 

@@ -9,6 +9,7 @@ The native column is information, not a pass criterion: it shows what plain MuJo
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from collections.abc import Callable
@@ -19,6 +20,7 @@ import numpy as np
 
 from ..physics.added_mass import lamb_coefficients
 from ..physics.free_hull import GRAVITY, FreeHull
+from ..physics.hull import SurgeHull
 from ..physics.reference import simulate_reference
 from ..prototypes.prototype import RHO_WATER, Prototype, load_prototype
 from ..sim.free_body import FreeBodyPhysics, quat_to_mat
@@ -475,10 +477,46 @@ def ideal_fluid_order(quick: bool) -> CaseResult:
         1.0, order, order - 1.0, 0.1, False, None)
 
 
+class ConstantBodyMassHull(SurgeHull):
+    """Eq 9's hull with a constant body mass M_th + rho V_max (kg) and no drag: with thrust off and
+    the ``shape`` added-mass law, (M + m_a(t)) U is then a constant of the motion."""
+
+    def body_mass(self, water_volume):
+        return np.full(np.shape(water_volume), self.mass + RHO_WATER * self.v_max)
+
+    def drag(self, velocity):
+        return 0.0 * velocity
+
+
+def shrinking_added_mass(quick: bool) -> CaseResult:
+    """Weymouth & Triantafyllou (2013): a body whose added mass shrinks recovers the momentum of
+    the fluid it no longer carries. Thrust and drag off, constant body mass, the shell pumping at
+    7.65 rad/s under the ``shape`` law: U(t) = U0 (M + m_a(V0)) / (M + m_a(V(t))), i.e. the
+    d(m_a U)/dt term of docs/MODEL.md 5a; the largest relative drift of (M + m_a) U over 10 s."""
+    p = load_prototype("prototype3")
+    base = SurgeHull.from_prototype(p, added_mass_law="shape")
+    hull = ConstantBodyMassHull(**{f.name: getattr(base, f.name) for f in dataclasses.fields(SurgeHull)})
+    u0, seconds = 0.1, 10.0
+    res = simulate_reference(p, 7.65, seconds, dt=DT, thrust=False, hull=hull, u0=u0)
+    v_end = res.water_volume - res.flow * (0.5 * DT)  # the volume at the step ends, where U is
+    total = hull.body_mass(v_end) + hull.added_mass_matrix(v_end)[:, 0, 0]
+    p0 = (hull.body_mass(res.water_volume0) + hull.added_mass_matrix(res.water_volume0)[0, 0]) * u0
+    ratio = total * res.U / p0 - 1.0
+    drift = float(np.max(np.abs(ratio)))
+    swing = float(np.ptp(total) / total[0])
+    return CaseResult(
+        "shrinking_added_mass", f"P3, shape law, thrust and drag off: max |(M + m_a) U / (M + m_a0) U0 - 1| over"
+        f" {seconds:g} s (M + m_a swings by {100 * swing:.1f}%)",
+        "Weymouth & Triantafyllou 2013, J. Fluid Mech. 721: d(m_a U)/dt in place of m_a dU/dt"
+        " (docs/MODEL.md 5a)", "-", 0.0, drift, drift, 2e-4, False, None,
+        dict(x=res.t[::10].tolist(), y=ratio[::10].tolist(), x_label="time (s)",
+             y_label="(M + m_a) U / (M + m_a0) U0 - 1"))
+
+
 CASES: tuple[Callable[[bool], CaseResult], ...] = (
     _acceleration_case(0), _acceleration_case(1), _acceleration_case(2),
     munk_moment, lamb_table, neutral_buoyancy, pitch_period, terminal_velocity,
-    ideal_fluid_energy, ideal_fluid_impulse, ideal_fluid_order, eq9_reference,
+    ideal_fluid_energy, ideal_fluid_impulse, ideal_fluid_order, shrinking_added_mass, eq9_reference,
 )
 
 
