@@ -21,7 +21,7 @@ from softjet_env.verification.cases import CaseResult, pendulum_period
 QUICK_CASES = {
     "acceleration_x", "acceleration_y", "acceleration_z", "munk_moment", "lamb_coefficients",
     "neutral_buoyancy", "pitch_period", "terminal_velocity", "ideal_fluid_energy", "ideal_fluid_impulse",
-    "ideal_fluid_order", "shrinking_added_mass", "eq9_reference",
+    "ideal_fluid_order", "pulsed_jet_efficiency", "energy_closure", "shrinking_added_mass", "eq9_reference",
 }
 CASE_KEYS = {"name", "checks", "source", "unit", "expected", "measured", "error", "tolerance", "relative",
              "native", "passed"}
@@ -75,6 +75,7 @@ def test_the_two_columns_against_numbers_computed_here(quick_run):
     assert by_name["pitch_period"]["native"]["note"].startswith("no buoyancy")
     assert by_name["eq9_reference"]["native"] is None
     assert by_name["shrinking_added_mass"]["checks"].endswith("(M + m_a swings by 7.1%)")  # the term matters
+    assert by_name["energy_closure"]["native"] is None and by_name["pulsed_jet_efficiency"]["native"] is None
     assert by_name["lamb_coefficients"]["native"]["passed"] is True  # MuJoCo's virtual masses are Lamb's
 
 
@@ -88,6 +89,21 @@ def test_pendulum_period_series_matches_the_elliptic_integral():
     assert pendulum_period(theta0, J, M, h) == pytest.approx(exact, rel=1e-6)
     assert pendulum_period(0.0, J, M, h) == pytest.approx(2 * math.pi / omega, rel=1e-15)
     assert pendulum_period(theta0, J, M, h) / pendulum_period(0.0, J, M, h) - 1 == pytest.approx(1.907e-3, rel=1e-3)
+
+
+def test_square_cycle_matches_a_hand_built_one():
+    """cases.square_cycle against the jet written out here: 300 steps out at q_o, the same volume
+    in over 500, thrust rho C_f Q |Q| / a_n."""
+    from softjet_env.physics.energy import EnergyConstants
+
+    c = EnergyConstants.from_prototype(load_prototype("prototype3"))
+    flow, thrust, speed = cases.square_cycle(c, 0.5, 0.05, cycles=1)
+    q_out = 0.5 * c.nozzle_area / c.c_f_out
+    assert np.allclose(flow[:300], q_out, rtol=1e-15) and np.allclose(flow[300:], -q_out * 0.6, rtol=1e-15)
+    assert flow.sum() == pytest.approx(0.0, abs=1e-18)
+    assert thrust[0] == pytest.approx(1000.0 * c.c_f_out * q_out**2 / c.nozzle_area, rel=1e-15)
+    assert thrust[-1] == pytest.approx(-1000.0 * c.c_f_in * (0.6 * q_out) ** 2 / c.nozzle_area, rel=1e-15)
+    assert np.all(speed == 0.05)
 
 
 def _failing(quick: bool) -> CaseResult:

@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass, field
 import mujoco
 import numpy as np
 
+from ..physics import energy
 from ..physics.added_mass import lamb_coefficients
 from ..physics.free_hull import GRAVITY, FreeHull
 from ..physics.hull import SurgeHull
@@ -513,10 +514,55 @@ def shrinking_added_mass(quick: bool) -> CaseResult:
              y_label="(M + m_a) U / (M + m_a0) U0 - 1"))
 
 
+def energy_closure(quick: bool) -> CaseResult:
+    """Eq 9's kinetic-energy balance over a 25 s run (docs/ENERGY.md): jet work = Delta KE + drag
+    dissipation + the mass-flux term -1/2 dM/dt U^2; the relative residual."""
+    p = load_prototype("prototype3")
+    res = simulate_reference(p, float(p.omega_for_pulse_rate(1.13)), 25.0, DT)
+    b = res.energy_balance()
+    residual = float(b.residual / b.jet_work)
+    return CaseResult(
+        "energy_closure", "P3 at 1.13 pps, 25 s: (jet work - Delta KE - drag energy - mass-flux term) / jet work",
+        "the energy equation of eq 9 (docs/ENERGY.md section 7)", "-", 0.0, residual, residual, 1e-3, False, None)
+
+
+def square_cycle(constants: energy.EnergyConstants, q_out: float, u: float, n_out: int = 300, n_in: int = 500,
+                 cycles: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Flow (m^3/s), thrust (N) and speed (m/s) per step of a steady pulsed jet at constant hull
+    speed ``u``: ``n_out`` steps out at nozzle speed ``q_out`` (m/s), the same volume back in over
+    ``n_in`` steps, ``cycles`` times; the thrust is eq 13's rho C_f Q |Q| / a_n of each phase."""
+    a = constants.nozzle_area
+    flow_out = q_out * a / constants.c_f_out
+    flow_in = -flow_out * n_out / n_in
+    flow = np.tile(np.r_[np.full(n_out, flow_out), np.full(n_in, flow_in)], cycles)
+    thrust = RHO_WATER * np.where(flow > 0, constants.c_f_out, constants.c_f_in) * flow * np.abs(flow) / a
+    return flow, thrust, np.full(flow.shape, u)
+
+
+def pulsed_jet_efficiency(quick: bool) -> CaseResult:
+    """A steady pulsed jet at constant hull speed U (equal volumes out at q_o and in at q_i): the
+    accounted propulsive efficiency is 2 U (q_o - q_i) / (q_o^2 + q_i^2), below the Froude bound
+    2 / (1 + q_o / U) whenever U <= q_o q_i / (q_o - q_i) (docs/ENERGY.md)."""
+    c = energy.EnergyConstants.from_prototype(load_prototype("prototype3"))
+    q_o, u = 0.5, 0.05
+    flow, thrust, speed = square_cycle(c, q_o, u)
+    q_i = abs(float(energy.nozzle_speed(flow.min(), c)))
+    w = energy.window_energy(thrust, flow, np.full(flow.size, 3e-4), speed, DT, c, u0=u)
+    expected = 2 * u * (q_o - q_i) / (q_o**2 + q_i**2)
+    measured = float(w.propulsive_efficiency)
+    bound = float(energy.froude_bound(u, q_o))
+    return CaseResult(
+        "pulsed_jet_efficiency", f"steady pulsed jet, U = {u} m/s, q_o = {q_o} m/s, q_i = {q_i:.3g} m/s:"
+        f" efficiency 2 U (q_o - q_i) / (q_o^2 + q_i^2) (Froude bound {bound:.4f})",
+        "energy per cycle of the jet's two phases (docs/ENERGY.md)", "-", expected, measured,
+        _error(measured, expected, True), 1e-9, True, None)
+
+
 CASES: tuple[Callable[[bool], CaseResult], ...] = (
     _acceleration_case(0), _acceleration_case(1), _acceleration_case(2),
     munk_moment, lamb_table, neutral_buoyancy, pitch_period, terminal_velocity,
-    ideal_fluid_energy, ideal_fluid_impulse, ideal_fluid_order, shrinking_added_mass, eq9_reference,
+    ideal_fluid_energy, ideal_fluid_impulse, ideal_fluid_order, pulsed_jet_efficiency,
+    energy_closure, shrinking_added_mass, eq9_reference,
 )
 
 
