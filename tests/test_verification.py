@@ -120,6 +120,20 @@ def test_a_failing_case_exits_1_and_the_table_says_fail(monkeypatch, capsys):
     assert out[-1] == "0/1 cases pass. Native MuJoCo (x: outside the case's tolerance, n/a: no native counterpart):"
 
 
+def _raises(quick: bool) -> CaseResult:
+    raise FloatingPointError("went unstable")
+
+
+def test_a_case_that_raises_is_a_failed_row_and_the_json_has_no_nan(monkeypatch, capsys):
+    monkeypatch.setattr(cases, "CASES", (_raises, _failing))
+    assert main(["verify", "--json"]) == 1
+    report = json.loads(capsys.readouterr().out)
+    assert report["passed"] is False and report["n_passed"] == 0
+    bad = report["cases"][0]
+    assert bad["name"] == "_raises" and bad["checks"] == "raised FloatingPointError: went unstable"
+    assert bad["measured"] is None and bad["error"] is None and bad["passed"] is False
+
+
 def _no_cases(quick):
     raise AssertionError("a case ran before --out was checked")
 

@@ -568,4 +568,14 @@ CASES: tuple[Callable[[bool], CaseResult], ...] = (
 
 def run_cases(quick: bool = False) -> list[CaseResult]:
     """Run the catalogue, fastest first; ``quick`` shortens the runs that have a long form."""
-    return [case(quick) for case in CASES]
+    return [_run_one(case, quick) for case in CASES]
+
+
+def _run_one(case: Callable[[bool], CaseResult], quick: bool) -> CaseResult:
+    # A case that raises is a failed case with its reason, not a scorecard lost to a traceback.
+    try:
+        return case(quick)
+    except Exception as exc:  # noqa: BLE001
+        reason = " ".join(f"{type(exc).__name__}: {exc}".split())
+        return CaseResult(getattr(case, "__name__", "case"), f"raised {reason}", "-", "-", math.nan, math.nan,
+                          math.nan, 0.0, False, None)

@@ -53,13 +53,24 @@ def format_table(results: list[CaseResult]) -> str:
     return "\n".join(lines + notes)
 
 
+def _finite_or_none(value):
+    """Non-finite numbers (a case that raised or went unstable) as None: the JSON has no NaN."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite_or_none(v) for v in value]
+    return value
+
+
 def report_dict(results: list[CaseResult], *, quick: bool) -> dict:
-    """The scorecard as plain data (JSON-ready, no curves)."""
-    return dict(
+    """The scorecard as plain data (JSON-ready, no curves; a non-finite number is None)."""
+    return _finite_or_none(dict(
         schema=SCHEMA, quick=bool(quick), mujoco=mujoco.__version__, python=platform.python_version(),
         passed=all(r.passed for r in results), n_cases=len(results), n_passed=sum(r.passed for r in results),
         cases=[r.to_dict() for r in results],
-    )
+    ))
 
 
 def plot_case(result: CaseResult, path) -> Path:
