@@ -176,7 +176,7 @@ def test_steady_jet_efficiency_closed_forms():
     assert w.mean_expulsion_jet_speed == pytest.approx(q, rel=1e-12)
     # A whole pulsed cycle at constant U (equal volumes out at q_o and in at q_i):
     # eta = 2 U (q_o - q_i) / (q_o^2 + q_i^2), below the Froude bound 2 / (1 + q_o / U)
-    # exactly when U <= q_o q_i / (q_o - q_i).
+    # exactly when U <= q_i (q_o + q_i) / (q_o - q_i).
     u = 0.05
     flow, thrust, speed = _square_cycle(0.5, 0.0, u, c)
     q_i = abs(en.nozzle_speed(flow.min(), c))
@@ -186,20 +186,94 @@ def test_steady_jet_efficiency_closed_forms():
     assert w.pulses == 4
     bound = en.froude_bound(u, 0.5)
     assert bound == pytest.approx(2 / (1 + 0.5 / u))
-    assert u <= 0.5 * q_i / (0.5 - q_i)
+    assert u <= q_i * (0.5 + q_i) / (0.5 - q_i)
     assert w.propulsive_efficiency < bound
     # the ideal limit: eta -> Froude when the jet speed falls to the hull speed
     assert en.froude_bound(0.1, 0.1) == pytest.approx(1.0)
 
 
+def test_froude_condition_counter_example_of_the_old_statement():
+    # Issue 26 item 3: eta < 2 / (1 + q_o/U) <=> (q_o - q_i)(U + q_o) < q_o^2 + q_i^2
+    # <=> U < q_i (q_o + q_i) / (q_o - q_i). At q_o = 0.5, q_i = 0.1 the bound holds up to U = 0.15,
+    # past the old condition's q_o q_i / (q_o - q_i) = 0.125: U = 0.14 is below the bound.
+    c = _constants("prototype3", c_f_out=1.0, c_f_in=1.0)  # q = Q / A_nz both ways
+    q_o, q_i, u = 0.5, 0.1, 0.14
+    n_out, n_in = 200, 1000  # equal volumes: q_o n_out = q_i n_in
+    a = c.nozzle_area
+    flow = np.tile(np.r_[np.full(n_out, q_o * a), np.full(n_in, -q_i * a)], 3)
+    thrust = 1000.0 * flow * np.abs(flow) / a
+    w = en.window_energy(thrust, flow, np.full(flow.size, 3e-4), np.full(flow.size, u), 1e-3, c, u0=u)
+    assert w.propulsive_efficiency == pytest.approx(2 * u * (q_o - q_i) / (q_o**2 + q_i**2), rel=1e-9)
+    assert w.propulsive_efficiency == pytest.approx(0.430769, abs=1e-6)
+    assert en.froude_bound(u, q_o) == pytest.approx(0.4375, rel=1e-12)
+    assert w.propulsive_efficiency < en.froude_bound(u, q_o)
+    assert u > q_o * q_i / (q_o - q_i)            # the old condition says "above the bound": wrong
+    assert u <= q_i * (q_o + q_i) / (q_o - q_i)   # the corrected one
+    assert q_i * (q_o + q_i) / (q_o - q_i) == pytest.approx(0.15)
+    # at the corrected threshold eta meets the bound, beyond it eta exceeds it
+    for speed, above in ((0.15, None), (0.16, True)):
+        eta = 2 * speed * (q_o - q_i) / (q_o**2 + q_i**2)
+        if above is None:
+            assert eta == pytest.approx(en.froude_bound(speed, q_o), rel=1e-12)
+        else:
+            assert eta > en.froude_bound(speed, q_o)
+
+
+def test_backward_run_has_no_positive_efficiency():
+    # Issue 26 item 3: P3 with refill="free" at 0.42 pps swims backward (U = -4.9 cm/s over 25 s);
+    # the backward ingestion thrust times the backward speed is positive work (0.130 of the jet
+    # energy), which the efficiency used to report. No forward travel: efficiency 0, cost inf.
+    p = load_prototype("prototype3")
+    r = simulate_reference(p, float(p.omega_for_pulse_rate(0.42)), 25.0, refill="free")
+    assert r.mean_speed == pytest.approx(-0.0488, abs=5e-4)
+    w = r.energy()
+    assert w.distance < 0.0
+    assert w.useful_work / w.jet_energy == pytest.approx(0.1302, abs=5e-4)  # the old definition
+    assert r.propulsive_efficiency == 0.0
+    assert r.cost_of_transport() == math.inf
+    d = r.energy_summary()
+    assert d["propulsive_efficiency"] == 0.0
+    assert d["cost_of_transport_J_per_kg_m"] is None and d["dimensionless_cost"] is None
+    # forward windows keep the ratio; the function on its own
+    assert en.propulsive_efficiency(0.5, 2.0, 1.0) == pytest.approx(0.25)
+    assert en.propulsive_efficiency(0.5, 2.0, 0.0) == 0.0
+    assert en.propulsive_efficiency(0.5, 2.0, -1.0) == 0.0
+    assert en.propulsive_efficiency(-0.5, 2.0, 1.0) == pytest.approx(-0.25)  # a brake moving forward
+    assert en.propulsive_efficiency(0.0, 0.0, 1.0) == 0.0
+
+
+def test_zero_distance_cost_is_inf_in_memory_and_none_in_saved_results(tmp_path):
+    # Issue 26 item 3: a profile whose fastest run did not move forward saved its cost at the
+    # maximum speed as inf, which the atomic JSON writer refuses ("non-finite number").
+    import json
+
+    from softjet_env.atomic_files import atomic_write_json
+    from softjet_env.paper.performance_profile import Profile
+
+    prof = Profile(prototype="prototype3", freqs=np.array([0.3, 0.42, 0.5]), omegas=np.array([2.0, 2.84, 3.4]),
+                   mean_speed=np.array([-0.01, 0.0, -0.03]), pulse_rate=np.array([0.3, 0.42, 0.5]),
+                   seconds=25.0, physics_dt=1e-3, f_sync=1.0, jet_energy=np.array([0.02, 0.04, 0.05]),
+                   useful_work=np.array([0.003, 0.006, 0.007]), mass=0.336)
+    assert np.all(prof.cost_of_transport == np.inf)
+    assert prof.propulsive_efficiency.tolist() == [0.0, 0.0, 0.0]
+    e = prof.to_dict()["energy"]
+    assert e["cost_of_transport_at_max_speed_J_per_kg_m"] is None
+    assert e["cost_of_transport_J_per_kg_m"] == [None, None, None] and e["min_cost_of_transport"] is None
+    assert e["efficiency_at_max_speed"] == 0.0
+    out = atomic_write_json(tmp_path / "profile.json", prof.to_dict())
+    assert json.loads(out.read_text())["energy"]["cost_of_transport_at_max_speed_J_per_kg_m"] is None
+    assert en.cost_of_transport(0.0, 0.336, 0.0) == np.inf  # no 0/0 NaN
+    assert en.finite_or_none(np.inf) is None and en.finite_or_none([1.0, np.nan]) == [1.0, None]
+
+
 def test_slow_refill_breaks_the_froude_bound_as_documented():
     # eq 9 takes no momentum for the water drawn in (docs/ENERGY.md): with a very slow refill the
-    # model's cycle efficiency exceeds the Froude bound, U > q_o q_i / (q_o - q_i).
+    # model's cycle efficiency exceeds the Froude bound, U > q_i (q_o + q_i) / (q_o - q_i).
     c = _constants("prototype3")
     u = 0.05
     flow, thrust, speed = _square_cycle(0.5, 0.0, u, c, n_out=100, n_in=5000)
     q_i = abs(en.nozzle_speed(flow.min(), c))
-    assert u > 0.5 * q_i / (0.5 - q_i)
+    assert u > q_i * (0.5 + q_i) / (0.5 - q_i)
     w = en.window_energy(thrust, flow, np.full(flow.size, 3e-4), speed, 1e-3, c, u0=u)
     assert w.propulsive_efficiency > en.froude_bound(u, 0.5)
 
@@ -218,7 +292,7 @@ def test_model_cycle_efficiency_below_froude_bound(name, pps):
     assert 0.0 < w.propulsive_efficiency < w.froude_bound
     # the refill condition under which the bound is guaranteed holds with a wide margin
     q_o, q_i = en.nozzle_speed(r.flow.max(), c), abs(en.nozzle_speed(r.flow.min(), c))
-    assert w.mean_speed < q_o * q_i / (q_o - q_i)
+    assert w.mean_speed < q_i * (q_o + q_i) / (q_o - q_i)
 
 
 def test_vectorized_over_vehicles_equals_per_vehicle():

@@ -48,3 +48,26 @@ def test_evaluate_cli_reports_efficient_cruise_metrics(tmp_path, capsys):
     p = report["policy_result"]
     assert np.isfinite(p["mean_cost_of_transport_J_per_kg_m"]) or p["mean_distance_m"] <= 0.0
     assert len(report["constant"]["episode_returns"]) == 3
+
+
+def test_efficient_metrics_without_forward_travel_save_none(tmp_path):
+    # Issue 26 item 3: baselines that never move forward have an inf cost of transport; the report
+    # holds None there (the atomic JSON writer refuses a non-finite number), not a crash.
+    from softjet_env.atomic_files import atomic_write_json
+    from softjet_env.rl.evaluation import TASK_METRICS
+
+    def fake(n):  # 3 recorded steps of n vehicles, all ending at x <= 0
+        x = np.tile(np.linspace(0.0, -0.01, 3)[:, None], (1, n))
+        return {"x": x, "jet_energy": np.full((3, n), 0.02), "t": np.array([0.05, 0.1, 0.15]),
+                "episode_return": -np.arange(1.0, n + 1.0)}
+
+    report = {}
+    TASK_METRICS["efficient_cruise"](report, fake(3), fake(4), fake(2), (np.arange(3.0), None, np.arange(2.0),
+                                     np.arange(2.0)), 0.15, env_kwargs={"task": "efficient_cruise"})
+    assert report["constant"]["lowest_cost_of_transport_J_per_kg_m"] is None
+    assert report["constant"]["best"]["cost_of_transport_J_per_kg_m"] is None
+    assert report["two_speed"]["best"]["cost_of_transport_J_per_kg_m"] is None
+    assert report["policy_result"]["mean_cost_of_transport_J_per_kg_m"] is None
+    assert report["constant"]["best"]["distance_m"] == pytest.approx(-0.01)
+    out = atomic_write_json(tmp_path / "report.json", report)
+    assert json.loads(out.read_text())["constant"]["lowest_cost_of_transport_J_per_kg_m"] is None

@@ -83,9 +83,11 @@ class Profile:
 
     @property
     def propulsive_efficiency(self) -> np.ndarray:
-        """int tau U dt / int P_jet dt per run (-); 0 without jet energy."""
-        e = self.jet_energy
-        return np.where(e > 0.0, self.useful_work / np.where(e > 0.0, e, 1.0), 0.0)
+        """int tau U dt / int P_jet dt per run (-); 0 without jet energy or for a run that did not
+        move forward (:func:`~softjet_env.physics.energy.propulsive_efficiency`)."""
+        from ..physics.energy import propulsive_efficiency
+
+        return propulsive_efficiency(self.useful_work, self.jet_energy, self.mean_speed * self.seconds)
 
     # -- analysis -----------------------------------------------------------------------------
     @property
@@ -140,6 +142,8 @@ class Profile:
             out["converged"] = self.converged.tolist()
             out["steady_seconds"] = self.steady_seconds.tolist()
         if self.has_energy:
+            from ..physics.energy import finite_or_none
+
             cot = self.cost_of_transport
             finite = np.isfinite(cot) & (self.mean_speed > 0)
             i = int(np.argmin(np.where(finite, cot, np.inf))) if finite.any() else None
@@ -147,13 +151,14 @@ class Profile:
                 "mass_kg": self.mass,
                 "jet_energy_J": self.jet_energy.tolist(),
                 "useful_work_J": self.useful_work.tolist(),
-                "cost_of_transport_J_per_kg_m": [float(c) if np.isfinite(c) else None for c in cot],
-                "dimensionless_cost": [float(c) if np.isfinite(c) else None for c in self.dimensionless_cost],
+                "cost_of_transport_J_per_kg_m": finite_or_none(cot),
+                "dimensionless_cost": finite_or_none(self.dimensionless_cost),
                 "propulsive_efficiency": self.propulsive_efficiency.tolist(),
                 "min_cost_of_transport": None if i is None else {
                     "frequency_pps": float(self.freqs[i]), "cost_of_transport_J_per_kg_m": float(cot[i])},
                 "efficiency_at_max_speed": float(self.propulsive_efficiency[self.argmax_index]),
-                "cost_of_transport_at_max_speed_J_per_kg_m": float(cot[self.argmax_index]),
+                # None when even the fastest run did not move forward (zero distance: inf)
+                "cost_of_transport_at_max_speed_J_per_kg_m": finite_or_none(cot[self.argmax_index]),
             }
         if self.motor_range_pps:
             lo, hi = self.motor_range_pps

@@ -225,6 +225,31 @@ def cost_of_transport(energy, mass, distance) -> np.ndarray:
         return np.where(d > 0.0, e / np.where(d > 0.0, d, 1.0), np.inf)
 
 
+def propulsive_efficiency(useful_work, jet_energy, distance) -> np.ndarray:
+    """Efficiency of forward propulsion int tau U dt / int P_jet dt (-) over a window.
+
+    ``useful_work`` (J), ``jet_energy`` (J), ``distance`` the window's net distance (m, +x the
+    direction the expulsion thrust pushes). A window without net forward travel (distance <= 0)
+    has transported nothing, so its efficiency is 0, as its cost of transport is inf: moving
+    backward, the backward thrust of the ingestion times the backward speed is positive work,
+    which is not propulsion (docs/ENERGY.md section 3). 0 without jet energy; never NaN.
+    """
+    w = np.asarray(useful_work, dtype=float)
+    e = np.asarray(jet_energy, dtype=float)
+    d = np.asarray(distance, dtype=float)
+    ok = (e > 0.0) & (d > 0.0)
+    return np.where(ok, w / np.where(ok, e, 1.0), 0.0)
+
+
+def finite_or_none(value):
+    """A float (or list of floats) ready for JSON: non-finite entries (a cost of transport at zero
+    distance, an energy per pulse without a pulse) become None."""
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 0:
+        return float(a) if np.isfinite(a) else None
+    return [float(x) if np.isfinite(x) else None for x in a.ravel()]
+
+
 def dimensionless_cost(power, mass, speed, g: float = G_STANDARD) -> np.ndarray:
     """Dimensionless cost of transport P / (m g U) (-), i.e. the cost of transport over g."""
     return cost_of_transport(power, np.asarray(mass, dtype=float) * g, speed)
@@ -268,12 +293,12 @@ class WindowEnergy:
 
     @property
     def propulsive_efficiency(self) -> np.ndarray:
-        """Useful work of the jet force over the jet's kinetic energy, int tau U / int P_jet (-).
+        """Useful work of the jet force over the jet's kinetic energy, int tau U / int P_jet (-);
+        0 over a window without net forward travel (:func:`propulsive_efficiency`).
 
-        The whole-cycle efficiency of the jet over whole pulses (docs/ENERGY.md, "Efficiency").
+        The whole-cycle efficiency of the jet over whole pulses (docs/ENERGY.md section 3).
         """
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(self.jet_energy > 0.0, self.useful_work / np.where(self.jet_energy > 0.0, self.jet_energy, 1.0), 0.0)
+        return propulsive_efficiency(self.useful_work, self.jet_energy, self.distance)
 
     @property
     def froude_bound(self) -> np.ndarray:
@@ -316,13 +341,7 @@ class WindowEnergy:
             d["cost_of_transport_J_per_kg_m"] = self.cost_of_transport(mass)
             d["dimensionless_cost"] = self.dimensionless_cost(mass)
         # JSON-ready: plain floats and lists, non-finite values (no pulse, no distance) as None.
-        def clean(v):
-            a = np.asarray(v, dtype=float)
-            if a.ndim == 0:
-                return float(a) if np.isfinite(a) else None
-            return [float(x) if np.isfinite(x) else None for x in a]
-
-        return {k: clean(v) for k, v in d.items()}
+        return {k: finite_or_none(v) for k, v in d.items()}
 
 
 def window_energy(thrust, flow, water_volume, speed, dt: float, constants: EnergyConstants, *,
@@ -422,11 +441,13 @@ __all__ = [
     "drag_power",
     "efficient_cruise_reward",
     "energy_balance",
+    "finite_or_none",
     "froude_bound",
     "jet_power",
     "jet_power_split",
     "kinetic_energies",
     "nozzle_speed",
+    "propulsive_efficiency",
     "step_powers",
     "window_energy",
 ]

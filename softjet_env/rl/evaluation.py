@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
+from ..physics.energy import finite_or_none
 from .baselines import (
     ConstantSchedule,
     PolicyController,
@@ -207,17 +208,19 @@ def _efficient_metrics(report: dict, const, two, pol, grids, episode_seconds: fl
     j = int(np.argmax(two["episode_return"]))
     report["constant"] = {"episode_returns": const["episode_return"].tolist(), "best_speed_rad_s": float(speeds[i]),
                           "best_return": float(const["episode_return"][i]),
-                          "best": {k: float(v[i]) for k, v in mc.items()},
-                          "lowest_cost_of_transport_J_per_kg_m": float(np.min(mc["cost_of_transport_J_per_kg_m"]))}
+                          "best": {k: finite_or_none(v[i]) for k, v in mc.items()},
+                          # None if no speed moved the vehicle forward (every cost inf)
+                          "lowest_cost_of_transport_J_per_kg_m":
+                              finite_or_none(np.min(mc["cost_of_transport_J_per_kg_m"]))}
     report["two_speed"] = {"best_taut_speed_rad_s": float(wt[j]), "best_slack_speed_rad_s": float(ws[j]),
                            "best_return": float(two["episode_return"][j]),
-                           "best": {k: float(v[j]) for k, v in m2.items()}}
+                           "best": {k: finite_or_none(v[j]) for k, v in m2.items()}}
     if pol is not None:
         mp = table(pol)
         report["policy_result"] = {
             "episode_return": pol["episode_return"].tolist(),
             "mean_return": float(np.mean(pol["episode_return"])),
-            **{f"mean_{k}": float(np.mean(v)) for k, v in mp.items()},
+            **{f"mean_{k}": finite_or_none(np.mean(v)) for k, v in mp.items()},
             "ratio_to_best_constant_return": float(np.mean(pol["episode_return"]) / report["constant"]["best_return"]),
         }
     return {"i_const": i, "i_two": j}
