@@ -40,11 +40,10 @@ SECONDS = 25.0
 
 def steady_window(r, c):
     """Energy figures over the whole cycles of the run's second half."""
-    starts = en.cycle_starts(r.flow)
-    starts = starts[starts >= r.flow.size // 2]
-    if starts.size < 2:
+    cycles = en.steady_cycles(r.flow)
+    if cycles is None:
         return None
-    i0, i1 = int(starts[0]), int(starts[-1])
+    i0, i1 = cycles
     return en.window_energy(r.thrust[i0:i1], r.flow[i0:i1], r.water_volume[i0:i1], r.U[i0:i1], r.dt, c,
                             u0=r.U[i0 - 1])
 

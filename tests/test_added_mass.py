@@ -110,3 +110,20 @@ def test_bad_semi_axes():
         spheroid_added_mass(0.01, 0.02)
     with pytest.raises(ParameterError, match="^b:"):
         spheroid_added_mass(0.01, -0.02)
+
+
+def test_prototype1_coefficients_as_docs_model_6dof_quotes_them():
+    # issue 26 item 6: docs/MODEL_6DOF.md quoted k' = 0.355; Lamb's value at P1's a/b = 2.4517 is 0.3542
+    from pathlib import Path
+
+    from softjet_env import load_prototype
+    from softjet_env.physics.free_hull import FreeHull
+
+    hull = FreeHull.from_prototype(load_prototype("prototype1"))
+    a, b, _ = hull.semi_axes
+    k1, k2, kp = lamb_coefficients(a / b)
+    assert a / b == pytest.approx(2.4517, abs=1e-4)
+    assert k2 == pytest.approx(0.7571, abs=1e-4) and kp == pytest.approx(0.3542, abs=1e-4)
+    assert hull.added_mass[1] == pytest.approx(0.2701, abs=1e-4) and hull.added_mass[4] == pytest.approx(1.887e-4, rel=1e-3)
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "MODEL_6DOF.md").read_text()
+    assert "k2 = 0.757, k' = 0.3542, m22 = 0.270 kg, m55 = 1.89e-4 kg m^2" in doc

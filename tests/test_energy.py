@@ -68,6 +68,25 @@ def test_reference_without_the_thrust_does_no_jet_work():
     assert abs(b.mass_flux_energy) > 0.1 * b.drag_energy  # the term is needed to close it
 
 
+def test_steady_cycles_hold_as_many_ingestions_as_expulsions():
+    # Issue 26 item 6: Fig 17's claim (P3, 7.65 rad/s, 8 s) measured the impulse ratio over the
+    # run's second half, 4.5 ingestions against 4.1 expulsions: 0.951. Over whole cycles: 0.763.
+    p = load_prototype("prototype3")
+    r = simulate_reference(p, 7.65, 8.0, 1e-3)
+
+    def ratio(th):
+        return -np.clip(th, None, 0).sum() / np.clip(th, 0, None).sum()
+
+    assert ratio(r.thrust[r.t > 0.5 * r.duration]) == pytest.approx(0.9513, abs=1e-4)
+    i0, i1 = en.steady_cycles(r.flow)
+    starts = en.cycle_starts(r.flow)
+    assert i0 == starts[starts >= r.flow.size // 2][0] and i1 == starts[-1] and i0 >= r.flow.size // 2
+    assert r.flow[i0] > 0.0 >= r.flow[i0 - 1] and r.flow[i1] > 0.0 >= r.flow[i1 - 1]
+    assert ratio(r.thrust[i0:i1]) == pytest.approx(0.7629, abs=1e-4)
+    assert en.steady_cycles(r.flow, start=r.flow.size - 10) is None
+    assert en.steady_cycles(r.flow, start=0)[0] == starts[0]
+
+
 def test_balance_residual_shrinks_with_the_step():
     p = load_prototype("prototype3")
     c = en.EnergyConstants.from_prototype(p)

@@ -154,30 +154,43 @@ def test_energy_conservation_and_munk_moment():
 
 
 def test_metacentric_pitch_period():
-    """Released at 10 degrees of pitch: T = 2 pi sqrt(J / (M g h)), with J the pitch inertia about
-    O plus added inertia, less the surge coupling of the offset centre of mass."""
+    """Released at 10 degrees of pitch: T = 2 pi sqrt(J / (M g h)) / agm(1, cos(theta0 / 2)), with
+    J the pitch inertia about O plus added inertia, less the surge coupling of the offset centre of
+    mass, and the finite-amplitude factor of the pendulum's restoring moment -M g h sin(theta)
+    (2 K(sin(theta0/2)) / pi = 1 / agm: 1.0019 at 10 degrees; issue 26 item 6)."""
     p = load_prototype("prototype1")
     hull = FreeHull.from_prototype(p)  # default h
     h = hull.cb_offset
-    sim = FreeBodyPhysics(p, hull=hull)
-    sim.reset(attitude=(0.0, math.radians(10.0), 0.0))
     mass = float(hull.mass(p.v_max))
     m11, m55 = hull.added_mass[0], hull.added_mass[4]
     i_g = float(hull.inertia(p.v_max)[1])
     J = i_g + m55 + mass * h * h * m11 / (mass + m11)
-    period = 2 * math.pi * math.sqrt(J / (mass * GRAVITY * h))
-    t, pitch = [], []
-    for _ in range(int(4.5 * period / (10 * DT))):
-        sim.step(0.0, 10)
-        t.append(sim.time)
-        pitch.append(sim.euler[1])
-    t, pitch = np.array(t), np.array(pitch)
-    down = np.nonzero((pitch[:-1] > 0) & (pitch[1:] <= 0))[0]
-    crossings = t[down] + (t[down + 1] - t[down]) * pitch[down] / (pitch[down] - pitch[down + 1])
-    assert len(crossings) >= 3
-    measured = float(np.mean(np.diff(crossings)))
-    assert measured == pytest.approx(period, rel=0.02)
-    assert np.max(pitch) <= math.radians(10.0) + 1e-9  # no energy gained
+    small = 2 * math.pi * math.sqrt(J / (mass * GRAVITY * h))
+    a, b = 1.0, math.cos(math.radians(5.0))
+    for _ in range(8):  # the arithmetic-geometric mean converges quadratically
+        a, b = 0.5 * (a + b), math.sqrt(a * b)
+    period = small / a
+    assert small == pytest.approx(1.1947, abs=1e-4) and period == pytest.approx(1.1970, abs=1e-4)
+
+    def measure(drag):
+        sim = FreeBodyPhysics(p, hull=hull, drag=drag)
+        sim.reset(attitude=(0.0, math.radians(10.0), 0.0))
+        t, pitch = [], []
+        for _ in range(int(4.5 * period / (10 * DT))):
+            sim.step(0.0, 10)
+            t.append(sim.time)
+            pitch.append(sim.euler[1])
+        t, pitch = np.array(t), np.array(pitch)
+        down = np.nonzero((pitch[:-1] > 0) & (pitch[1:] <= 0))[0]
+        crossings = t[down] + (t[down + 1] - t[down]) * pitch[down] / (pitch[down] - pitch[down + 1])
+        assert len(crossings) >= 3
+        assert np.max(pitch) <= math.radians(10.0) + 1e-9  # no energy gained
+        return float(np.mean(np.diff(crossings)))
+
+    # without drag the simulation meets the finite-amplitude period to ~1e-6 (the small-angle
+    # one it misses by 0.19 %); with drag the period is 0.12 % shorter (the swing decays)
+    assert measure(False) == pytest.approx(period, rel=1e-5)
+    assert measure(True) == pytest.approx(period, rel=5e-3)
 
 
 # -- the nozzle -------------------------------------------------------------------------------

@@ -219,3 +219,17 @@ def test_default_resistance_is_the_calibrated_one(p3):
     assert mo.default_motor().resistance == mo.DEFAULT_RESISTANCE
     with pytest.raises(ParameterError, match="^method: "):
         mo.calibrate_resistance(p3, method="euler")
+
+
+def test_crank_run_docstring_names_only_its_fields():
+    # issue 26 item 6: the docstring listed a ``shell_power`` series that CrankRun does not have
+    import dataclasses
+    import re
+
+    from softjet_env.physics.motor import CrankRun
+
+    named = set(re.findall(r"``([a-z_]+)``", CrankRun.__doc__))
+    fields = {f.name for f in dataclasses.fields(CrankRun)}
+    assert "shell_power" not in named
+    assert named <= fields | {n for n in dir(CrankRun) if not n.startswith("_")}
+    assert fields <= named  # and every field is described

@@ -408,6 +408,11 @@ def test_claims_by_reading_table_verdicts_follow_from_its_numbers(tmp_path):
     cells = table["cells"]
     fig17 = cells["Fig 17: inflow slower than outflow"]
     assert not fig17["default"]["holds"] and fig17["default"]["value"] == "in 488, out 389 mL/s"
+    # the impulse ratio over whole cycles (issue 26 item 6): 0.763 per cycle; the old window, the
+    # second half cut mid-cycle, gave 0.62 here (4 s) and 0.95 in the report (8 s)
+    impulse = cells["Fig 17: expulsion impulse larger than ingestion"]
+    assert impulse["default"] == {"holds": True, "value": "ingestion / expulsion 0.76"}
+    assert impulse["free refill"] == {"holds": True, "value": "ingestion / expulsion 0.77"}
     assert cells["prototype3: 7.65 rad/s gives 1.13 pps"]["default"] == {"holds": True, "value": "1.130 pps"}
     low = cells["prototype3: negative mean speed at low frequency"]
     assert not low["default"]["holds"] and low["free refill"]["holds"]

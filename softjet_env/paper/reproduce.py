@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..atomic_files import atomic_write_json, atomic_write_text, check_output_dir
+from ..physics.energy import steady_cycles
 from ..physics.reference import simulate_reference
 from ..prototypes.prototype import available_prototypes, load_prototype
 from . import figures
@@ -159,7 +160,10 @@ def claims_by_reading(freqs, seconds: float, fig17_seconds: float, *, progress: 
         f = _steady_pulse_rate(p3, omega)
         put(f"prototype3: {omega} rad/s gives {rate} pps", col, abs(f / rate - 1.0) <= tol, f"{f:.3f} pps")
         r = simulate_reference(p3, FIG17_OMEGA, fig17_seconds, PHYSICS_DT)
-        late = r.t > 0.5 * r.duration  # past the spin-up
+        # whole cycles of the second half (past the spin-up): a window cut mid-cycle holds more
+        # ingestions than expulsions and biases the impulse ratio (0.95 against 0.763 per cycle)
+        cycles = steady_cycles(r.flow)
+        late = slice(*cycles) if cycles is not None else slice(r.flow.size // 2, None)
         th, q = r.thrust[late], r.flow[late]
         out_i, in_i = float(np.clip(th, 0, None).sum()), float(-np.clip(th, None, 0).sum())
         put("Fig 17: expulsion impulse larger than ingestion", col, out_i > in_i,

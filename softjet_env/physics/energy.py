@@ -267,6 +267,18 @@ def cycle_starts(flow) -> np.ndarray:
     return np.nonzero(out[1:] & ~out[:-1])[0] + 1
 
 
+def steady_cycles(flow, start: int | None = None) -> tuple[int, int] | None:
+    """Step range ``(i0, i1)`` of the whole cycles (expulsion start to expulsion start) that begin
+    at or after step ``start`` (default: half the run, past the spin-up); None with fewer than two
+    expulsion starts there. Figures over ``flow[i0:i1]`` hold as many ingestions as expulsions."""
+    flow = np.asarray(flow, dtype=float)
+    starts = cycle_starts(flow)
+    starts = starts[starts >= (flow.size // 2 if start is None else int(start))]
+    if starts.size < 2:
+        return None
+    return int(starts[0]), int(starts[-1])
+
+
 @dataclasses.dataclass(frozen=True)
 class WindowEnergy:
     """Energy figures of a window of steps (one vehicle: floats; N vehicles: arrays (N,)).
@@ -448,6 +460,7 @@ __all__ = [
     "kinetic_energies",
     "nozzle_speed",
     "propulsive_efficiency",
+    "steady_cycles",
     "step_powers",
     "window_energy",
 ]

@@ -466,7 +466,7 @@ class CrankRun:
     ``t`` (s), ``alpha`` (rad), ``crank_speed`` (rad/s), ``torque`` (N m), ``eps`` (m), ``taut``;
     ``pulse_times`` (s) the times the crank passed alpha = pi (end of each contraction);
     ``electrical``, ``resistive``, ``friction``, ``mechanical`` powers (W, motor law only, else
-    zero) and ``shell_power`` F d eps/dt (W) for every law.
+    zero); ``dt`` (s) the step and ``omega_free`` (rad/s) the free speed commanded.
     """
 
     t: np.ndarray
