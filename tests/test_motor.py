@@ -100,8 +100,14 @@ def test_tension_and_torque_pieces(p3, load3):
     c = en.EnergyConstants.from_prototype(p3)
     np.testing.assert_allclose(p_steady * flow, en.jet_power(flow, c), rtol=1e-10)
     assert np.all(L.elastic_force(np.linspace(0, L.top, 40)) >= 0.0)
+    # the elastic force's peak as docs/ENERGY.md quotes it (0.98 N with the closed-end L_eff)
+    assert L.elastic_force(np.linspace(0, L.top, 2001)).max() == pytest.approx(0.921, abs=1e-3)
     a_nz = math.sqrt(p3.nozzle_area / math.pi)
-    assert mo.effective_length(p3) == pytest.approx(math.pi * a_nz / 2 + p3.nozzle_area * p3.shell_length / (2 * p3.a_ref))
+    # the cavity's share is the wall-averaged (energy-consistent) A_nz L / (3 A_ref), issue 26 item 4
+    cavity = p3.nozzle_area * p3.shell_length / (3 * p3.a_ref)
+    assert cavity == pytest.approx(11.27e-3, abs=1e-5)
+    assert mo.effective_length(p3) == pytest.approx(math.pi * a_nz / 2 + cavity, rel=1e-12)
+    assert mo.effective_length(p3) == pytest.approx(34.83e-3, abs=1e-5)
 
 
 # -- the crank + shell simulation --------------------------------------------------------------------

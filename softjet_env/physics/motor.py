@@ -132,10 +132,13 @@ def effective_length(p: Prototype) -> float:
     The nozzle as a thin orifice of radius a = sqrt(A_nz / pi), whose inertance is that of a
     column pi a / 2 long (both end corrections), plus the water moving inside the shell: the
     axial flow of a cavity of cross-section A_ref and length L emptying uniformly grows linearly to
-    Q at the nozzle, a column A_nz L / (2 A_ref) long at nozzle speed (docs/ENERGY.md).
+    Q at the nozzle. The wall's generalized force is the pressure averaged over the contracting
+    wall (uniform weight along x), equivalently the kinetic energy of that flow: a column
+    A_nz L / (3 A_ref) long at nozzle speed, not the closed end's A_nz L / (2 A_ref)
+    (docs/ENERGY.md section 4; P3: 11.3 mm, not 16.9 mm).
     """
     a = math.sqrt(p.nozzle_area / math.pi)
-    return 0.5 * math.pi * a + p.nozzle_area * p.shell_length / (2.0 * p.a_ref)
+    return 0.5 * math.pi * a + p.nozzle_area * p.shell_length / (3.0 * p.a_ref)
 
 
 class ShellLoad:
@@ -407,11 +410,12 @@ def default_motor() -> DCMotor:
 
 
 #: Winding resistance (ohm) of :func:`default_motor`, from :func:`calibrate_resistance` (the
-#: actuator's half-turn law; :func:`simulate_crank`'s time-stepped law gives 16.04 ohm).
-DEFAULT_RESISTANCE = 15.006782
+#: actuator's half-turn law; :func:`simulate_crank`'s time-stepped law gives 16.22 ohm). Refitted for
+#: the wall-averaged L_eff of issue 26 item 4 (15.006782 and 16.037585 with the closed-end one).
+DEFAULT_RESISTANCE = 15.341722
 #: The resistance (ohm) with which :func:`simulate_crank` pulses at 1.13 pps at 7.65 rad/s
 #: (``calibrate_resistance(method="crank")``), the other constants :func:`default_motor`'s.
-CRANK_RESISTANCE = 16.037585
+CRANK_RESISTANCE = 16.222654
 
 
 def prototype_motor(prototype) -> DCMotor:
