@@ -84,6 +84,13 @@ class Hull(Protocol):
         """Generalized force of the jet thrust (N) along the nozzle axis, shape thrust.shape + (dof,)."""
 
 
+def added_mass_rate_of(added_mass, slope, flow):
+    """dm_a/dt (kg/s) of an added mass X s(V) (X in kg, scalar or per vehicle): X (ds/dV) (-Q),
+    ``slope`` ds/dV (1/m^3), ``flow`` the outflow Q = -dV/dt (m^3/s). The one form of the rate for
+    the reference integrator and the MuJoCo backends (sim/hull_mapping.py)."""
+    return added_mass * slope * -flow
+
+
 @dataclasses.dataclass(frozen=True)
 class SurgeHull:
     """The paper's rigid hull in surge (eq 9): dry mass M_th (kg), added mass X_AM (kg), C_d,
@@ -141,7 +148,8 @@ class SurgeHull:
 
     def added_mass_rate(self, water_volume, flow):
         """d m_a / dt = X_AM (ds/dV) (-Q) (kg/s) as a (1, 1) matrix; zero for the constant law."""
-        return (self.added_mass * self.added_mass_scale(water_volume)[1] * -np.asarray(flow, dtype=float))[..., None, None]
+        slope = self.added_mass_scale(water_volume)[1]
+        return added_mass_rate_of(self.added_mass, slope, np.asarray(flow, dtype=float))[..., None, None]
 
     def mass_matrix(self, water_volume):
         """(M_th + rho V + X_AM) as a (1, 1) matrix per water volume (kg)."""
@@ -183,4 +191,4 @@ class SurgeHull:
         return 6.0 * math.pi * r_d * MU_WATER
 
 
-__all__ = ["Hull", "SurgeHull", "check_added_mass_law"]
+__all__ = ["Hull", "SurgeHull", "added_mass_rate_of", "check_added_mass_law"]

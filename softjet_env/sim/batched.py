@@ -18,7 +18,9 @@ import numpy as np
 from ..errors import ParameterError
 from ..physics.actuator import Actuator, IntervalResult
 from ..physics.hull import SurgeHull
-from ..prototypes.prototype import RHO_WATER, Prototype
+from ..prototypes.prototype import Prototype
+from .batch_state import BatchSnapshots
+from .hull_mapping import dof_m0, end_interval, surge_inputs, write_step
 from .mjcf import FLUID_BLUNT, route_mujoco_warnings
 from .single import BAD_STATE_WARNINGS, compile_model
 
@@ -32,7 +34,7 @@ def default_threads() -> int:
     return max(1, os.cpu_count() or 1)
 
 
-class BatchSimulator:
+class BatchSimulator(BatchSnapshots):
     """N hulls plus their shell actuators, stepped a control interval at a time (SI units); the
     :class:`~softjet_env.sim.protocol.Simulator` protocol on ``mujoco.batch``."""
 
@@ -110,7 +112,7 @@ class BatchSimulator:
     def set_mass(self, body_mass, index=None) -> None:
         sel = slice(None) if index is None else np.asarray(index)
         self._body_mass[sel, self.hull_body] = body_mass
-        self._m0[sel, 0] = np.asarray(body_mass) + self._armature[sel, 0]
+        self._m0[sel, 0] = dof_m0(np.asarray(body_mass), self._armature[sel, 0])
 
     def reset(self, index=None, *, alpha0=0.0, u0=0.0) -> None:
         """Reset vehicles ``index`` (default all): hull at rest at x = 0 (or speed u0), crank at alpha0."""
@@ -123,7 +125,7 @@ class BatchSimulator:
         self.actuator.reset(ids, alpha=alpha0)
         self._bad[sel] = False
         water = self.prototype.water_volume(self.actuator.eps[sel])  # V(eps0): see Actuator.reset
-        self.set_mass(self.hull.mass + RHO_WATER * water, ids)
+        self.set_mass(self.hull.body_mass(water), ids)
         self.batch.forward(ids)
 
     @property
@@ -146,76 +148,37 @@ class BatchSimulator:
     def step(self, omega_command, n_steps: int) -> IntervalResult:
         """Advance every vehicle ``n_steps`` physics steps at its commanded crank speed (rad/s)."""
         res = self.actuator.advance(omega_command, self.physics_dt, n_steps)
-        body_mass = self.hull.mass + RHO_WATER * res.water_volume
-        if self.hull.added_mass_law == "constant":  # eq 9: X_AM fixed (s = 1, no rate term)
-            m0_all, half = body_mass + self._armature[:, 0], None
-        else:
-            scale, slope = self.hull.added_mass_scale(res.water_volume)
-            m0_all = body_mass + self._armature[:, 0] * scale
-            # a shrinking added mass: the force -U dm_a/dt = 2 half U (docs/MODEL.md section 5a), half
-            # at the step's start velocity (applied), half at its end (a negative damping, implicit)
-            half = 0.5 * self._armature[:, 0] * slope * res.flow
-        d0 = -self.hull.stokes_damping
-        m0 = self._m0[:, 0]
-        qf = self.qfrc[:, 0]
+        inputs = surge_inputs(self.hull, self._armature[:, 0], res)
+        m0, qf, qv = self._m0[:, 0], self.qfrc[:, 0], self.qvel[:, 0]
+        damping = None if self._damping is None else self._damping[:, 0]
         step = self.batch.step
-        thrust = res.thrust
         speeds = np.empty((n_steps, self.n))  # U at each step's end, for the energy accounting
-        qv = self.qvel[:, 0]
         for j in range(n_steps):
-            m0[:] = m0_all[j]
-            if half is None:
-                qf[:] = thrust[j]
-            else:
-                qf[:] = thrust[j] + half[j] * qv
-                self._damping[:, 0] = d0 - half[j]
+            write_step(inputs, j, m0, qf, damping, qv)
             step()
             speeds[j] = qv
         res.hull_speed = speeds
-        if half is not None:
-            self._damping[:, 0] = d0
-        self._body_mass[:, self.hull_body] = body_mass[-1]
+        end_interval(inputs, damping)
+        self._body_mass[:, self.hull_body] = inputs.body_mass_end
         # The batch's warning counters, (nsim, mjNWARNING, (lastinfo, number)), accumulate until a
         # reset, so one read per interval sees every step's warnings.
         self._bad |= (self.batch.warning[:, BAD_STATE_WARNINGS, 1] > 0).any(axis=1)
         return res
 
-    # -- snapshots (pickling, deepcopy) ----------------------------------------------------------
-    def get_state(self) -> dict:
-        act = self.actuator
-        return {
-            "qpos": self.qpos.copy(), "qvel": self.qvel.copy(), "time": self._time.copy(),
-            "bad": self._bad.copy(), "actuator": act.get_state(),
-            "c_s": act.c_s.copy(), "v_e": act.v_e.copy(), "c_tau": act.c_tau.copy(),
-            "motor_time_constant": act.motor_time_constant.copy(),
-            "c_d": self.c_d.copy(), "added_mass": self.added_mass.copy(),
-            "body_mass": self._body_mass[:, self.hull_body].copy(),
-        }
+    # -- snapshots (pickling, deepcopy): sim/batch_state.py, plus these fields ---------------------
+    def init_arguments(self) -> tuple[tuple, dict]:
+        return ((self.prototype, self.n),
+                dict(physics_dt=self.physics_dt, motor_time_constant=self._motor_time_constant0,
+                     nthread=self.nthread, added_mass_law=self.hull.added_mass_law, **self.readings))
 
-    def set_state(self, state: dict) -> None:
-        self.set_coefficients(c_s=state["c_s"], v_e=state["v_e"], c_tau=state["c_tau"],
-                              motor_time_constant=state["motor_time_constant"],
-                              c_d=state["c_d"], added_mass=state["added_mass"])
-        self.batch.reset(None, stage=mujoco.mjtStage.mjSTAGE_NONE)
-        self.qpos[:] = state["qpos"]
-        self.qvel[:] = state["qvel"]
-        self._time[:] = state["time"]
-        self._bad[:] = state["bad"]
-        self.actuator.set_state(state["actuator"])
+    def extra_state(self) -> dict:
+        return {"added_mass": self.added_mass.copy(), "body_mass": self._body_mass[:, self.hull_body].copy()}
+
+    def extra_coefficients(self, state: dict) -> dict:
+        return {"added_mass": state["added_mass"]}
+
+    def restore_extra(self, state: dict) -> None:
         self.set_mass(state["body_mass"])
-        self.batch.forward(None)
-
-    def __getstate__(self):
-        return {"prototype": self.prototype, "n": self.n, "physics_dt": self.physics_dt,
-                "nthread": self.nthread, "motor_time_constant": self._motor_time_constant0,
-                "readings": self.readings, "added_mass_law": self.hull.added_mass_law,
-                "state": self.get_state()}
-
-    def __setstate__(self, snap):
-        self.__init__(snap["prototype"], snap["n"], physics_dt=snap["physics_dt"],
-                      motor_time_constant=snap["motor_time_constant"], nthread=snap["nthread"],
-                      **snap.get("readings", {}), added_mass_law=snap.get("added_mass_law", "constant"))
-        self.set_state(snap["state"])
 
     # -- rendering ------------------------------------------------------------------------------
     def vehicle_data(self, i: int, data: mujoco.MjData | None = None) -> tuple[mujoco.MjModel, mujoco.MjData]:

@@ -44,6 +44,8 @@ from ..errors import ParameterError
 from ..physics.actuator import Actuator, IntervalResult
 from ..physics.free_hull import ANGULAR_DRAG_COEFFICIENT, GRAVITY, FreeHull, NozzleServo
 from ..prototypes.prototype import RHO_WATER, Prototype
+from .batch_state import BatchSnapshots
+from .hull_mapping import free_inputs
 from .mjcf import route_mujoco_warnings
 from .single import BAD_STATE_WARNINGS
 
@@ -394,16 +396,9 @@ class _FreeBodyBase:
         f, m = self.hull.thrust_wrench(res.thrust, angles[..., 0], angles[..., 1])  # (n_steps, N, 3)
         f = f + self.external_force
         m = m + self.external_moment
-        water = res.water_volume
-        mass = self.hull.mass(water)
-        inertia = self.hull.inertia(water)
-        buoy = self.hull.buoyancy(water) if self.gravity else np.zeros_like(water)
-        if self.hull.added_mass_law == "constant":
-            self._a_steps = self._a_rates = None
-        else:  # per step: (m11, m22, m33)(V) and their rates, (n_steps, N, 3)
-            scale, slope = self.hull.translational_scale(water)
-            self._a_steps = self._a_lin * scale
-            self._a_rates = self._a_lin * slope * -res.flow[..., None]
+        inputs = free_inputs(self.hull, self._a_lin, res, self.gravity)
+        self._a_steps, self._a_rates = inputs.a_steps, inputs.a_rates
+        mass, inertia, buoy = inputs.mass, inputs.inertia, inputs.buoyancy
         return res, angles, f, m, mass, inertia, buoy
 
     def _check_reset(self, velocity, angular_velocity, position, attitude):
@@ -611,7 +606,7 @@ class FreeBodyPhysics(_FreeBodyBase):
         self.model.body_quat[self.nozzle_body] = euler_to_quat(0.0, float(pitch), float(yaw))
 
 
-class FreeBodyBatch(_FreeBodyBase):
+class FreeBodyBatch(BatchSnapshots, _FreeBodyBase):
     """N vehicles free in six DOF on ``mujoco.batch``, the arithmetic of :class:`FreeBodyPhysics`
     (its keywords, plus ``nthread``). Pickling and deepcopy go through :meth:`get_state` /
     :meth:`set_state`, as :class:`~softjet_env.sim.batched.BatchSimulator`'s (``mujoco.batch``
@@ -650,15 +645,16 @@ class FreeBodyBatch(_FreeBodyBase):
     def _set_fluid(self, sel, column, value) -> None:
         self._fluid[sel, self.hull_geom, column] = value
 
-    # -- snapshots (pickling, deepcopy): the mechanism of sim/batched.py's BatchSimulator ----------
-    def get_state(self) -> dict:
-        """Everything needed to continue bit for bit (state and per-vehicle coefficients), as arrays."""
-        act, hb = self.actuator, self.hull_body
+    # -- snapshots (pickling, deepcopy): sim/batch_state.py, plus these fields ---------------------
+    def init_arguments(self) -> tuple[tuple, dict]:
+        return ((self.prototype, self.n),
+                dict(physics_dt=self.physics_dt, motor_time_constant=self._motor_time_constant0, hull=self.hull,
+                     drag=self.drag, gravity=self.gravity, current=tuple(self.current.tolist()),
+                     nthread=self.nthread, **self.readings))
+
+    def extra_state(self) -> dict:
+        hb = self.hull_body
         return {
-            "qpos": self.qpos.copy(), "qvel": self.qvel.copy(), "time": self._time.copy(),
-            "bad": self._bad.copy(), "actuator": act.get_state(),
-            "c_s": act.c_s.copy(), "v_e": act.v_e.copy(), "c_tau": act.c_tau.copy(),
-            "motor_time_constant": act.motor_time_constant.copy(), "c_d": self.c_d.copy(),
             "a_lin": self._a_lin.copy(), "fluid": self._fluid[:, self.hull_geom].copy(),
             "body_mass": self._body_mass[:, hb].copy(), "body_inertia": self._body_inertia[:, hb].copy(),
             "nozzle_angles": self.servo.angles.copy(),
@@ -666,17 +662,8 @@ class FreeBodyBatch(_FreeBodyBase):
             "last": self.last, "last_nozzle": self.last_nozzle,
         }
 
-    def set_state(self, state: dict) -> None:
-        """Restore a :meth:`get_state` snapshot into a batch of the same prototype, hull and N."""
+    def restore_extra(self, state: dict) -> None:
         hb = self.hull_body
-        self.set_coefficients(c_s=state["c_s"], v_e=state["v_e"], c_tau=state["c_tau"],
-                              motor_time_constant=state["motor_time_constant"], c_d=state["c_d"])
-        self.batch.reset(None, stage=mujoco.mjtStage.mjSTAGE_NONE)
-        self.qpos[:] = state["qpos"]
-        self.qvel[:] = state["qvel"]
-        self._time[:] = state["time"]
-        self._bad[:] = state["bad"]
-        self.actuator.set_state(state["actuator"])
         self._a_lin[:] = state["a_lin"]
         self._fluid[:, self.hull_geom] = state["fluid"]  # the drag and the virtual masses as they were
         self._body_mass[:, hb] = state["body_mass"]
@@ -685,20 +672,6 @@ class FreeBodyBatch(_FreeBodyBase):
         self.external_force[:] = state["external_force"]
         self.external_moment[:] = state["external_moment"]
         self.last, self.last_nozzle = state["last"], state["last_nozzle"]
-        self.batch.forward(None)
-
-    def __getstate__(self):
-        return {"prototype": self.prototype, "n": self.n, "physics_dt": self.physics_dt,
-                "motor_time_constant": self._motor_time_constant0, "hull": self.hull, "drag": self.drag,
-                "gravity": self.gravity, "current": tuple(self.current.tolist()), "nthread": self.nthread,
-                "readings": self.readings, "state": self.get_state()}
-
-    def __setstate__(self, snap):
-        self.__init__(snap["prototype"], snap["n"], physics_dt=snap["physics_dt"],
-                      motor_time_constant=snap["motor_time_constant"], hull=snap["hull"], drag=snap["drag"],
-                      gravity=snap["gravity"], current=snap["current"], nthread=snap["nthread"],
-                      **snap["readings"])
-        self.set_state(snap["state"])
 
     @property
     def unstable(self) -> np.ndarray:

@@ -20,6 +20,7 @@ import mujoco
 from ..errors import ParameterError
 from ..physics.hull import SurgeHull
 from ..prototypes.prototype import MU_WATER, RHO_WATER, Prototype
+from .hull_mapping import stokes_compensation
 
 #: Size of the offscreen framebuffer (pixels): the largest frame the environments render.
 OFFSCREEN_WIDTH = 1280
@@ -123,7 +124,7 @@ def build_mjcf(prototype: Prototype, physics_dt: float = 1e-3, *, tank_length: f
         tank_half=0.5 * tank_length + 0.2,
         tank_mid=0.5 * tank_length - 0.2,
         armature=repr(hull.added_mass),
-        damping=repr(-hull.stokes_damping),
+        damping=repr(stokes_compensation(hull)),
         ax=repr(ax),
         r=repr(r),
         mass=repr(float(hull.body_mass(p.v_max))),

@@ -23,7 +23,8 @@ from .. import compiled
 from ..errors import ParameterError
 from ..physics.actuator import Actuator, IntervalResult
 from ..physics.hull import SurgeHull
-from ..prototypes.prototype import RHO_WATER, Prototype
+from ..prototypes.prototype import Prototype
+from .hull_mapping import dof_m0, end_interval, surge_inputs, write_step
 from .mjcf import FLUID_BLUNT, build_mjcf, hull_only_model, route_mujoco_warnings
 
 #: MuJoCo warnings that mean the state is no longer trustworthy (with autoreset disabled MuJoCo
@@ -106,7 +107,7 @@ if compiled.available():
 
     @compiled.njit
     def _steps_constant(fn, m, d, m0, qfrc, qvel, thrust, mass, speeds):  # pragma: no cover - compiled
-        # the Python loop of MujocoSimulator.step's constant branch, step for step
+        # hull_mapping.write_step of the constant law (no rate term), step for step
         for i in range(thrust.size):
             m0[0] = mass[i]
             qfrc[0] = thrust[i]
@@ -116,7 +117,7 @@ if compiled.available():
     @compiled.njit
     def _steps_shape(fn, m, d, m0, qfrc, qvel, damping, thrust, mass, half, d0,
                      speeds):  # pragma: no cover - compiled
-        # the Python loop of MujocoSimulator.step's shape branch, step for step
+        # hull_mapping.write_step with the rate term, step for step
         for i in range(thrust.size):
             m0[0] = mass[i]
             c = half[i]
@@ -177,8 +178,7 @@ class _CompiledLoop:
         if address is None:
             return None
         skipped = int(mujoco.mjtDisableBit.mjDSBL_CONTACT) | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-        if (model.nv != 1 or getattr(model, "dof_M0", None) is None
-                or model.opt.disableflags & skipped != skipped):
+        if (model.nv != 1 or model.opt.disableflags & skipped != skipped):
             _log.debug("compiled loop off for this model (nv=%d, disableflags=%d)", model.nv,
                        model.opt.disableflags)
             return None
@@ -282,12 +282,8 @@ class MujocoSimulator:
         self._warning = self.data.warning
         self._warning_number = self.data.warning.number  # a live view of the counters
         # MuJoCo 4 takes the mass matrix of a "simple" body (a lone slide joint here) from the
-        # compiled constant dof_M0 = body mass + armature, not from body_mass, so both are written.
-        self._dof_m0 = getattr(self.model, "dof_M0", None)
-        # memoryviews write a float ~30 ns faster than numpy's __setitem__, twice per physics step.
-        self._qfrc_mv = memoryview(self._qfrc)
-        self._m0_mv = None if self._dof_m0 is None else memoryview(self._dof_m0)
-        self._qvel_mv = memoryview(self._qvel)
+        # compiled constant dof_M0 = body mass + armature, not from body_mass (sim/hull_mapping.py)
+        self._dof_m0 = self.model.dof_M0
         self._loop: tuple | None = None  # (model, data, _CompiledLoop or None), bound at first use
 
     def _compiled_loop(self) -> _CompiledLoop | None:
@@ -303,8 +299,7 @@ class MujocoSimulator:
         """Which loop :meth:`step` runs: "compiled" (numba, :mod:`softjet_env.compiled` on) or
         "python" (the reference; without numba, with the switch or :attr:`use_compiled_loop` off,
         or where the compiled loop cannot be set up)."""
-        on = (self.use_compiled_loop and compiled.enabled() and self._m0_mv is not None
-              and self._compiled_loop() is not None)
+        on = self.use_compiled_loop and compiled.enabled() and self._compiled_loop() is not None
         return "compiled" if on else "python"
 
     # -- coefficients ---------------------------------------------------------------------------
@@ -368,62 +363,29 @@ class MujocoSimulator:
     def set_mass(self, body_mass: float) -> None:
         """Set the hull body's mass M_th + rho V (kg) for the next step."""
         self._body_mass[self.hull_body] = body_mass
-        if self._dof_m0 is not None:
-            self._dof_m0[0] = body_mass + self.model.dof_armature[0]
+        self._dof_m0[0] = dof_m0(body_mass, self.model.dof_armature[0])
 
     def step(self, omega_command, n_steps: int) -> IntervalResult:
         """Advance ``n_steps`` physics steps at the commanded crank speed (rad/s)."""
         res = self.actuator.advance(omega_command, self.physics_dt, n_steps)
-        water = res.water_volume[:, 0]
-        thrust_arr = np.ascontiguousarray(res.thrust[:, 0])
-        m, d = self.model, self.data
-        qf = self._qfrc_mv
-        step = mujoco.mj_step
-        m0 = self._m0_mv
+        inputs = surge_inputs(self.hull, self.hull.added_mass, res)
         # the compiled loop where numba is installed and switched on, else the Python loop (the
-        # reference; both branches below have one of each, step for step the same)
+        # reference): both write the same per-step inputs, step for step
         loop = self._compiled_loop() if self.use_compiled_loop and compiled.enabled() else None
-        speeds: list[float] | np.ndarray = []
-        if m0 is None:  # MuJoCo 3: the mass matrix is rebuilt from body_mass every step
-            bm, b = self._body_mass, self.hull_body
-            thrust = thrust_arr.tolist()
-            for f, mb in zip(thrust, (RHO_WATER * water + self.hull.mass).tolist(), strict=True):
-                bm[b] = mb
-                qf[0] = f
-                step(m, d)
-                speeds.append(d.qvel[0])
-        elif self.hull.added_mass_law != "constant":  # X_AM s(V) and the force -U dm_a/dt
-            scale, slope = self.hull.added_mass_scale(water)
-            x_am = self.hull.added_mass
-            m0_all = RHO_WATER * water + self.hull.mass + x_am * scale
-            half = 0.5 * x_am * slope * res.flow[:, 0]  # -dm_a/dt / 2 (kg/s)
-            # trapezoidal: half the force at the step's start velocity (applied), half at its end
-            # (a negative damping, which implicitfast integrates implicitly)
-            d0 = -self.hull.stokes_damping
-            if loop is not None:
-                speeds = loop.shape(thrust_arr, m0_all, np.ascontiguousarray(half), d0)
-            else:
-                qv, damping = self._qvel_mv, m.dof_damping
-                for f, mm, c in zip(thrust_arr.tolist(), m0_all.tolist(), half.tolist(), strict=True):
-                    m0[0] = mm
-                    qf[0] = f + c * qv[0]
-                    damping[0] = d0 - c
-                    step(m, d)
-                    speeds.append(qv[0])
-                damping[0] = d0
-            self._body_mass[self.hull_body] = self.hull.mass + RHO_WATER * water[-1]
-        else:  # MuJoCo 4: a simple body's mass matrix is dof_M0; body_mass is kept in step below
-            offset = self.hull.mass + m.dof_armature.item(0)  # dof_M0 = body mass + armature
-            if loop is not None:
-                speeds = loop.constant(thrust_arr, RHO_WATER * water + offset)
-            else:
-                qv = self._qvel_mv
-                for f, mm in zip(thrust_arr.tolist(), (RHO_WATER * water + offset).tolist(), strict=True):
-                    m0[0] = mm
-                    qf[0] = f
-                    step(m, d)
-                    speeds.append(qv[0])
-            self._body_mass[self.hull_body] = self.hull.mass + RHO_WATER * water[-1]
+        if loop is not None and inputs.half is None:
+            speeds = loop.constant(inputs.thrust[:, 0], inputs.m0[:, 0])
+        elif loop is not None:
+            speeds = loop.shape(inputs.thrust[:, 0], inputs.m0[:, 0], inputs.half[:, 0], inputs.d0)
+        else:
+            m, d = self.model, self.data
+            m0, qf, damping, qv = self._dof_m0, self._qfrc, m.dof_damping, self._qvel
+            speeds = np.empty(n_steps)
+            for j in range(n_steps):
+                write_step(inputs, j, m0, qf, damping, qv)
+                mujoco.mj_step(m, d)
+                speeds[j] = qv[0]
+            end_interval(inputs, damping)
+        self._body_mass[self.hull_body] = inputs.body_mass_end[0]
         # U at every step's end, for the energy accounting (tau U, k |U|^3): one read of a float
         # per physics step (about 1 % of the step's cost, eval/bench_step.py).
         res.hull_speed = np.asarray(speeds, dtype=float)[:, None]
