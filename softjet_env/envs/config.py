@@ -20,6 +20,7 @@ from .. import limits
 from ..errors import ParameterError
 from ..physics.readings import check_reading
 from ..prototypes.prototype import Prototype, load_prototype
+from ..sim.backends import check_backend
 
 #: The crank speeds an action spans by default (rad/s): 0 to 3.2 revolutions per second, about
 #: the range of the paper's Fig 21 (``crank_speed_range="profile"``).
@@ -118,8 +119,12 @@ class EnvConfig:
     loaded_speed: str | None = None
     speed_drop: float | None = None
     added_mass: str = "constant"
+    backend: str | None = None
 
     #: Render modes this adapter offers.
+    #: The kind of hull whose backends ``backend`` names (sim/backends.py).
+    backend_kind: ClassVar[str] = "surge"
+
     render_modes: ClassVar[tuple[str, ...]] = RENDER_MODES
 
     # -- construction ---------------------------------------------------------------------------
@@ -207,6 +212,7 @@ class EnvConfig:
         from ..physics.hull import check_added_mass_law
 
         check_added_mass_law(self.added_mass)
+        check_backend(self.backend, kind=self.backend_kind)
 
         s = self.reset_noise_scale
         if isinstance(s, bool) or not isinstance(s, (int, float)) or not (math.isfinite(s) and s >= 0):

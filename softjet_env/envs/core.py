@@ -46,6 +46,7 @@ from ..physics import energy as en
 from ..physics.actuator import IntervalResult
 from ..physics.jet import power_of as jet_power_of
 from ..prototypes.prototype import RHO_WATER
+from ..sim import backends
 from ..sim.protocol import Simulator
 from .config import EnvConfig
 from .randomization import nominal_values
@@ -195,19 +196,14 @@ if compiled.available():
 
 def make_simulator(config: EnvConfig, num_envs: int = 1, *, nthread: int | None = None,
                    batched: bool | None = None) -> Simulator:
-    """The simulator for ``config``: one MuJoCo model for N = 1, ``mujoco.batch`` otherwise (or as
-    ``batched`` says)."""
-    p = config.loaded_prototype
-    if not (num_envs > 1 if batched is None else batched):
-        from ..sim.single import MujocoSimulator
-
-        return MujocoSimulator(p, physics_dt=config.physics_dt, motor_time_constant=config.motor_time_constant,
-                               added_mass_law=config.added_mass, **config.readings)
-    from ..sim.batched import BatchSimulator
-
-    return BatchSimulator(p, num_envs, physics_dt=config.physics_dt,
-                          motor_time_constant=config.motor_time_constant, nthread=nthread,
-                          added_mass_law=config.added_mass, **config.readings)
+    """The simulator for ``config`` on the backend ``config.backend`` names (sim/backends.py); None:
+    ``"batch"`` where ``batched`` (the vector environments), ``"mujoco"`` where not, else by N."""
+    backend = config.backend
+    if backend is None and batched is not None:
+        backend = "batch" if batched else "mujoco"
+    return backends.make_simulator(config.loaded_prototype, num_envs, backend=backend, kind="surge",
+                                   physics_dt=config.physics_dt, motor_time_constant=config.motor_time_constant,
+                                   nthread=nthread, added_mass_law=config.added_mass, **config.readings)
 
 
 class EnvCore:

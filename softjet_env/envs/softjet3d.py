@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
@@ -23,6 +23,7 @@ from gymnasium.utils import seeding
 from .. import limits
 from ..errors import ParameterError
 from ..physics.free_hull import FreeHull
+from ..sim import backends
 from .adapter import CoreEnvAdapter
 from .config import EnvConfig, VectorEnvConfig, check_integer, check_pair
 from .core import EnvCore, as_actions, check_reset_options, finite_observation, shell_columns
@@ -92,6 +93,7 @@ class SoftJet3DConfig(EnvConfig):
     depth_range: float = 0.3
 
     _HIDDEN = ("target_speed_range",)
+    backend_kind: ClassVar[str] = "6dof"
 
     @classmethod
     def task_registry(cls) -> dict:
@@ -161,14 +163,14 @@ class SoftJet3DVectorConfig(SoftJet3DConfig, VectorEnvConfig):
 
 def make_free_simulator(config: SoftJet3DConfig, num_envs: int = 1, *, nthread: int | None = None,
                         batched: bool | None = None):
-    """FreeBodyPhysics for one vehicle, FreeBodyBatch for N (or as ``batched`` says)."""
-    from ..sim.free_body import FreeBodyBatch, FreeBodyPhysics
-
-    kw = dict(physics_dt=config.physics_dt, motor_time_constant=config.motor_time_constant,
-              hull=config.hull, current=config.current, **config.readings)
-    if not (num_envs > 1 if batched is None else batched):
-        return FreeBodyPhysics(config.loaded_prototype, **kw)
-    return FreeBodyBatch(config.loaded_prototype, num_envs, nthread=nthread, **kw)
+    """The free-body simulator for ``config`` on ``config.backend`` (sim/backends.py, kind "6dof");
+    None: ``"batch"`` where ``batched``, ``"mujoco"`` where not, else by N."""
+    backend = config.backend
+    if backend is None and batched is not None:
+        backend = "batch" if batched else "mujoco"
+    return backends.make_simulator(config.loaded_prototype, num_envs, backend=backend, kind="6dof",
+                                   physics_dt=config.physics_dt, motor_time_constant=config.motor_time_constant,
+                                   hull=config.hull, current=config.current, nthread=nthread, **config.readings)
 
 
 class Core3D:
@@ -491,6 +493,7 @@ class SoftJet3DEnv(CoreEnvAdapter):
     | ``cb_offset`` | float or None | ``None`` | centre of buoyancy above the centre of mass (m); None: the file's ``[hull] buoyancy_offset_mm``, else 0.005 |
     | ``thrust_line_height`` | float or None | ``None`` | the nozzle's thrust line above the centre of mass (m); None: the file's ``[nozzle] thrust_line_height_mm``, else 0 |
     | ``added_mass`` | str | ``"constant"`` | ``"shape"``: m11, m22 = m33 follow the shell's volume, momentum form (docs/MODEL.md, section 5a) |
+    | ``backend`` | str or None | ``None`` | the free-body backend by name (``softjet_env.sim.backends``, kind ``"6dof"``): ``"mujoco"`` (one vehicle), ``"batch"`` or a registered one; None: ``"mujoco"`` here, ``"batch"`` in the vector env |
     | ``start_depth`` | float | ``1.0`` | initial depth (m) |
     | ``waypoint_count`` | int | ``3`` | goals per ``waypoint`` episode |
     | ``waypoint_distance_range`` | (float, float) | ``(0.4, 0.7)`` | distance between goals (m) |

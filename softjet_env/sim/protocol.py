@@ -1,7 +1,8 @@
 """The Simulator protocol: N vehicles of one prototype, stepped one control interval at a time.
 
 Every backend (:class:`~softjet_env.sim.single.MujocoSimulator` on one MuJoCo model,
-:class:`~softjet_env.sim.batched.BatchSimulator` on ``mujoco.batch``) has this surface, and the
+:class:`~softjet_env.sim.batched.BatchSimulator` on ``mujoco.batch``, or one registered by name in
+:mod:`~softjet_env.sim.backends`) has this surface, and the
 environment core (:mod:`softjet_env.envs.core`) talks to nothing else. Always N vehicles: a
 single-vehicle backend has N = 1 and (1,) arrays. SI units throughout.
 """
@@ -28,6 +29,7 @@ class Simulator(Protocol):
     prototype: Prototype
     physics_dt: float       # s
     actuator: Actuator      # the N shells; its state arrays are (N,)
+    model: Any              # a mujoco.MjModel of one vehicle: the adapters check camera names on it
 
     @property
     def x(self) -> np.ndarray:

@@ -1,0 +1,137 @@
+"""Simulator backends behind a registry (sim/backends.py), chosen by the ``backend=`` option
+(issue 24 item 2)."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import softjet_env  # noqa: F401 - registers the ids
+from softjet_env.envs.vector_env import SoftJetVectorEnv
+from softjet_env.errors import ParameterError
+from softjet_env.sim import backends
+from softjet_env.sim.batched import BatchSimulator
+from softjet_env.sim.free_body import FreeBodyBatch, FreeBodyPhysics
+from softjet_env.sim.protocol import Simulator
+from softjet_env.sim.single import MujocoSimulator
+
+
+class ToySimulator:
+    """A backend written outside the package: delegates to the batch and counts the intervals."""
+
+    def __init__(self, prototype, n, **options):
+        self.inner = BatchSimulator(prototype, n, **options)
+        self.n, self.prototype, self.physics_dt = self.inner.n, prototype, self.inner.physics_dt
+        self.actuator = self.inner.actuator
+        self.model = self.inner.model  # the MjModel, for the camera check
+        self.options = options
+        self.intervals = 0
+
+    x = property(lambda self: self.inner.x)
+    u = property(lambda self: self.inner.u)
+    time = property(lambda self: self.inner.time)
+    unstable = property(lambda self: self.inner.unstable)
+
+    def reset(self, index=None, **kw):
+        self.inner.reset(index, **kw)
+
+    def step(self, omega_command, n_steps):
+        self.intervals += 1
+        return self.inner.step(omega_command, n_steps)
+
+    def set_coefficients(self, index=None, **kw):
+        self.inner.set_coefficients(index, **kw)
+
+    def get_state(self):
+        return self.inner.get_state()
+
+    def set_state(self, state):
+        self.inner.set_state(state)
+
+
+@pytest.fixture
+def toy():
+    made = []
+
+    def factory(prototype, n, **options):
+        made.append(ToySimulator(prototype, n, **options))
+        return made[-1]
+
+    backends.register_backend("toy", factory)
+    yield made
+    backends.unregister_backend("toy")
+
+
+def test_builtin_backends_by_kind():
+    assert backends.backend_names("surge") == ("mujoco", "batch")
+    assert backends.backend_names("6dof") == ("mujoco", "batch")
+    assert type(gym.make("SoftJet-v0").unwrapped.core.simulator) is MujocoSimulator
+    assert type(gym.make("SoftJet-v0", backend="batch").unwrapped.core.simulator) is BatchSimulator
+    assert type(gym.make("SoftJet3D-v0").unwrapped.core.simulator) is FreeBodyPhysics
+    assert type(gym.make("SoftJet3D-v0", backend="batch").unwrapped.core.simulator) is FreeBodyBatch
+
+
+def test_a_backend_registered_from_outside_runs_the_env(toy):
+    env = gym.make("SoftJet-v0", backend="toy", episode_seconds=1.0)
+    ref = gym.make("SoftJet-v0", backend="batch", episode_seconds=1.0)
+    sim = env.unwrapped.core.simulator
+    assert sim is toy[0] and isinstance(sim, Simulator) and sim.n == 1
+    assert sim.options["physics_dt"] == 0.001 and sim.options["added_mass_law"] == "constant"
+    o1, _ = env.reset(seed=3)
+    o2, _ = ref.reset(seed=3)
+    np.testing.assert_array_equal(o1, o2)
+    for a in (0.5, -0.2, 1.0):
+        o1, r1, *_ = env.step(np.array([a], dtype=np.float32))
+        o2, r2, *_ = ref.step(np.array([a], dtype=np.float32))
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2
+    assert sim.intervals == 3
+    # the vector env takes it too, N vehicles
+    venv = SoftJetVectorEnv(num_envs=3, backend="toy")
+    assert venv.core.simulator is toy[1] and toy[1].n == 3
+    venv.reset(seed=0)
+    venv.step(np.zeros((3, 1), dtype=np.float32))
+    assert toy[1].intervals == 1
+
+
+def test_unknown_backend_names_the_registered_ones(toy):
+    for make in (lambda: gym.make("SoftJet-v0", backend="warp"),
+                 lambda: SoftJetVectorEnv(num_envs=2, backend="warp")):
+        with pytest.raises(ParameterError) as err:
+            make()
+        assert str(err.value).splitlines()[0] == "backend: unknown backend 'warp'; registered: 'mujoco', 'batch', 'toy'"
+    # the toy backend is a surge backend only
+    with pytest.raises(ParameterError) as err:
+        gym.make("SoftJet3D-v0", backend="toy")
+    assert str(err.value) == "backend: unknown backend 'toy'; registered: 'mujoco', 'batch'"
+    with pytest.raises(ParameterError) as err:
+        gym.make("SoftJet-v0", backend=3)
+    assert str(err.value).startswith("backend: unknown backend 3; registered: 'mujoco'")
+
+
+def test_the_single_model_backend_refuses_n_vehicles():
+    with pytest.raises(ParameterError) as err:
+        SoftJetVectorEnv(num_envs=2, backend="mujoco")
+    assert str(err.value) == "backend: 'mujoco' runs one vehicle, got num_envs=2; use 'batch' for N vehicles"
+
+
+def test_register_backend_checks_its_arguments(toy):
+    with pytest.raises(ParameterError, match="^name: backend 'toy' is already registered for 'surge'"):
+        backends.register_backend("toy", lambda p, n, **kw: None)
+    with pytest.raises(ParameterError, match="^factory: must be callable"):
+        backends.register_backend("other", 42)
+    with pytest.raises(ParameterError, match="^kind: unknown kind of backend 'gpu'; allowed: 'surge', '6dof'"):
+        backends.register_backend("other", lambda p, n, **kw: None, kind="gpu")
+    with pytest.raises(ParameterError, match="^name: the built-in backend 'batch' cannot be removed"):
+        backends.unregister_backend("batch")
+
+
+def test_cli_refuses_an_unknown_backend(capsys, tmp_path, monkeypatch):
+    from softjet_env.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    code = main(["evaluate", "--policy", "ppo_cruise", "--episodes", "1", "--no-plots", "--no-progress",
+                 "--env-kwargs", "backend=warp"])
+    assert code == 2
+    assert capsys.readouterr().err.splitlines()[0] == (
+        "softjet evaluate: error: backend: unknown backend 'warp'; registered: 'mujoco', 'batch'")
+    assert list(tmp_path.iterdir()) == []
