@@ -21,7 +21,7 @@ class ToySimulator:
     def __init__(self, prototype, n, **options):
         self.inner = BatchSimulator(prototype, n, **options)
         self.n, self.prototype, self.physics_dt = self.inner.n, prototype, self.inner.physics_dt
-        self.actuator = self.inner.actuator
+        self.shell = self.inner.shell  # the environments read the shell state, never an Actuator
         self.model = self.inner.model  # the MjModel, for the camera check
         self.options = options
         self.intervals = 0
@@ -135,3 +135,43 @@ def test_cli_refuses_an_unknown_backend(capsys, tmp_path, monkeypatch):
     assert capsys.readouterr().err.splitlines()[0] == (
         "softjet evaluate: error: backend: unknown backend 'warp'; registered: 'mujoco', 'batch'")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_shell_state_is_read_only_and_follows_the_interval():
+    from softjet_env.prototypes import load_prototype
+
+    p = load_prototype("prototype3")
+    sim = BatchSimulator(p, 2, nthread=1)
+    sim.reset(alpha0=0.4)
+    shell = sim.shell
+    np.testing.assert_array_equal(shell.thrust, 0.0)
+    res = sim.step(np.array([8.0, 12.0]), 120)
+    np.testing.assert_array_equal(shell.thrust, res.thrust[-1])
+    np.testing.assert_array_equal(shell.flow, res.flow[-1])
+    np.testing.assert_array_equal(shell.water_volume, p.water_volume(sim.actuator.eps))
+    assert shell.eps.shape == (2,) and shell.eps.max() > 0.0 and shell.water_volume.max() <= p.v_max
+    before = sim.actuator.eps.copy()
+    shell.eps[:] = 1.0  # a fresh array: the simulator's state is untouched
+    shell.alpha[:] = 0.0
+    np.testing.assert_array_equal(sim.actuator.eps, before)
+    with pytest.raises(AttributeError):
+        shell.eps = np.zeros(2)
+    thrust1 = shell.thrust[1]
+    sim.reset([0])
+    assert shell.thrust[0] == 0.0 and shell.thrust[1] == thrust1 != 0.0
+
+
+def test_infos_share_no_memory_with_the_simulator():
+    # crank_speed and cable_taut used to be the actuator's live arrays, which the next step overwrites
+    from softjet_env.envs.vector_env import batched_core
+
+    core = batched_core(2)
+    core.seed(0)
+    core.reset()
+    core.step(np.full((2, 1), 1.0, dtype=np.float32))
+    info = core.infos()
+    act = core.simulator.actuator
+    shared = [k for k, v in info.items() if isinstance(v, np.ndarray)
+              and any(np.shares_memory(v, getattr(act, name)) for name in act.get_state())]
+    assert shared == []
+    assert info["crank_speed"].min() > 0.0 and info["cable_taut"].dtype == bool

@@ -47,7 +47,7 @@ from ..physics.actuator import IntervalResult
 from ..physics.jet import power_of as jet_power_of
 from ..prototypes.prototype import RHO_WATER
 from ..sim import backends
-from ..sim.protocol import Simulator
+from ..sim.protocol import ShellState, Simulator
 from .config import EnvConfig
 from .randomization import nominal_values
 from .tasks import SPEED_SCALE, VEHICLE_OBSERVATION, StepSummary, make_task
@@ -100,13 +100,14 @@ def as_actions(actions, n: int, width: int = 1, names: str = "crank command") ->
     return a
 
 
-def shell_columns(actuator, w_max: float) -> list[np.ndarray]:
-    """The shell and crank observation entries (N,) each, rows 1-6 of :data:`VEHICLE_OBSERVATION`:
-    eps / eps_max, (d eps/dt) / (eps_max w_max), sin alpha, cos alpha, crank speed / w_max, taut."""
-    eps_scale = actuator.eps_max
-    alpha = actuator.alpha
-    return [actuator.eps / eps_scale, actuator.eps_rate / (eps_scale * w_max), np.sin(alpha), np.cos(alpha),
-            actuator.crank_speed / w_max, actuator.taut.astype(np.float64)]
+def shell_columns(shell: ShellState, w_max: float) -> list[np.ndarray]:
+    """The shell and crank observation entries (N,) each, rows 1-6 of :data:`VEHICLE_OBSERVATION`,
+    from the simulator's read-only shell state: eps / eps_max, (d eps/dt) / (eps_max w_max),
+    sin alpha, cos alpha, crank speed / w_max, taut."""
+    eps_scale = shell.eps_max
+    alpha = shell.alpha
+    return [shell.eps / eps_scale, shell.eps_rate / (eps_scale * w_max), np.sin(alpha), np.cos(alpha),
+            shell.crank_speed / w_max, shell.taut.astype(np.float64)]
 
 
 def finite_observation(raw: np.ndarray) -> np.ndarray:
@@ -251,7 +252,7 @@ class EnvCore:
         self.drag_power = np.zeros(n)
         self.jet_energy = np.zeros(n)
         # loaded_speed="motor": the motor's mean electrical power (W) and energy since reset (J)
-        self._electric = getattr(self.simulator.actuator, "loaded_speed", None) == "motor"
+        self._electric = self.simulator.shell.loaded_speed == "motor"
         self.electrical_power = np.zeros(n)
         self.electrical_energy = np.zeros(n)
         self.energy_constants = self._energy_constants()
@@ -322,7 +323,7 @@ class EnvCore:
         self.command[ids] = self.crank_speed_range[0]
         self.last_thrust_mean[ids] = 0.0
         self.last_thrust[ids] = 0.0
-        self.ejected[ids] = self.prototype.ejected_volume(sim.actuator.eps[ids])
+        self.ejected[ids] = self.prototype.ejected_volume(sim.shell.eps[ids])
         self.unstable[ids] = False
         for v in (self.jet_power, self.useful_power, self.drag_power, self.jet_energy,
                   self.electrical_power, self.electrical_energy):
@@ -378,7 +379,7 @@ class EnvCore:
 
     def _columns(self) -> np.ndarray:
         """The observation before the float32 cast and sanitizing, (N, n_obs) float64."""
-        cols = [self.simulator.u / SPEED_SCALE, *shell_columns(self.simulator.actuator, self.crank_speed_range[1])]
+        cols = [self.simulator.u / SPEED_SCALE, *shell_columns(self.simulator.shell, self.crank_speed_range[1])]
         for k, scale in self.task.parameters.items():
             cols.append(self.params[k] / scale)
         return np.stack(cols, axis=1)
@@ -389,7 +390,7 @@ class EnvCore:
 
     def infos(self) -> dict[str, np.ndarray]:
         """Per-vehicle state (SI units) as arrays (N,); see SoftJetEnv's Info section."""
-        act = self.simulator.actuator
+        shell = self.simulator.shell  # fresh arrays: the info keeps this step's values
         sim = self.simulator
         info = {
             "x_position": sim.x.copy(),
@@ -398,13 +399,13 @@ class EnvCore:
             "thrust_last": self.last_thrust.copy(),
             "ejected_volume": self.ejected.copy(),
             "water_volume": self.prototype.v_max - self.ejected,
-            "shell_contraction": act.eps.copy(),
-            "crank_speed": act.crank_speed,
+            "shell_contraction": shell.eps,
+            "crank_speed": shell.crank_speed,
             "crank_command": np.array(self.command, dtype=float),
-            "crank_angle": act.alpha.copy(),
-            "cable_taut": act.taut,
-            "pulses": act.pulses.copy(),
-            "idle_time": act.idle_time.copy(),
+            "crank_angle": shell.alpha,
+            "cable_taut": shell.taut,
+            "pulses": shell.pulses,
+            "idle_time": shell.idle_time,
             "time": np.array(sim.time, dtype=float),
             "unstable": self.unstable.copy(),
             "jet_power": self.jet_power.copy(),
@@ -499,12 +500,7 @@ class EnvCore:
         The scalar twins of ``Actuator.crank_speed`` and ``Actuator.taut`` (numpy on a one-element
         array costs ~1 us a call); tests/test_env.py holds them equal over random states.
         """
-        act = self.simulator.actuator
-        alpha = act.alpha.item(0)
-        eps = act.eps.item(0)
-        eps_max = act.eps_max.item(0)
-        crank_speed, taut = act.crank_state_one()  # the actuator's rules under its readings
-        return alpha, eps, act.eps_rate.item(0), eps_max, crank_speed, taut
+        return self.simulator.shell.one()  # the actuator's rules under its readings
 
     def _columns_from(self, u, crank, params) -> list[float]:
         alpha, eps, rate, eps_max, crank_speed, taut = crank
@@ -521,7 +517,7 @@ class EnvCore:
 
     def _info_from(self, x, u, thrust_mean, thrust_last, ejected, command, crank, unstable, params,
                    energy) -> dict[str, Any]:
-        act = self.simulator.actuator
+        pulses, idle_time = self.simulator.shell.counters_one()
         alpha, eps, _, _, crank_speed, taut = crank
         info = {
             "x_position": x,
@@ -535,8 +531,8 @@ class EnvCore:
             "crank_command": command,
             "crank_angle": alpha,
             "cable_taut": taut,
-            "pulses": act.pulses.item(0),
-            "idle_time": act.idle_time.item(0),
+            "pulses": pulses,
+            "idle_time": idle_time,
             "time": self.simulator.time.item(0),
             "unstable": unstable,
             "jet_power": energy[0],

@@ -322,7 +322,7 @@ class Core3D:
         g_body = -Rt[:, :, 2]  # R^T (0, 0, -1)
         nz = sim.servo.angles / self.nozzle_limit
         cols = [*(v_body / SPEED_SCALE).T, *qvel[:, 3:6].T, *g_body.T, -p[:, 2],
-                *shell_columns(sim.actuator, self.crank_speed_range[1]), nz[:, 0], nz[:, 1],
+                *shell_columns(sim.shell, self.crank_speed_range[1]), nz[:, 0], nz[:, 1],
                 *self.task.columns(p, R)]
         return np.stack(cols, axis=1)
 
@@ -334,7 +334,7 @@ class Core3D:
         from ..sim.free_body import mat_to_euler
 
         sim = self.simulator
-        act = sim.actuator
+        act = sim.shell  # read-only, fresh arrays
         p, R, qvel = self._state()
         info = {
             "position": p,
@@ -347,8 +347,8 @@ class Core3D:
             "water_volume": self.prototype.v_max - self.prototype.ejected_volume(act.eps),
             "crank_speed": act.crank_speed,
             "crank_command": np.array(self.command, dtype=float),
-            "pulses": act.pulses.copy(),
-            "time": act.time.copy(),
+            "pulses": act.pulses,
+            "time": act.time,
             "unstable": self.unstable.copy(),
             "task_done": self.done.copy(),
         }

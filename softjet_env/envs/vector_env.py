@@ -225,7 +225,7 @@ class SoftJetVectorEnv(gym.vector.VectorEnv):
         sim.batch.get_model(i, model)
         sim.batch.get_data(i, data)
         mujoco.mj_forward(model, data)
-        shell_visuals(model, self._shell_geom, self._shell_size0, sim.prototype, sim.actuator.eps[i])
+        shell_visuals(model, self._shell_geom, self._shell_size0, sim.prototype, sim.shell.eps[i])
         return None
 
     def close_extras(self, **kwargs):

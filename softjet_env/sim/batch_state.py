@@ -14,7 +14,7 @@ import mujoco
 
 
 class BatchSnapshots:
-    """Mixin for a batched backend with ``batch``, ``qpos``, ``qvel``, ``actuator``, ``c_d``,
+    """Mixin for a batched backend with ``batch``, ``qpos``, ``qvel``, ``actuator``, ``shell``, ``c_d``,
     ``set_coefficients`` and the attributes ``_time`` (the batch's bound time) and ``_bad`` (the
     bad-state flags since each reset)."""
 
@@ -38,7 +38,7 @@ class BatchSnapshots:
         act = self.actuator
         state = {
             "qpos": self.qpos.copy(), "qvel": self.qvel.copy(), "time": self._time.copy(),
-            "bad": self._bad.copy(), "actuator": act.get_state(),
+            "bad": self._bad.copy(), "actuator": act.get_state(), "shell": self.shell.get_state(),
             "c_s": act.c_s.copy(), "v_e": act.v_e.copy(), "c_tau": act.c_tau.copy(),
             "motor_time_constant": act.motor_time_constant.copy(), "c_d": self.c_d.copy(),
         }
@@ -56,6 +56,7 @@ class BatchSnapshots:
         self._time[:] = state["time"]
         self._bad[:] = state["bad"]
         self.actuator.set_state(state["actuator"])
+        self.shell.set_state(state["shell"])
         self.restore_extra(state)
         self.batch.forward(None)
 

@@ -22,6 +22,7 @@ from ..prototypes.prototype import Prototype
 from .batch_state import BatchSnapshots
 from .hull_mapping import dof_m0, end_interval, surge_inputs, write_step
 from .mjcf import FLUID_BLUNT, route_mujoco_warnings
+from .protocol import ShellState
 from .single import BAD_STATE_WARNINGS, compile_model
 
 try:  # MuJoCo >= 4
@@ -77,6 +78,7 @@ class BatchSimulator(BatchSnapshots):
         # per-vehicle damping only for the shape law's implicit half of -U dm_a/dt
         self._damping = b.expand("dof_damping") if added_mass_law != "constant" else None
         self.actuator = Actuator(prototype, self.n, motor_time_constant=motor_time_constant, **self.readings)
+        self.shell = ShellState(self.actuator, prototype)
         self.hull = SurgeHull.from_prototype(prototype, added_mass_law=added_mass_law)
         self.c_d = np.full(self.n, prototype.c_d)
         self.added_mass = np.full(self.n, prototype.added_mass)
@@ -123,6 +125,7 @@ class BatchSimulator(BatchSnapshots):
         sel = slice(None) if ids is None else ids
         self.qvel[sel, 0] = u0
         self.actuator.reset(ids, alpha=alpha0)
+        self.shell.reset(ids)
         self._bad[sel] = False
         water = self.prototype.water_volume(self.actuator.eps[sel])  # V(eps0): see Actuator.reset
         self.set_mass(self.hull.body_mass(water), ids)
@@ -148,6 +151,7 @@ class BatchSimulator(BatchSnapshots):
     def step(self, omega_command, n_steps: int) -> IntervalResult:
         """Advance every vehicle ``n_steps`` physics steps at its commanded crank speed (rad/s)."""
         res = self.actuator.advance(omega_command, self.physics_dt, n_steps)
+        self.shell.record(res)
         inputs = surge_inputs(self.hull, self._armature[:, 0], res)
         m0, qf, qv = self._m0[:, 0], self.qfrc[:, 0], self.qvel[:, 0]
         damping = None if self._damping is None else self._damping[:, 0]

@@ -47,6 +47,7 @@ from ..prototypes.prototype import RHO_WATER, Prototype
 from .batch_state import BatchSnapshots
 from .hull_mapping import free_inputs
 from .mjcf import route_mujoco_warnings
+from .protocol import ShellState
 from .single import BAD_STATE_WARNINGS
 
 try:  # MuJoCo >= 4
@@ -375,6 +376,7 @@ class _FreeBodyBase:
         self.readings = readings
         self._motor_time_constant0 = motor_time_constant
         self.actuator = Actuator(prototype, self.n, motor_time_constant=motor_time_constant, **self.readings)
+        self.shell = ShellState(self.actuator, prototype)
         h = self.hull
         self.servo = NozzleServo(self.n, limit=h.nozzle_limit, time_constant=h.nozzle_time_constant,
                                  steerable=h.steerable_nozzle)
@@ -392,6 +394,7 @@ class _FreeBodyBase:
             raise ParameterError("n_steps", f"must be an integer >= 1, got {n_steps!r}")
         n_steps = int(n_steps)
         res = self.actuator.advance(omega_command, self.physics_dt, n_steps)
+        self.shell.record(res)
         angles = self.servo.advance(nozzle_command, self.physics_dt, n_steps)
         f, m = self.hull.thrust_wrench(res.thrust, angles[..., 0], angles[..., 1])  # (n_steps, N, 3)
         f = f + self.external_force
@@ -475,6 +478,7 @@ class FreeBodyPhysics(_FreeBodyBase):
         self.data.qvel[:3] = quat_to_mat(quat) @ vel
         self.data.qvel[3:6] = ang
         self.actuator.reset(alpha=alpha0)
+        self.shell.reset()
         self.servo.reset()
         water = float(self.prototype.water_volume(self.actuator.eps.item()))  # held at eps_c(alpha0)
         self._set_mass(self.hull.mass(water), self.hull.inertia(water))
@@ -695,6 +699,7 @@ class FreeBodyBatch(BatchSnapshots, _FreeBodyBase):
             self.actuator.reset(alpha=alpha0)
         else:
             self.actuator.reset(ids, alpha=alpha0)
+        self.shell.reset(ids)
         self.servo.reset(ids)
         self._bad[sel] = False
         water = self.prototype.water_volume(self.actuator.eps[sel])  # held at eps_c(alpha0)

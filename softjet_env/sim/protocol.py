@@ -21,6 +21,111 @@ from ..prototypes.prototype import Prototype
 COEFFICIENTS = ("c_s", "v_e", "c_tau", "c_d", "added_mass", "motor_time_constant")
 
 
+class ShellState:
+    """The N shells' state as the environments read it, read-only: every attribute is a fresh
+    (N,) array (writing it changes nothing), SI units.
+
+    ``eps`` contraction (m), ``eps_rate`` its rate (m/s), ``eps_max`` the contraction at full crank
+    pull C_s 2 l (m), ``alpha`` crank angle (rad), ``crank_speed`` (rad/s), ``taut`` the cable's
+    state (bool), ``thrust`` (N) and ``flow`` (outflow, m^3/s) at the last physics step of the last
+    interval (0 after a reset), ``water_volume`` (m^3), ``pulses``, ``idle_time`` (s), ``time``
+    (s since the reset); ``loaded_speed`` the actuator's loaded-speed reading (str).
+    A backend owns one, over its :class:`~softjet_env.physics.actuator.Actuator`, and calls
+    :meth:`record` after each interval and :meth:`reset` with its vehicles' reset.
+    """
+
+    def __init__(self, actuator: Actuator, prototype: Prototype):
+        self._actuator = actuator
+        self._prototype = prototype
+        self._thrust = np.zeros(actuator.n)
+        self._flow = np.zeros(actuator.n)
+        self.loaded_speed = actuator.loaded_speed
+
+    # -- the backend's side -----------------------------------------------------------------
+    def record(self, res: IntervalResult) -> None:
+        """Keep the last step's thrust and flow of interval ``res``."""
+        self._thrust[:] = res.thrust[-1]
+        self._flow[:] = res.flow[-1]
+
+    def reset(self, index=None) -> None:
+        """Zero the thrust and flow of vehicles ``index`` (default all)."""
+        sel = slice(None) if index is None else index
+        self._thrust[sel] = 0.0
+        self._flow[sel] = 0.0
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        return {"thrust": self._thrust.copy(), "flow": self._flow.copy()}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        self._thrust[:] = state["thrust"]
+        self._flow[:] = state["flow"]
+
+    # -- what the environments read ---------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return self._actuator.n
+
+    @property
+    def eps(self) -> np.ndarray:
+        return self._actuator.eps.copy()
+
+    @property
+    def eps_rate(self) -> np.ndarray:
+        return self._actuator.eps_rate.copy()
+
+    @property
+    def eps_max(self) -> np.ndarray:
+        return self._actuator.eps_max.copy()
+
+    @property
+    def alpha(self) -> np.ndarray:
+        return self._actuator.alpha.copy()
+
+    @property
+    def crank_speed(self) -> np.ndarray:
+        return self._actuator.crank_speed.copy()
+
+    @property
+    def taut(self) -> np.ndarray:
+        return self._actuator.taut.copy()
+
+    @property
+    def thrust(self) -> np.ndarray:
+        return self._thrust.copy()
+
+    @property
+    def flow(self) -> np.ndarray:
+        return self._flow.copy()
+
+    @property
+    def water_volume(self) -> np.ndarray:
+        return np.asarray(self._prototype.water_volume(self._actuator.eps), dtype=float)
+
+    @property
+    def pulses(self) -> np.ndarray:
+        return self._actuator.pulses.copy()
+
+    @property
+    def idle_time(self) -> np.ndarray:
+        return self._actuator.idle_time.copy()
+
+    @property
+    def time(self) -> np.ndarray:
+        return self._actuator.time.copy()
+
+    def one(self) -> tuple[float, float, float, float, float, bool]:
+        """Vehicle 0's (alpha rad, eps m, eps_rate m/s, eps_max m, crank speed rad/s, taut) as
+        Python values (the single-vehicle environments' hot path: no arrays)."""
+        a = self._actuator
+        crank_speed, taut = a.crank_state_one()
+        return a.alpha.item(0), a.eps.item(0), a.eps_rate.item(0), a.eps_max.item(0), crank_speed, taut
+
+    def counters_one(self) -> tuple[int, float]:
+        """Vehicle 0's (pulses, idle time s) as Python values."""
+        a = self._actuator
+        return a.pulses.item(0), a.idle_time.item(0)
+
+
 @runtime_checkable
 class Simulator(Protocol):
     """N hulls and their shell actuators (docs/MODEL.md), no rewards and no spaces."""
@@ -28,7 +133,7 @@ class Simulator(Protocol):
     n: int                  # number of vehicles
     prototype: Prototype
     physics_dt: float       # s
-    actuator: Actuator      # the N shells; its state arrays are (N,)
+    shell: ShellState       # the N shells' state, read-only (N,) arrays
     model: Any              # a mujoco.MjModel of one vehicle: the adapters check camera names on it
 
     @property
@@ -66,4 +171,4 @@ class Simulator(Protocol):
         """Restore a :meth:`get_state` snapshot into a simulator of the same prototype and N."""
 
 
-__all__ = ["COEFFICIENTS", "Simulator"]
+__all__ = ["COEFFICIENTS", "ShellState", "Simulator"]

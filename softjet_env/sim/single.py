@@ -26,6 +26,7 @@ from ..physics.hull import SurgeHull
 from ..prototypes.prototype import Prototype
 from .hull_mapping import dof_m0, end_interval, surge_inputs, write_step
 from .mjcf import FLUID_BLUNT, build_mjcf, hull_only_model, route_mujoco_warnings
+from .protocol import ShellState
 
 #: MuJoCo warnings that mean the state is no longer trustworthy (with autoreset disabled MuJoCo
 #: keeps integrating after them instead of resetting the data); every backend checks them.
@@ -269,6 +270,7 @@ class MujocoSimulator:
         self.shell_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "shell")
         self._shell_size0 = self.model.geom_size[self.shell_geom].copy()
         self.actuator = Actuator(prototype, 1, motor_time_constant=motor_time_constant, **self.readings)
+        self.shell = ShellState(self.actuator, prototype)
         self.hull = SurgeHull.from_prototype(prototype, added_mass_law=added_mass_law)
         self._bind()
         self.last: IntervalResult | None = None
@@ -331,6 +333,7 @@ class MujocoSimulator:
         mujoco.mj_resetData(self.model, self.data)
         self.data.qvel[0] = u0
         self.actuator.reset(alpha=alpha0)
+        self.shell.reset()
         # the water held by the taut cable at alpha0 (Actuator.reset)
         self.set_mass(float(self.hull.body_mass(self.prototype.water_volume(self.actuator.eps.item()))))
         self.last = None
@@ -368,6 +371,7 @@ class MujocoSimulator:
     def step(self, omega_command, n_steps: int) -> IntervalResult:
         """Advance ``n_steps`` physics steps at the commanded crank speed (rad/s)."""
         res = self.actuator.advance(omega_command, self.physics_dt, n_steps)
+        self.shell.record(res)
         inputs = surge_inputs(self.hull, self.hull.added_mass, res)
         # the compiled loop where numba is installed and switched on, else the Python loop (the
         # reference): both write the same per-step inputs, step for step
@@ -398,7 +402,7 @@ class MujocoSimulator:
         return {
             "qpos": self.data.qpos.copy(), "qvel": self.data.qvel.copy(),
             "time": np.array([self.data.time]), "warning": self._warning_number.copy(),
-            "actuator": act.get_state(),
+            "actuator": act.get_state(), "shell": self.shell.get_state(),
             "c_s": act.c_s.copy(), "v_e": act.v_e.copy(), "c_tau": act.c_tau.copy(),
             "motor_time_constant": act.motor_time_constant.copy(),
             "c_d": np.array([self.hull.c_d]), "added_mass": np.array([self.hull.added_mass]),
@@ -416,6 +420,7 @@ class MujocoSimulator:
         for w, number in zip(self._warning, state["warning"], strict=True):
             w.number = int(number)
         self.actuator.set_state(state["actuator"])
+        self.shell.set_state(state["shell"])
         self.set_mass(float(state["body_mass"][0]))
         mujoco.mj_forward(self.model, self.data)
         self.update_visuals()
