@@ -1,4 +1,5 @@
-"""Snapshots of a backend on ``mujoco.batch``: get_state / set_state and pickling, written once.
+"""What every backend on ``mujoco.batch`` shares, written once: the batch and its bound fields
+(:meth:`BatchBackend.bind_batch`), get_state / set_state and pickling.
 
 ``mujoco.batch`` does not pickle, so a batched simulator pickles (and deep-copies) as its
 constructor's arguments plus a :meth:`~BatchSnapshots.get_state` snapshot, rebuilt by calling the
@@ -8,15 +9,37 @@ constructor again and restoring the snapshot. :class:`~softjet_env.sim.batched.B
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import mujoco
+import numpy as np
+from mujoco.batch import Batch
 
 
-class BatchSnapshots:
-    """Mixin for a batched backend with ``batch``, ``qpos``, ``qvel``, ``actuator``, ``shell``, ``c_d``,
-    ``set_coefficients`` and the attributes ``_time`` (the batch's bound time) and ``_bad`` (the
-    bad-state flags since each reset)."""
+def default_threads() -> int:
+    """The batch's threads when not given: every core."""
+    return max(1, os.cpu_count() or 1)
+
+
+class BatchBackend:
+    """Mixin for a batched backend with ``model``, ``n``, ``actuator``, ``shell``, ``c_d`` and
+    ``set_coefficients``; :meth:`bind_batch` makes ``batch``, ``qpos``, ``qvel``, ``qfrc``, ``_time``
+    (the batch's bound time) and ``_bad`` (the bad-state flags since each reset)."""
+
+    def bind_batch(self, nthread: int | None) -> Batch:
+        """Create ``self.batch``, ``self.n`` simulations of ``self.model`` on ``nthread`` threads
+        (None: :func:`default_threads`), and bind the fields every batched backend steps."""
+        self.nthread = nthread
+        # not persistent: a persistent batch (whose step would continue from forward's stages)
+        # measured slower at N = 1024 on 2 cores, its N MjData outgrowing the cache
+        self.batch = b = Batch(self.model, self.n, nthread=default_threads() if nthread is None else int(nthread))
+        self.qpos = b.bind("qpos")
+        self.qvel = b.bind("qvel")
+        self.qfrc = b.bind("qfrc_applied")
+        self._time = b.bind("time")
+        self._bad = np.zeros(self.n, dtype=bool)
+        return b
 
     def init_arguments(self) -> tuple[tuple, dict[str, Any]]:
         """(args, kwargs) that rebuild this simulator with its constructor (before set_state)."""
@@ -69,4 +92,4 @@ class BatchSnapshots:
         self.set_state(snap["state"])
 
 
-__all__ = ["BatchSnapshots"]
+__all__ = ["BatchBackend", "default_threads"]

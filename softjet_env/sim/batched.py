@@ -10,8 +10,6 @@ i follows exactly the arithmetic of a single :class:`~softjet_env.sim.single.Muj
 
 from __future__ import annotations
 
-import os
-
 import mujoco
 import numpy as np
 
@@ -19,23 +17,14 @@ from ..errors import ParameterError
 from ..physics.actuator import Actuator, IntervalResult
 from ..physics.hull import SurgeHull
 from ..prototypes.prototype import Prototype
-from .batch_state import BatchSnapshots
+from .batch_state import BatchBackend, default_threads
 from .hull_mapping import dof_m0, end_interval, surge_inputs, write_step
 from .mjcf import FLUID_BLUNT, route_mujoco_warnings
 from .protocol import ShellState
 from .single import BAD_STATE_WARNINGS, compile_model
 
-try:  # MuJoCo >= 4
-    from mujoco.batch import Batch
-except ImportError:  # pragma: no cover
-    Batch = None
 
-
-def default_threads() -> int:
-    return max(1, os.cpu_count() or 1)
-
-
-class BatchSimulator(BatchSnapshots):
+class BatchSimulator(BatchBackend):
     """N hulls plus their shell actuators, stepped a control interval at a time (SI units); the
     :class:`~softjet_env.sim.protocol.Simulator` protocol on ``mujoco.batch``."""
 
@@ -43,8 +32,6 @@ class BatchSimulator(BatchSnapshots):
                  motor_time_constant=0.05, nthread: int | None = None, reengagement: str | None = None,
                  refill: str | None = None, loaded_speed: str | None = None,
                  speed_drop: float | None = None, added_mass_law: str = "constant"):
-        if Batch is None:  # pragma: no cover
-            raise ImportError("the batched simulator needs mujoco >= 4 (mujoco.batch)")
         if int(n) < 1:
             raise ParameterError("num_envs", f"must be >= 1, got {n!r}")
         self.prototype = prototype
@@ -53,18 +40,12 @@ class BatchSimulator(BatchSnapshots):
         self.readings = {"reengagement": reengagement, "refill": refill, "loaded_speed": loaded_speed,
                          "speed_drop": speed_drop}
         self.physics_dt = float(physics_dt)
-        self.nthread = nthread
         self._motor_time_constant0 = motor_time_constant
         route_mujoco_warnings()
         self.model = compile_model(prototype, physics_dt)
-        self.batch = Batch(self.model, self.n, nthread=default_threads() if nthread is None else nthread)
+        b = self.bind_batch(nthread)
         self.hull_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "hull")
         self.hull_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "hull")
-        b = self.batch
-        self.qpos = b.bind("qpos")
-        self.qvel = b.bind("qvel")
-        self.qfrc = b.bind("qfrc_applied")
-        self._time = b.bind("time")
         self._m0 = b.expand("dof_M0")
         # Each expanded field costs every simulation a copy into the step's model at every call
         # (~5 % of a step each at N = 256, docs/SCALING.md "Speed"). With dof_M0 given, a simple
@@ -82,7 +63,6 @@ class BatchSimulator(BatchSnapshots):
         self.hull = SurgeHull.from_prototype(prototype, added_mass_law=added_mass_law)
         self.c_d = np.full(self.n, prototype.c_d)
         self.added_mass = np.full(self.n, prototype.added_mass)
-        self._bad = np.zeros(self.n, dtype=bool)  # a bad-state warning since the vehicle's reset
 
     def set_coefficients(self, index=None, *, c_s=None, v_e=None, c_tau=None, c_d=None,
                          added_mass=None, motor_time_constant=None) -> None:

@@ -44,16 +44,11 @@ from ..errors import ParameterError
 from ..physics.actuator import Actuator, IntervalResult
 from ..physics.free_hull import ANGULAR_DRAG_COEFFICIENT, GRAVITY, FreeHull, NozzleServo
 from ..prototypes.prototype import RHO_WATER, Prototype
-from .batch_state import BatchSnapshots
+from .batch_state import BatchBackend
 from .hull_mapping import free_inputs
 from .mjcf import route_mujoco_warnings
 from .protocol import ShellState
 from .single import BAD_STATE_WARNINGS
-
-try:  # MuJoCo >= 4
-    from mujoco.batch import Batch
-except ImportError:  # pragma: no cover
-    Batch = None
 
 # geom_fluid: [flag, 5 coefficients, 3 virtual masses, 3 virtual inertias], the last six per unit
 # fluid density (MuJoCo multiplies them by the density).
@@ -610,7 +605,7 @@ class FreeBodyPhysics(_FreeBodyBase):
         self.model.body_quat[self.nozzle_body] = euler_to_quat(0.0, float(pitch), float(yaw))
 
 
-class FreeBodyBatch(BatchSnapshots, _FreeBodyBase):
+class FreeBodyBatch(BatchBackend, _FreeBodyBase):
     """N vehicles free in six DOF on ``mujoco.batch``, the arithmetic of :class:`FreeBodyPhysics`
     (its keywords, plus ``nthread``). Pickling and deepcopy go through :meth:`get_state` /
     :meth:`set_state`, as :class:`~softjet_env.sim.batched.BatchSimulator`'s (``mujoco.batch``
@@ -620,21 +615,11 @@ class FreeBodyBatch(BatchSnapshots, _FreeBodyBase):
                  hull: FreeHull | None = None, drag: bool = True, gravity: bool = True,
                  current=(0.0, 0.0, 0.0), nthread: int | None = None, reengagement: str | None = None,
                  refill: str | None = None, loaded_speed: str | None = None, speed_drop: float | None = None):
-        if Batch is None:  # pragma: no cover
-            raise ImportError("the batched simulator needs mujoco >= 4 (mujoco.batch)")
         if int(n) < 1:
             raise ParameterError("num_envs", f"must be >= 1, got {n!r}")
         self._setup(prototype, n, physics_dt, motor_time_constant, hull, drag, gravity, current,
                     dict(reengagement=reengagement, refill=refill, loaded_speed=loaded_speed, speed_drop=speed_drop))
-        self.nthread = nthread
-        threads = max(1, __import__("os").cpu_count() or 1) if nthread is None else int(nthread)
-        # not persistent: a persistent batch (whose step would continue from forward's stages)
-        # measured slower at N = 1024 on 2 cores, its N MjData outgrowing the cache
-        self.batch = Batch(self.model, self.n, nthread=threads)
-        b = self.batch
-        self.qpos = b.bind("qpos")
-        self.qvel = b.bind("qvel")
-        self.qfrc = b.bind("qfrc_applied")
+        b = self.bind_batch(nthread)
         self._M = b.bind("M")
         self._bias = b.bind("qfrc_bias")
         self._passive = b.bind("qfrc_passive")
@@ -642,8 +627,6 @@ class FreeBodyBatch(BatchSnapshots, _FreeBodyBase):
         self._body_mass = b.expand("body_mass")
         self._body_inertia = b.expand("body_inertia")
         self._fluid = b.expand("geom_fluid")
-        self._time = b.bind("time")
-        self._bad = np.zeros(self.n, dtype=bool)
         self.reset()
 
     def _set_fluid(self, sel, column, value) -> None:

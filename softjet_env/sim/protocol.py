@@ -21,6 +21,11 @@ from ..prototypes.prototype import Prototype
 COEFFICIENTS = ("c_s", "v_e", "c_tau", "c_d", "added_mass", "motor_time_constant")
 
 
+def _actuator_copy(name: str) -> property:
+    """A read-only property: a copy of the actuator's array ``name``."""
+    return property(lambda self: getattr(self._actuator, name).copy())
+
+
 class ShellState:
     """The N shells' state as the environments read it, read-only: every attribute is a fresh
     (N,) array (writing it changes nothing), SI units.
@@ -65,53 +70,21 @@ class ShellState:
     def n(self) -> int:
         return self._actuator.n
 
-    @property
-    def eps(self) -> np.ndarray:
-        return self._actuator.eps.copy()
-
-    @property
-    def eps_rate(self) -> np.ndarray:
-        return self._actuator.eps_rate.copy()
-
-    @property
-    def eps_max(self) -> np.ndarray:
-        return self._actuator.eps_max.copy()
-
-    @property
-    def alpha(self) -> np.ndarray:
-        return self._actuator.alpha.copy()
-
-    @property
-    def crank_speed(self) -> np.ndarray:
-        return self._actuator.crank_speed.copy()
-
-    @property
-    def taut(self) -> np.ndarray:
-        return self._actuator.taut.copy()
-
-    @property
-    def thrust(self) -> np.ndarray:
-        return self._thrust.copy()
-
-    @property
-    def flow(self) -> np.ndarray:
-        return self._flow.copy()
+    eps = _actuator_copy("eps")
+    eps_rate = _actuator_copy("eps_rate")
+    eps_max = _actuator_copy("eps_max")
+    alpha = _actuator_copy("alpha")
+    crank_speed = _actuator_copy("crank_speed")
+    taut = _actuator_copy("taut")
+    pulses = _actuator_copy("pulses")
+    idle_time = _actuator_copy("idle_time")
+    time = _actuator_copy("time")
+    thrust = property(lambda self: self._thrust.copy())
+    flow = property(lambda self: self._flow.copy())
 
     @property
     def water_volume(self) -> np.ndarray:
         return np.asarray(self._prototype.water_volume(self._actuator.eps), dtype=float)
-
-    @property
-    def pulses(self) -> np.ndarray:
-        return self._actuator.pulses.copy()
-
-    @property
-    def idle_time(self) -> np.ndarray:
-        return self._actuator.idle_time.copy()
-
-    @property
-    def time(self) -> np.ndarray:
-        return self._actuator.time.copy()
 
     def one(self) -> tuple[float, float, float, float, float, bool]:
         """Vehicle 0's (alpha rad, eps m, eps_rate m/s, eps_max m, crank speed rad/s, taut) as
