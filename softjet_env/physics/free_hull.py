@@ -203,12 +203,6 @@ class FreeHull:
         """rho g (V_s + V) (N), acting upward at O."""
         return RHO_WATER * GRAVITY * self.displaced_volume(water_volume)
 
-    # -- drag: the coefficients MuJoCo's ellipsoid fluid model takes ----------------------------
-    @property
-    def blunt_drag_coefficient(self) -> float:
-        """C_blunt = C_d / 2: MuJoCo's rho C_blunt A_proj |v| v is eq 9's drag in surge."""
-        return 0.5 * self.c_d
-
     @property
     def nozzle_position(self) -> tuple[float, float, float]:
         """r_N (m), body frame: the aft end of the hull, ``thrust_line_height`` above r_G."""

@@ -176,11 +176,6 @@ class SurgeHull:
         return (0.5 * self.length, self.radius, self.radius)
 
     @property
-    def blunt_drag_coefficient(self) -> float:
-        """MuJoCo's C_blunt: its drag rho C_blunt (pi r_y r_z) |v| v equals eq 9's for C_d / 2."""
-        return 0.5 * self.c_d
-
-    @property
     def stokes_damping(self) -> float:
         """MuJoCo's viscous (Stokes) surge resistance 6 pi r_D mu (N s/m), r_D the mean semi-axis.
 

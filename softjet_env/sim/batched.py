@@ -18,7 +18,7 @@ from ..physics.actuator import Actuator, IntervalResult
 from ..physics.hull import SurgeHull
 from ..prototypes.prototype import Prototype
 from .batch_state import BatchBackend, default_threads
-from .hull_mapping import dof_m0, end_interval, surge_inputs, write_step
+from .hull_mapping import blunt_drag, dof_m0, end_interval, surge_inputs, write_step
 from .mjcf import FLUID_BLUNT, route_mujoco_warnings
 from .protocol import ShellState
 from .single import BAD_STATE_WARNINGS, compile_model
@@ -76,7 +76,7 @@ class BatchSimulator(BatchBackend):
             if not np.all(np.isfinite(c_d) & (c_d > 0)):
                 raise ParameterError("c_d", "drag coefficients must be finite and > 0")
             self.c_d[sel] = c_d
-            self._fluid[sel, self.hull_geom, FLUID_BLUNT] = 0.5 * c_d
+            self._fluid[sel, self.hull_geom, FLUID_BLUNT] = blunt_drag(c_d)
         if added_mass is not None:
             x = np.broadcast_to(np.asarray(added_mass, float), (count,))
             if not np.all(np.isfinite(x) & (x >= 0)):

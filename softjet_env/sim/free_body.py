@@ -45,8 +45,8 @@ from ..physics.actuator import Actuator, IntervalResult
 from ..physics.free_hull import ANGULAR_DRAG_COEFFICIENT, GRAVITY, FreeHull, NozzleServo
 from ..prototypes.prototype import RHO_WATER, Prototype
 from .batch_state import BatchBackend
-from .hull_mapping import free_inputs
-from .mjcf import route_mujoco_warnings
+from .hull_mapping import blunt_drag, free_inputs
+from .mjcf import FLUID_BLUNT, route_mujoco_warnings
 from .protocol import ShellState
 from .single import BAD_STATE_WARNINGS
 
@@ -117,7 +117,7 @@ def build_free_mjcf(prototype: Prototype, hull: FreeHull, physics_dt: float = 1e
         iyy=repr(float(inertia[1])),
         a=repr(a),
         b=repr(b),
-        blunt=repr(hull.blunt_drag_coefficient if drag else 0.0),
+        blunt=repr(blunt_drag(hull.c_d) if drag else 0.0),
         angular=repr(ANGULAR_DRAG_COEFFICIENT if drag else 0.0),
         a_vis=repr(0.8 * a),
         shell_x=repr(-0.15 * a),
@@ -429,7 +429,7 @@ class _FreeBodyBase:
                 raise ParameterError("c_d", f"drag coefficients must be finite and > 0, got {c_d!r}")
             self.c_d[sel] = c_d
             if self.drag:
-                self._set_fluid(sel, 1, 0.5 * c_d)
+                self._set_fluid(sel, FLUID_BLUNT, blunt_drag(c_d))
         if added_mass is not None:
             m11 = np.broadcast_to(np.asarray(added_mass, dtype=float), (count,))
             if not np.all(np.isfinite(m11) & (m11 >= 0)):

@@ -10,6 +10,7 @@ Eq 9 (docs/MODEL.md, section 5) in MuJoCo's terms, per physics step and vehicle:
   the momentum term -U dm_a/dt = 2 c U (c = -dm_a/dt / 2, kg/s): half at the step's start
   velocity (applied force c U), half at its end (the damping d0 - c, which ``implicitfast``
   integrates implicitly); the damping d0 is restored after the interval.
+* drag: MuJoCo's blunt drag C_d / 2 (:func:`blunt_drag`), per vehicle where C_d is randomized.
 * Stokes compensation: the joint's damping d0 = -(the Stokes drag MuJoCo's fluid model adds), so
   that only the blunt drag of eq 9 remains (:func:`stokes_compensation`; written into the MJCF by
   :func:`~softjet_env.sim.mjcf.build_mjcf`).
@@ -35,6 +36,12 @@ from ..physics.hull import SurgeHull, added_mass_rate_of
 def stokes_compensation(hull: SurgeHull) -> float:
     """The joint damping d0 (kg/s) that cancels the Stokes drag of MuJoCo's fluid model."""
     return -hull.stokes_damping
+
+
+def blunt_drag(c_d):
+    """MuJoCo's blunt drag coefficient C_blunt (-) of the ellipsoid fluid model for eq 9's C_d:
+    MuJoCo's drag rho C_blunt A_proj |v| v equals eq 9's -1/2 rho C_d A_ref U |U| for C_d / 2."""
+    return 0.5 * c_d
 
 
 def dof_m0(mass, armature):
@@ -111,5 +118,5 @@ def end_interval(inputs: SurgeInputs, damping) -> None:
         damping[:] = inputs.d0
 
 
-__all__ = ["FreeInputs", "SurgeInputs", "free_inputs", "dof_m0", "end_interval", "stokes_compensation", "surge_inputs",
+__all__ = ["FreeInputs", "SurgeInputs", "blunt_drag", "free_inputs", "dof_m0", "end_interval", "stokes_compensation", "surge_inputs",
            "write_step"]

@@ -20,7 +20,7 @@ import mujoco
 from ..errors import ParameterError
 from ..physics.hull import SurgeHull
 from ..prototypes.prototype import MU_WATER, RHO_WATER, Prototype
-from .hull_mapping import stokes_compensation
+from .hull_mapping import blunt_drag, stokes_compensation
 
 #: Size of the offscreen framebuffer (pixels): the largest frame the environments render.
 OFFSCREEN_WIDTH = 1280
@@ -128,7 +128,7 @@ def build_mjcf(prototype: Prototype, physics_dt: float = 1e-3, *, tank_length: f
         ax=repr(ax),
         r=repr(r),
         mass=repr(float(hull.body_mass(p.v_max))),
-        blunt=repr(hull.blunt_drag_coefficient),
+        blunt=repr(blunt_drag(hull.c_d)),
         ax_vis=repr(0.8 * ax),
         shell_x=repr(-0.15 * ax),
         head=repr(0.55 * r),

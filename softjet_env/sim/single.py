@@ -24,7 +24,7 @@ from ..errors import ParameterError
 from ..physics.actuator import Actuator, IntervalResult
 from ..physics.hull import SurgeHull
 from ..prototypes.prototype import Prototype
-from .hull_mapping import dof_m0, end_interval, surge_inputs, write_step
+from .hull_mapping import blunt_drag, dof_m0, end_interval, surge_inputs, write_step
 from .mjcf import FLUID_BLUNT, build_mjcf, hull_only_model, route_mujoco_warnings
 from .protocol import ShellState
 
@@ -322,7 +322,7 @@ class MujocoSimulator:
                 raise ParameterError("added_mass", f"must be >= 0 kg, got {x_am!r}")
             self.hull = SurgeHull.from_prototype(self.prototype, c_d=c_d, added_mass=x_am,
                                                  added_mass_law=self.hull.added_mass_law)
-            self.model.geom_fluid[self.hull_geom, FLUID_BLUNT] = self.hull.blunt_drag_coefficient
+            self.model.geom_fluid[self.hull_geom, FLUID_BLUNT] = blunt_drag(self.hull.c_d)
             self.model.dof_armature[0] = self.hull.added_mass
 
     # -- state ----------------------------------------------------------------------------------
