@@ -175,3 +175,17 @@ def test_infos_share_no_memory_with_the_simulator():
               and any(np.shares_memory(v, getattr(act, name)) for name in act.get_state())]
     assert shared == []
     assert info["crank_speed"].min() > 0.0 and info["cable_taut"].dtype == bool
+
+
+@pytest.mark.parametrize("env_id", ["SoftJet-v0", "SoftJet3D-v0"])
+def test_rendering_on_a_backend_without_mjdata_is_refused_at_construction(env_id):
+    with pytest.raises(ParameterError) as err:
+        gym.make(env_id, backend="batch", render_mode="rgb_array")
+    assert str(err.value) == "backend: render_mode='rgb_array' needs a backend with one MjData ('mujoco'), got 'batch'"
+    gym.make(env_id, backend="batch")  # without rendering the batch serves one vehicle
+
+
+def test_vector_rendering_on_the_single_model_backend_is_refused():
+    with pytest.raises(ParameterError) as err:
+        SoftJetVectorEnv(num_envs=1, backend="mujoco", render_mode="rgb_array")
+    assert str(err.value) == "backend: render_mode='rgb_array' of the vector env needs the 'batch' backend, got 'mujoco'"

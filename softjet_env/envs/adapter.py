@@ -8,12 +8,20 @@ from typing import Any
 
 import gymnasium as gym
 
+from ..errors import ParameterError
 from .rendering import make_renderer
 
 
 class CoreEnvAdapter(gym.Env):
     """Base of the Gymnasium Env adapters; subclasses set ``self.core`` (N = 1), ``control_dt``,
     ``render_mode``, ``width``, ``height``, ``camera_name`` and ``mujoco_renderer = None``."""
+
+    def check_renderable(self) -> None:
+        """A ``render_mode`` needs a backend with one ``MjData`` (``data``); any other is refused at
+        construction rather than at the first ``render()``."""
+        if self.render_mode is not None and not hasattr(self.core.simulator, "data"):
+            raise ParameterError("backend", f"render_mode={self.render_mode!r} needs a backend with one MjData "
+                                 f"('mujoco'), got {self.core.config.backend!r}")
 
     @property
     def simulator(self):

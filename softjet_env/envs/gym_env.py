@@ -173,6 +173,7 @@ class SoftJetEnv(CoreEnvAdapter):
         self.render_mode = config.render_mode
         self.width, self.height, self.camera_name = config.width, config.height, config.camera_name
         check_camera(self.model, self.camera_name)
+        self.check_renderable()
         self.mujoco_renderer = None
 
     @property

@@ -537,6 +537,7 @@ class SoftJet3DEnv(CoreEnvAdapter):
         self.render_mode = config.render_mode
         self.width, self.height, self.camera_name = config.width, config.height, config.camera_name
         check_camera(self.model, self.camera_name)
+        self.check_renderable()
         self.mujoco_renderer = None
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):

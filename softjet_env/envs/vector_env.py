@@ -16,6 +16,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
+from ..errors import ParameterError
 from .config import VectorEnvConfig
 from .core import EnvCore, check_reset_options
 from .rendering import VehicleFrames, check_camera
@@ -73,6 +74,10 @@ class SoftJetVectorEnv(gym.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = config.render_mode
         check_camera(self.core.simulator.model, config.camera_name)
+        if self.render_mode is not None and not hasattr(self.core.simulator, "batch"):
+            # the frames come from the batch's per-vehicle models (vehicle_data / get_model)
+            raise ParameterError("backend", f"render_mode={self.render_mode!r} of the vector env needs the 'batch' "
+                                 f"backend, got {config.backend!r}")
         self._renderer = None
         self._render_model = self._render_data = None
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
