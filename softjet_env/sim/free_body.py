@@ -44,13 +44,11 @@ from ..errors import ParameterError
 from ..physics.actuator import Actuator, IntervalResult
 from ..physics.free_hull import ANGULAR_DRAG_COEFFICIENT, GRAVITY, FreeHull, NozzleServo
 from ..prototypes.prototype import RHO_WATER, Prototype
-from .mjcf import route_mujoco_warnings
+from .batch_state import BatchBackend
+from .hull_mapping import blunt_drag, free_inputs
+from .mjcf import FLUID_BLUNT, route_mujoco_warnings
+from .protocol import ShellState
 from .single import BAD_STATE_WARNINGS
-
-try:  # MuJoCo >= 4
-    from mujoco.batch import Batch
-except ImportError:  # pragma: no cover
-    Batch = None
 
 # geom_fluid: [flag, 5 coefficients, 3 virtual masses, 3 virtual inertias], the last six per unit
 # fluid density (MuJoCo multiplies them by the density).
@@ -119,7 +117,7 @@ def build_free_mjcf(prototype: Prototype, hull: FreeHull, physics_dt: float = 1e
         iyy=repr(float(inertia[1])),
         a=repr(a),
         b=repr(b),
-        blunt=repr(hull.blunt_drag_coefficient if drag else 0.0),
+        blunt=repr(blunt_drag(hull.c_d) if drag else 0.0),
         angular=repr(ANGULAR_DRAG_COEFFICIENT if drag else 0.0),
         a_vis=repr(0.8 * a),
         shell_x=repr(-0.15 * a),
@@ -373,6 +371,7 @@ class _FreeBodyBase:
         self.readings = readings
         self._motor_time_constant0 = motor_time_constant
         self.actuator = Actuator(prototype, self.n, motor_time_constant=motor_time_constant, **self.readings)
+        self.shell = ShellState(self.actuator, prototype)
         h = self.hull
         self.servo = NozzleServo(self.n, limit=h.nozzle_limit, time_constant=h.nozzle_time_constant,
                                  steerable=h.steerable_nozzle)
@@ -390,20 +389,14 @@ class _FreeBodyBase:
             raise ParameterError("n_steps", f"must be an integer >= 1, got {n_steps!r}")
         n_steps = int(n_steps)
         res = self.actuator.advance(omega_command, self.physics_dt, n_steps)
+        self.shell.record(res)
         angles = self.servo.advance(nozzle_command, self.physics_dt, n_steps)
         f, m = self.hull.thrust_wrench(res.thrust, angles[..., 0], angles[..., 1])  # (n_steps, N, 3)
         f = f + self.external_force
         m = m + self.external_moment
-        water = res.water_volume
-        mass = self.hull.mass(water)
-        inertia = self.hull.inertia(water)
-        buoy = self.hull.buoyancy(water) if self.gravity else np.zeros_like(water)
-        if self.hull.added_mass_law == "constant":
-            self._a_steps = self._a_rates = None
-        else:  # per step: (m11, m22, m33)(V) and their rates, (n_steps, N, 3)
-            scale, slope = self.hull.translational_scale(water)
-            self._a_steps = self._a_lin * scale
-            self._a_rates = self._a_lin * slope * -res.flow[..., None]
+        inputs = free_inputs(self.hull, self._a_lin, res, self.gravity)
+        self._a_steps, self._a_rates = inputs.a_steps, inputs.a_rates
+        mass, inertia, buoy = inputs.mass, inputs.inertia, inputs.buoyancy
         return res, angles, f, m, mass, inertia, buoy
 
     def _check_reset(self, velocity, angular_velocity, position, attitude):
@@ -436,7 +429,7 @@ class _FreeBodyBase:
                 raise ParameterError("c_d", f"drag coefficients must be finite and > 0, got {c_d!r}")
             self.c_d[sel] = c_d
             if self.drag:
-                self._set_fluid(sel, 1, 0.5 * c_d)
+                self._set_fluid(sel, FLUID_BLUNT, blunt_drag(c_d))
         if added_mass is not None:
             m11 = np.broadcast_to(np.asarray(added_mass, dtype=float), (count,))
             if not np.all(np.isfinite(m11) & (m11 >= 0)):
@@ -480,6 +473,7 @@ class FreeBodyPhysics(_FreeBodyBase):
         self.data.qvel[:3] = quat_to_mat(quat) @ vel
         self.data.qvel[3:6] = ang
         self.actuator.reset(alpha=alpha0)
+        self.shell.reset()
         self.servo.reset()
         water = float(self.prototype.water_volume(self.actuator.eps.item()))  # held at eps_c(alpha0)
         self._set_mass(self.hull.mass(water), self.hull.inertia(water))
@@ -611,7 +605,7 @@ class FreeBodyPhysics(_FreeBodyBase):
         self.model.body_quat[self.nozzle_body] = euler_to_quat(0.0, float(pitch), float(yaw))
 
 
-class FreeBodyBatch(_FreeBodyBase):
+class FreeBodyBatch(BatchBackend, _FreeBodyBase):
     """N vehicles free in six DOF on ``mujoco.batch``, the arithmetic of :class:`FreeBodyPhysics`
     (its keywords, plus ``nthread``). Pickling and deepcopy go through :meth:`get_state` /
     :meth:`set_state`, as :class:`~softjet_env.sim.batched.BatchSimulator`'s (``mujoco.batch``
@@ -621,21 +615,11 @@ class FreeBodyBatch(_FreeBodyBase):
                  hull: FreeHull | None = None, drag: bool = True, gravity: bool = True,
                  current=(0.0, 0.0, 0.0), nthread: int | None = None, reengagement: str | None = None,
                  refill: str | None = None, loaded_speed: str | None = None, speed_drop: float | None = None):
-        if Batch is None:  # pragma: no cover
-            raise ImportError("the batched simulator needs mujoco >= 4 (mujoco.batch)")
         if int(n) < 1:
             raise ParameterError("num_envs", f"must be >= 1, got {n!r}")
         self._setup(prototype, n, physics_dt, motor_time_constant, hull, drag, gravity, current,
                     dict(reengagement=reengagement, refill=refill, loaded_speed=loaded_speed, speed_drop=speed_drop))
-        self.nthread = nthread
-        threads = max(1, __import__("os").cpu_count() or 1) if nthread is None else int(nthread)
-        # not persistent: a persistent batch (whose step would continue from forward's stages)
-        # measured slower at N = 1024 on 2 cores, its N MjData outgrowing the cache
-        self.batch = Batch(self.model, self.n, nthread=threads)
-        b = self.batch
-        self.qpos = b.bind("qpos")
-        self.qvel = b.bind("qvel")
-        self.qfrc = b.bind("qfrc_applied")
+        b = self.bind_batch(nthread)
         self._M = b.bind("M")
         self._bias = b.bind("qfrc_bias")
         self._passive = b.bind("qfrc_passive")
@@ -643,22 +627,21 @@ class FreeBodyBatch(_FreeBodyBase):
         self._body_mass = b.expand("body_mass")
         self._body_inertia = b.expand("body_inertia")
         self._fluid = b.expand("geom_fluid")
-        self._time = b.bind("time")
-        self._bad = np.zeros(self.n, dtype=bool)
         self.reset()
 
     def _set_fluid(self, sel, column, value) -> None:
         self._fluid[sel, self.hull_geom, column] = value
 
-    # -- snapshots (pickling, deepcopy): the mechanism of sim/batched.py's BatchSimulator ----------
-    def get_state(self) -> dict:
-        """Everything needed to continue bit for bit (state and per-vehicle coefficients), as arrays."""
-        act, hb = self.actuator, self.hull_body
+    # -- snapshots (pickling, deepcopy): sim/batch_state.py, plus these fields ---------------------
+    def init_arguments(self) -> tuple[tuple, dict]:
+        return ((self.prototype, self.n),
+                dict(physics_dt=self.physics_dt, motor_time_constant=self._motor_time_constant0, hull=self.hull,
+                     drag=self.drag, gravity=self.gravity, current=tuple(self.current.tolist()),
+                     nthread=self.nthread, **self.readings))
+
+    def extra_state(self) -> dict:
+        hb = self.hull_body
         return {
-            "qpos": self.qpos.copy(), "qvel": self.qvel.copy(), "time": self._time.copy(),
-            "bad": self._bad.copy(), "actuator": act.get_state(),
-            "c_s": act.c_s.copy(), "v_e": act.v_e.copy(), "c_tau": act.c_tau.copy(),
-            "motor_time_constant": act.motor_time_constant.copy(), "c_d": self.c_d.copy(),
             "a_lin": self._a_lin.copy(), "fluid": self._fluid[:, self.hull_geom].copy(),
             "body_mass": self._body_mass[:, hb].copy(), "body_inertia": self._body_inertia[:, hb].copy(),
             "nozzle_angles": self.servo.angles.copy(),
@@ -666,17 +649,8 @@ class FreeBodyBatch(_FreeBodyBase):
             "last": self.last, "last_nozzle": self.last_nozzle,
         }
 
-    def set_state(self, state: dict) -> None:
-        """Restore a :meth:`get_state` snapshot into a batch of the same prototype, hull and N."""
+    def restore_extra(self, state: dict) -> None:
         hb = self.hull_body
-        self.set_coefficients(c_s=state["c_s"], v_e=state["v_e"], c_tau=state["c_tau"],
-                              motor_time_constant=state["motor_time_constant"], c_d=state["c_d"])
-        self.batch.reset(None, stage=mujoco.mjtStage.mjSTAGE_NONE)
-        self.qpos[:] = state["qpos"]
-        self.qvel[:] = state["qvel"]
-        self._time[:] = state["time"]
-        self._bad[:] = state["bad"]
-        self.actuator.set_state(state["actuator"])
         self._a_lin[:] = state["a_lin"]
         self._fluid[:, self.hull_geom] = state["fluid"]  # the drag and the virtual masses as they were
         self._body_mass[:, hb] = state["body_mass"]
@@ -685,20 +659,6 @@ class FreeBodyBatch(_FreeBodyBase):
         self.external_force[:] = state["external_force"]
         self.external_moment[:] = state["external_moment"]
         self.last, self.last_nozzle = state["last"], state["last_nozzle"]
-        self.batch.forward(None)
-
-    def __getstate__(self):
-        return {"prototype": self.prototype, "n": self.n, "physics_dt": self.physics_dt,
-                "motor_time_constant": self._motor_time_constant0, "hull": self.hull, "drag": self.drag,
-                "gravity": self.gravity, "current": tuple(self.current.tolist()), "nthread": self.nthread,
-                "readings": self.readings, "state": self.get_state()}
-
-    def __setstate__(self, snap):
-        self.__init__(snap["prototype"], snap["n"], physics_dt=snap["physics_dt"],
-                      motor_time_constant=snap["motor_time_constant"], hull=snap["hull"], drag=snap["drag"],
-                      gravity=snap["gravity"], current=snap["current"], nthread=snap["nthread"],
-                      **snap["readings"])
-        self.set_state(snap["state"])
 
     @property
     def unstable(self) -> np.ndarray:
@@ -722,6 +682,7 @@ class FreeBodyBatch(_FreeBodyBase):
             self.actuator.reset(alpha=alpha0)
         else:
             self.actuator.reset(ids, alpha=alpha0)
+        self.shell.reset(ids)
         self.servo.reset(ids)
         self._bad[sel] = False
         water = self.prototype.water_volume(self.actuator.eps[sel])  # held at eps_c(alpha0)

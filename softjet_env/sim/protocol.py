@@ -1,7 +1,8 @@
 """The Simulator protocol: N vehicles of one prototype, stepped one control interval at a time.
 
 Every backend (:class:`~softjet_env.sim.single.MujocoSimulator` on one MuJoCo model,
-:class:`~softjet_env.sim.batched.BatchSimulator` on ``mujoco.batch``) has this surface, and the
+:class:`~softjet_env.sim.batched.BatchSimulator` on ``mujoco.batch``, or one registered by name in
+:mod:`~softjet_env.sim.backends`) has this surface, and the
 environment core (:mod:`softjet_env.envs.core`) talks to nothing else. Always N vehicles: a
 single-vehicle backend has N = 1 and (1,) arrays. SI units throughout.
 """
@@ -20,6 +21,84 @@ from ..prototypes.prototype import Prototype
 COEFFICIENTS = ("c_s", "v_e", "c_tau", "c_d", "added_mass", "motor_time_constant")
 
 
+def _actuator_copy(name: str) -> property:
+    """A read-only property: a copy of the actuator's array ``name``."""
+    return property(lambda self: getattr(self._actuator, name).copy())
+
+
+class ShellState:
+    """The N shells' state as the environments read it, read-only: every attribute is a fresh
+    (N,) array (writing it changes nothing), SI units.
+
+    ``eps`` contraction (m), ``eps_rate`` its rate (m/s), ``eps_max`` the contraction at full crank
+    pull C_s 2 l (m), ``alpha`` crank angle (rad), ``crank_speed`` (rad/s), ``taut`` the cable's
+    state (bool), ``thrust`` (N) and ``flow`` (outflow, m^3/s) at the last physics step of the last
+    interval (0 after a reset), ``water_volume`` (m^3), ``pulses``, ``idle_time`` (s), ``time``
+    (s since the reset); ``loaded_speed`` the actuator's loaded-speed reading (str).
+    A backend owns one, over its :class:`~softjet_env.physics.actuator.Actuator`, and calls
+    :meth:`record` after each interval and :meth:`reset` with its vehicles' reset.
+    """
+
+    def __init__(self, actuator: Actuator, prototype: Prototype):
+        self._actuator = actuator
+        self._prototype = prototype
+        self._thrust = np.zeros(actuator.n)
+        self._flow = np.zeros(actuator.n)
+        self.loaded_speed = actuator.loaded_speed
+
+    # -- the backend's side -----------------------------------------------------------------
+    def record(self, res: IntervalResult) -> None:
+        """Keep the last step's thrust and flow of interval ``res``."""
+        self._thrust[:] = res.thrust[-1]
+        self._flow[:] = res.flow[-1]
+
+    def reset(self, index=None) -> None:
+        """Zero the thrust and flow of vehicles ``index`` (default all)."""
+        sel = slice(None) if index is None else index
+        self._thrust[sel] = 0.0
+        self._flow[sel] = 0.0
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        return {"thrust": self._thrust.copy(), "flow": self._flow.copy()}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        self._thrust[:] = state["thrust"]
+        self._flow[:] = state["flow"]
+
+    # -- what the environments read ---------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return self._actuator.n
+
+    eps = _actuator_copy("eps")
+    eps_rate = _actuator_copy("eps_rate")
+    eps_max = _actuator_copy("eps_max")
+    alpha = _actuator_copy("alpha")
+    crank_speed = _actuator_copy("crank_speed")
+    taut = _actuator_copy("taut")
+    pulses = _actuator_copy("pulses")
+    idle_time = _actuator_copy("idle_time")
+    time = _actuator_copy("time")
+    thrust = property(lambda self: self._thrust.copy())
+    flow = property(lambda self: self._flow.copy())
+
+    @property
+    def water_volume(self) -> np.ndarray:
+        return np.asarray(self._prototype.water_volume(self._actuator.eps), dtype=float)
+
+    def one(self) -> tuple[float, float, float, float, float, bool]:
+        """Vehicle 0's (alpha rad, eps m, eps_rate m/s, eps_max m, crank speed rad/s, taut) as
+        Python values (the single-vehicle environments' hot path: no arrays)."""
+        a = self._actuator
+        crank_speed, taut = a.crank_state_one()
+        return a.alpha.item(0), a.eps.item(0), a.eps_rate.item(0), a.eps_max.item(0), crank_speed, taut
+
+    def counters_one(self) -> tuple[int, float]:
+        """Vehicle 0's (pulses, idle time s) as Python values."""
+        a = self._actuator
+        return a.pulses.item(0), a.idle_time.item(0)
+
+
 @runtime_checkable
 class Simulator(Protocol):
     """N hulls and their shell actuators (docs/MODEL.md), no rewards and no spaces."""
@@ -27,7 +106,8 @@ class Simulator(Protocol):
     n: int                  # number of vehicles
     prototype: Prototype
     physics_dt: float       # s
-    actuator: Actuator      # the N shells; its state arrays are (N,)
+    shell: ShellState       # the N shells' state, read-only (N,) arrays
+    model: Any              # a mujoco.MjModel of one vehicle: the adapters check camera names on it
 
     @property
     def x(self) -> np.ndarray:
@@ -64,4 +144,4 @@ class Simulator(Protocol):
         """Restore a :meth:`get_state` snapshot into a simulator of the same prototype and N."""
 
 
-__all__ = ["COEFFICIENTS", "Simulator"]
+__all__ = ["COEFFICIENTS", "ShellState", "Simulator"]
