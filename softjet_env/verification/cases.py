@@ -25,6 +25,7 @@ from ..physics.hull import SurgeHull
 from ..physics.reference import simulate_reference
 from ..prototypes.prototype import RHO_WATER, Prototype, load_prototype
 from ..sim.free_body import FreeBodyPhysics, quat_to_mat
+from ..sim.hull_mapping import blunt_drag
 from ..sim.mjcf import route_mujoco_warnings
 from ..sim.single import MujocoSimulator
 
@@ -105,7 +106,7 @@ def native_model(p: Prototype, hull: FreeHull, *, physics_dt: float = DT, drag: 
     a, b, _ = hull.semi_axes
     water = p.v_max
     inertia = [float(i) for i in hull.inertia(water)]
-    blunt = hull.blunt_drag_coefficient if drag else 0.0
+    blunt = blunt_drag(hull.c_d) if drag else 0.0
     angular = 1.5 if drag else 0.0
     route_mujoco_warnings()  # never MuJoCo's default: a MUJOCO_LOG.TXT in the current folder
     xml = f"""<mujoco><option timestep="{physics_dt!r}" density="{RHO_WATER!r}" viscosity="0"
@@ -216,9 +217,9 @@ def terminal_velocity(quick: bool) -> CaseResult:
     hull = FreeHull.from_prototype(p, solid_volume=(p.mass - heavy) / RHO_WATER)
     a, b, _ = hull.semi_axes
     area = math.pi * a * b  # the ellipsoid's projected area across z
-    expected = -math.sqrt(heavy * GRAVITY / (RHO_WATER * hull.blunt_drag_coefficient * area))
+    expected = -math.sqrt(heavy * GRAVITY / (RHO_WATER * blunt_drag(hull.c_d) * area))
     # time constant of the approach (M + m33) / (rho C_blunt A |w_t|) ~ 1 s; 12 of them: tanh -> 1 - 8e-11
-    tau = (float(hull.mass(p.v_max)) + hull.added_mass[2]) / (RHO_WATER * hull.blunt_drag_coefficient
+    tau = (float(hull.mass(p.v_max)) + hull.added_mass[2]) / (RHO_WATER * blunt_drag(hull.c_d)
                                                              * area * abs(expected))
     seconds = 12.0 * tau
     sim = FreeBodyPhysics(p, hull=hull)
