@@ -57,6 +57,17 @@ def bad_paths(tmp_path, name: str) -> dict[str, str]:
             "a folder": str(tmp_path / "dir")}
 
 
+def bad_file_paths(tmp_path, name: str) -> dict[str, tuple[str, str]]:
+    """:func:`bad_paths` for an output *file*, each with the message the one check gives for it."""
+    paths = bad_paths(tmp_path, name)
+    return {
+        "under a file": (paths["under a file"], f"cannot write '{paths['under a file']}':"
+                                                f" '{tmp_path / 'file'}' is a file, not a folder"),
+        "in /proc": (paths["in /proc"], f"cannot write '/proc/softjet-no/{name}': folder '/proc' is not writable"),
+        "a folder": (paths["a folder"], f"'{paths['a folder']}' is a folder; give a file name"),
+    }
+
+
 # -- softjet sweep ---------------------------------------------------------------------------
 SPELLINGS = {
     "quoted beside unquoted": '"jet.nozzle_area_mm2" = [80.0, 100.0]\njet.nozzle_area_mm2 = [90.0]\n',
@@ -233,37 +244,6 @@ def test_a_malformed_ray_address_is_refused_with_the_allowed_form():
     assert str(err.value) == "ray: expected 'local', 'auto', HOST:PORT or ray://HOST:PORT, got '127.0.0.1'"
 
 
-def test_an_interrupted_sweep_says_so_in_its_manifest(tmp_path, monkeypatch):
-    from softjet_env.sim import sweep
-
-    s = sweep.spec_from_mapping({"prototypes": ["prototype3"], "run": {"duration_s": 0.3},
-                                 "grid": {"pulse_rate_pps": [0.5, 1.0, 1.5]}})
-    real = sweep.run_chunk
-
-    def flaky(task):
-        if task.index == 1:
-            raise KeyboardInterrupt
-        return real(task)
-
-    monkeypatch.setattr(sweep, "run_chunk", flaky)
-    with pytest.raises(KeyboardInterrupt):
-        sweep.run_sweep(s, tmp_path / "o", chunk_size=1, progress=False)
-    m = json.loads((tmp_path / "o" / "manifest.json").read_text())
-    assert (m["status"], m["chunks_done"], m["n_chunks"]) == ("interrupted", 1, 3)
-
-
-# -- softjet profile, calibrate-branch, reproduce ---------------------------------------------
-@pytest.mark.parametrize(("freqs", "message"), [
-    ("", "--freqs: expected START:STOP:STEP or f1,f2,... in pps, got ''"),
-    (" ", "--freqs: expected START:STOP:STEP or f1,f2,... in pps, got ''"),
-    ("1,,2", "--freqs: expected START:STOP:STEP or f1,f2,... in pps, got '1,,2'"),
-    ("1,2,", "--freqs: expected START:STOP:STEP or f1,f2,... in pps, got '1,2,'"),
-    ("1:3:", "--freqs: expected START:STOP:STEP or f1,f2,... in pps, got '1:3:'"),
-    (":", "--freqs: expected START:STOP:STEP or f1,f2,... in pps, got ':'"),
-    ("0.1:3:1e-12", "--freqs.step: 1e-12 pps makes 2.9e+12 frequencies from 0.1 to 3.0; at most 10000"
-                    " (one batch of vehicles)"),
-])
-@pytest.mark.parametrize("command", ["profile", "calibrate-branch"])
 def test_empty_or_malformed_frequency_ranges_are_refused(capsys, freqs, message, command, no_work):
     extra = ["--range", "0.9:1.5", "--branch", "rising"] if command == "calibrate-branch" else []
     assert main([command, "prototype3", "--freqs", freqs, *extra]) == 2
@@ -272,15 +252,9 @@ def test_empty_or_malformed_frequency_ranges_are_refused(capsys, freqs, message,
 
 @pytest.mark.parametrize(("option", "name", "suffix"), [("--plot", "p.png", ".png"), ("--csv", "p.csv", ".csv")])
 def test_profile_output_files_are_checked_before_the_runs(tmp_path, capsys, option, name, suffix, no_work):
-    paths = bad_paths(tmp_path, name)
-    expected = {
-        "under a file": f"cannot write '{paths['under a file']}': '{tmp_path / 'file'}' is a file, not a folder",
-        "in /proc": f"cannot write '/proc/softjet-no/{name}': folder '/proc' is not writable",
-        "a folder": f"'{paths['a folder']}' is a folder; give a file name",
-    }
-    for case, path in paths.items():
+    for path, message in bad_file_paths(tmp_path, name).values():
         assert main(["profile", "prototype3", option, path]) == 2
-        assert first_line(capsys) == f"softjet profile: error: {option}: {expected[case]}"
+        assert first_line(capsys) == f"softjet profile: error: {option}: {message}"
     assert main(["profile", "prototype3", option, str(tmp_path / "p.txt")]) == 2
     assert first_line(capsys) == f"softjet profile: error: {option}: '{tmp_path / 'p.txt'}' must end in {suffix}"
 
@@ -318,15 +292,9 @@ def test_export_xml_out_is_checked_before_the_model_is_built(tmp_path, capsys, m
     from softjet_env.sim import single
 
     monkeypatch.setattr(single, "build_mjcf", lambda *a, **k: pytest.fail("the model was built"))
-    paths = bad_paths(tmp_path, "p.xml")
-    expected = {
-        "under a file": f"cannot write '{paths['under a file']}': '{tmp_path / 'file'}' is a file, not a folder",
-        "in /proc": "cannot write '/proc/softjet-no/p.xml': folder '/proc' is not writable",
-        "a folder": f"'{paths['a folder']}' is a folder; give a file name",
-    }
-    for case, path in paths.items():
+    for path, message in bad_file_paths(tmp_path, "p.xml").values():
         assert main(["export-xml", "prototype3", "--out", path]) == 2
-        assert first_line(capsys) == f"softjet export-xml: error: --out: {expected[case]}"
+        assert first_line(capsys) == f"softjet export-xml: error: --out: {message}"
     assert main(["export-xml", "prototype3", "--out", str(tmp_path / "p.txt")]) == 2
     assert first_line(capsys) == f"softjet export-xml: error: --out: '{tmp_path}/p.txt' must end in .xml"
     # The default name in a folder that cannot take it.
@@ -347,15 +315,9 @@ def test_calibrate_out_is_checked_before_the_data_is_read_or_fitted(tmp_path, ca
 
 
 def test_record_out_is_checked_before_the_environment_is_built(tmp_path, capsys, no_work):
-    paths = bad_paths(tmp_path, "v.mp4")
-    expected = {
-        "under a file": f"cannot write '{paths['under a file']}': '{tmp_path / 'file'}' is a file, not a folder",
-        "in /proc": "cannot write '/proc/softjet-no/v.mp4': folder '/proc' is not writable",
-        "a folder": f"'{paths['a folder']}' is a folder; give a file name",
-    }
-    for case, path in paths.items():
+    for path, message in bad_file_paths(tmp_path, "v.mp4").values():
         assert main(["record", "--out", path, "--seconds", "0.1"]) == 2
-        assert first_line(capsys) == f"softjet record: error: out: {expected[case]}"
+        assert first_line(capsys) == f"softjet record: error: out: {message}"
     assert main(["record", "--out", str(tmp_path / "v.avi")]) == 2
     assert first_line(capsys) == f"softjet record: error: out: '{tmp_path}/v.avi' must end in .mp4 or .gif"
 

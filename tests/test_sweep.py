@@ -313,7 +313,8 @@ def test_an_interrupted_sweep_keeps_its_finished_chunks(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         sweep.run_sweep(s, out, chunk_size=1, progress=False)
     assert [f.name for f in (out / "chunks").iterdir()] == ["chunk-000000.parquet"]
-    assert json.loads((out / "manifest.json").read_text())["status"] == "interrupted"
+    m = json.loads((out / "manifest.json").read_text())
+    assert (m["status"], m["chunks_done"], m["n_chunks"]) == ("interrupted", 1, 4)
     monkeypatch.setattr(sweep, "run_chunk", real)
     t = sweep.run_sweep(s, out, chunk_size=1, progress=False, resume=True)
     np.testing.assert_array_equal(col(t, "run_id"), [0, 1, 2, 3])

@@ -184,24 +184,27 @@ def _acceleration_case(axis: int) -> Callable[[bool], CaseResult]:
     return case
 
 
+def _crank_still(sim, model, data, blocks: int, ours, native, block: int = 50):
+    """Step this project's body (crank still) and the native one side by side, ``blocks`` times
+    ``block`` physics steps; returns the times (s) and ``ours(sim)`` / ``native(data)`` after each."""
+    t, y, yn = [], [], []
+    for _ in range(blocks):
+        sim.step(0.0, block)
+        mujoco.mj_step(model, data, nstep=block)
+        t.append(sim.time)
+        y.append(float(ours(sim)))
+        yn.append(float(native(data)))
+    return t, y, yn
+
+
 def neutral_buoyancy(quick: bool) -> CaseResult:
     """Released at rest, crank still: the neutral hull keeps its depth."""
     p = load_prototype(PROTOTYPE)
     hull = FreeHull.from_prototype(p)
     seconds = 2.0
-    sim = FreeBodyPhysics(p, hull=hull)
-    n = int(round(seconds / DT))
-    t, z = [], []
-    for _ in range(n // 50):
-        sim.step(0.0, 50)
-        t.append(sim.time)
-        z.append(float(sim.position[2]))
     model = native_model(p, hull)
-    data = _reset_native(model)
-    zn = []
-    for _ in range(n // 50):
-        mujoco.mj_step(model, data, nstep=50)
-        zn.append(float(data.qpos[2]))
+    t, z, zn = _crank_still(FreeBodyPhysics(p, hull=hull), model, _reset_native(model),
+                            int(round(seconds / DT)) // 50, lambda sim: sim.position[2], lambda d: d.qpos[2])
     return CaseResult(
         "neutral_buoyancy", f"depth change after {seconds:g} s at rest (buoyancy rho g (V_s + V) = M g)",
         "Archimedes; V_s = M_th / rho (docs/MODEL_6DOF.md)", "m", 0.0, z[-1], z[-1], 1e-9, False,
@@ -222,18 +225,9 @@ def terminal_velocity(quick: bool) -> CaseResult:
     tau = (float(hull.mass(p.v_max)) + hull.added_mass[2]) / (RHO_WATER * blunt_drag(hull.c_d)
                                                              * area * abs(expected))
     seconds = 12.0 * tau
-    sim = FreeBodyPhysics(p, hull=hull)
-    t, w = [], []
-    for _ in range(int(seconds / (50 * DT))):
-        sim.step(0.0, 50)
-        t.append(sim.time)
-        w.append(float(sim.velocity[2]))
     model = native_model(p, hull0)
-    data = _reset_native(model)
-    wn = []
-    for _ in range(len(t)):
-        mujoco.mj_step(model, data, nstep=50)
-        wn.append(float(data.qvel[2]))
+    t, w, wn = _crank_still(FreeBodyPhysics(p, hull=hull), model, _reset_native(model),
+                            int(seconds / (50 * DT)), lambda sim: sim.velocity[2], lambda d: d.qvel[2])
     return CaseResult(
         "terminal_velocity", "sinking speed of a hull 10% heavy: sqrt(W_net / (rho C_blunt pi a b))",
         "quadratic drag, C_blunt = C_d / 2 on the projected area pi a b (docs/VERIFICATION.md 3)", "m/s",
