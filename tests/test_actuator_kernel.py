@@ -96,7 +96,10 @@ def test_motor_reading_is_the_ratio_reading_at_the_motors_speed_factor(n):
         np.testing.assert_allclose(motor.loaded_ratio, factor, rtol=1e-12)
         np.testing.assert_array_equal(rm.motor_speed, np.broadcast_to(np.asarray(w, float), rm.eps.shape))
         law = motor.loaded_speed_law.motor
-        np.testing.assert_array_equal(rm.electrical_power, law.powers(rm.motor_speed, rm.crank_speed)["electrical"])
+        # V i with the winding's own law, i = (V - k_t G omega_crank) / R, written out here
+        v = law.voltage_for_free_speed(rm.motor_speed)
+        i = (v - law.torque_constant * law.gear_ratio * rm.crank_speed) / law.resistance
+        np.testing.assert_allclose(rm.electrical_power, v * i, rtol=1e-12, atol=1e-15)
     np.testing.assert_array_equal(motor.pulses, ratio.pulses)
     assert motor.pulses.min() >= 1 and motor.pulses.sum() >= (3 if n == 1 else 15)
 

@@ -148,7 +148,9 @@ def test_the_shell_state_is_read_only_and_follows_the_interval():
     res = sim.step(np.array([8.0, 12.0]), 120)
     np.testing.assert_array_equal(shell.thrust, res.thrust[-1])
     np.testing.assert_array_equal(shell.flow, res.flow[-1])
-    np.testing.assert_array_equal(shell.water_volume, p.water_volume(sim.actuator.eps))
+    # the interval's own end state, V = V_max - dV(eps at the interval's end): the kernel reads dV
+    # from its own tables, the shell state from the prototype's lookup (measured 7e-10 apart)
+    np.testing.assert_allclose(shell.water_volume, p.v_max - res.end_ejected_volume, rtol=1e-8)
     assert shell.eps.shape == (2,) and shell.eps.max() > 0.0 and shell.water_volume.max() <= p.v_max
     before = sim.actuator.eps.copy()
     shell.eps[:] = 1.0  # a fresh array: the simulator's state is untouched

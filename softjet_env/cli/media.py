@@ -14,9 +14,9 @@ def _cmd_record(args) -> int:
 
     policy = None
     if args.policy:
-        from ..resources import resolve
+        from ..rl.policies import resolve_policy  # one resolution for every command (shipped laws too)
 
-        policy = resolve("policy", args.policy, key="--policy")
+        policy = resolve_policy(args.policy, key="--policy")
     path = record_rollout(
         args.out, prototype=args.prototype, seconds=args.seconds, crank_speed=args.crank_speed,
         policy=policy, width=args.width, height=args.height, fps=args.fps, seed=args.seed,

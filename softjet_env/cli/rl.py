@@ -47,12 +47,14 @@ def _scalar(text: str):
 def parse_env_kwargs(items) -> dict:
     """``--env-kwargs KEY=VALUE ...`` of train, evaluate and optimize, the one parser: numbers
     (``1e6`` a float), booleans, ``None``, lists, text; a non-finite number is refused here."""
+    if not items:  # (evaluate runs an .npz or a law without the train extra, hence without yaml)
+        return {}
     import math
 
     import yaml
 
     out = {}
-    for item in items or []:
+    for item in items:
         if "=" not in item:
             raise CommandError(f"--env-kwargs expects KEY=VALUE, got {item!r}")
         key, value = item.split("=", 1)
@@ -139,22 +141,22 @@ def _check_evaluate_outputs(args) -> None:
         if args.name is not None and (not args.name or Path(args.name).name != args.name):
             raise ParameterError("--name", f"must be a plain file stem, got {args.name!r}")
         name = args.name or _default_stem(args)
-        for suffix in (".json",) + (() if args.no_plots or name is None else (".png",)):
-            if name is not None:
-                check_output_file(out / f"{name}{suffix}", key="--name" if args.name else "--out")
+        for suffix in (".json",) + (() if args.no_plots else (".png",)):
+            check_output_file(out / f"{name}{suffix}", key="--name" if args.name else "--out")
     if args.video:
         check_output_file(args.video, key="--video", suffixes=(".mp4", ".gif"))
 
 
-def _default_stem(args) -> str | None:
-    """The file stem ``--out`` gets without ``--name`` (None where the task is not known yet: the
-    evaluation then refuses before any work)."""
+def _default_stem(args) -> str:
+    """The file stem ``--out`` gets without ``--name``: the policy's task as the evaluation reads it
+    (``--task``, its run information's, else the environment's default)."""
+    from ..rl.evaluation import policy_task
     from ..rl.policies import policy_env_kwargs, resolve_policy
     from ..viz.evaluation_plots import default_stem
 
     path = resolve_policy(args.policy)
-    task = args.task or (policy_env_kwargs(path) or {}).get("task")
-    return default_stem({"policy": str(path), "task": task}) if task else None
+    task = args.task or policy_task(policy_env_kwargs(path) or {})
+    return default_stem({"policy": str(path), "task": task})
 
 
 def _require_evaluate_extra(policy) -> None:

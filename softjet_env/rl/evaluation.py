@@ -275,7 +275,7 @@ def evaluate(policy=None, *, task: str | None = None, episodes: int = 5, prototy
         trained_kwargs = policy_env_kwargs(policy_path)
     else:
         trained_kwargs = None
-    trained_task = _task_of(trained_kwargs) if trained_kwargs is not None else None
+    trained_task = policy_task(trained_kwargs) if trained_kwargs is not None else None
     if task is None:
         task = trained_task
         if task is None:
@@ -314,7 +314,7 @@ def evaluate(policy=None, *, task: str | None = None, episodes: int = 5, prototy
     return Evaluation(report, {"const": const, "two": two, "policy": pol, **marks})
 
 
-def _task_of(env_kwargs: dict[str, Any]) -> str:
+def policy_task(env_kwargs: dict[str, Any]) -> str:
     """The task a policy was trained on: its env kwargs' task, or the environment's default."""
     return episode_spec({k: v for k, v in env_kwargs.items() if k == "task"}).task
 

@@ -57,6 +57,7 @@ class SurgeInputs:
     thrust: np.ndarray          # the joint's applied force before each step (N), C-contiguous
     half: np.ndarray | None     # c = -dm_a/dt / 2 (kg/s); None for the constant law (no rate term)
     d0: float                   # the joint's damping outside the interval (kg/s), the Stokes compensation
+    damping: np.ndarray | None  # d0 - c, the joint's damping at each step (kg/s); None without a rate term
     body_mass_end: np.ndarray   # (N,) the body mass after the interval (kg)
 
 
@@ -71,8 +72,9 @@ def surge_inputs(hull: SurgeHull, armature, res: IntervalResult) -> SurgeInputs:
         scale, slope = hull.added_mass_scale(water)
         m0 = dof_m0(mass, armature * scale)
         half = np.ascontiguousarray(-0.5 * added_mass_rate_of(armature, slope, res.flow))
+    d0 = stokes_compensation(hull)
     return SurgeInputs(m0=np.ascontiguousarray(m0), thrust=np.ascontiguousarray(res.thrust), half=half,
-                       d0=stokes_compensation(hull), body_mass_end=mass[-1])
+                       d0=d0, damping=None if half is None else d0 - half, body_mass_end=mass[-1])
 
 
 @dataclass
@@ -107,9 +109,10 @@ def write_step(inputs: SurgeInputs, j: int, m0, qfrc, damping, qvel) -> None:
     if inputs.half is None:
         qfrc[:] = inputs.thrust[j]
     else:
-        c = inputs.half[j]
-        qfrc[:] = inputs.thrust[j] + c * qvel
-        damping[:] = inputs.d0 - c
+        # in place: no temporary arrays in the per-step loop (tau + c U, the same sum)
+        np.multiply(inputs.half[j], qvel, out=qfrc)
+        qfrc += inputs.thrust[j]
+        damping[:] = inputs.damping[j]
 
 
 def end_interval(inputs: SurgeInputs, damping) -> None:

@@ -220,9 +220,10 @@ def terminal_velocity(quick: bool) -> CaseResult:
     hull = FreeHull.from_prototype(p, solid_volume=(p.mass - heavy) / RHO_WATER)
     a, b, _ = hull.semi_axes
     area = math.pi * a * b  # the ellipsoid's projected area across z
-    expected = -math.sqrt(heavy * GRAVITY / (RHO_WATER * blunt_drag(hull.c_d) * area))
+    c_blunt = 0.5 * hull.c_d  # MuJoCo's rho C_blunt A |v| v is 1/2 rho C_d A v^2: written out, not sim.hull_mapping's
+    expected = -math.sqrt(heavy * GRAVITY / (RHO_WATER * c_blunt * area))
     # time constant of the approach (M + m33) / (rho C_blunt A |w_t|) ~ 1 s; 12 of them: tanh -> 1 - 8e-11
-    tau = (float(hull.mass(p.v_max)) + hull.added_mass[2]) / (RHO_WATER * blunt_drag(hull.c_d)
+    tau = (float(hull.mass(p.v_max)) + hull.added_mass[2]) / (RHO_WATER * c_blunt
                                                              * area * abs(expected))
     seconds = 12.0 * tau
     model = native_model(p, hull0)
@@ -541,7 +542,10 @@ def pulsed_jet_efficiency(quick: bool) -> CaseResult:
     c = energy.EnergyConstants.from_prototype(load_prototype("prototype3"))
     q_o, u = 0.5, 0.05
     flow, thrust, speed = square_cycle(c, q_o, u)
-    q_i = abs(float(energy.nozzle_speed(flow.min(), c)))
+    # the inflow phase's nozzle speed from the cycle's construction, not from energy.nozzle_speed:
+    # equal volumes, so the inflow lasts n_out / n_in as long, and q = C_f Q / A_nz in each phase
+    n_out, n_in = int(np.sum(flow > 0)), int(np.sum(flow < 0))
+    q_i = q_o * (c.c_f_in / c.c_f_out) * n_out / n_in
     w = energy.window_energy(thrust, flow, np.full(flow.size, 3e-4), speed, DT, c, u0=u)
     expected = 2 * u * (q_o - q_i) / (q_o**2 + q_i**2)
     measured = float(w.propulsive_efficiency)
