@@ -244,6 +244,18 @@ def test_a_malformed_ray_address_is_refused_with_the_allowed_form():
     assert str(err.value) == "ray: expected 'local', 'auto', HOST:PORT or ray://HOST:PORT, got '127.0.0.1'"
 
 
+# -- softjet profile, calibrate-branch, reproduce ---------------------------------------------
+@pytest.mark.parametrize(("freqs", "message"), [
+    ("", "--freqs: expected START:STOP:STEP or f1,f2,... in pps, got ''"),
+    (" ", "--freqs: expected START:STOP:STEP or f1,f2,... in pps, got ''"),
+    ("1,,2", "--freqs: expected START:STOP:STEP or f1,f2,... in pps, got '1,,2'"),
+    ("1,2,", "--freqs: expected START:STOP:STEP or f1,f2,... in pps, got '1,2,'"),
+    ("1:3:", "--freqs: expected START:STOP:STEP or f1,f2,... in pps, got '1:3:'"),
+    (":", "--freqs: expected START:STOP:STEP or f1,f2,... in pps, got ':'"),
+    ("0.1:3:1e-12", "--freqs.step: 1e-12 pps makes 2.9e+12 frequencies from 0.1 to 3.0; at most 10000"
+                    " (one batch of vehicles)"),
+])
+@pytest.mark.parametrize("command", ["profile", "calibrate-branch"])
 def test_empty_or_malformed_frequency_ranges_are_refused(capsys, freqs, message, command, no_work):
     extra = ["--range", "0.9:1.5", "--branch", "rising"] if command == "calibrate-branch" else []
     assert main([command, "prototype3", "--freqs", freqs, *extra]) == 2
