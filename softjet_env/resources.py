@@ -24,11 +24,14 @@ _KINDS: dict[str, tuple[Path, Path, tuple[str, ...]]] = {
     # optimized laws (``softjet optimize`` JSON) ship beside the policies; the folder also holds
     # run-information JSON, so a caller checks the format (softjet_env.rl.optimize.is_law_file)
     "law": (_PACKAGE / "assets" / "policies", _CHECKOUT / "assets" / "policies", (".json",)),
+    # realism files (sensors, delays, currents) and domain-randomization files (docs/REALISM.md)
+    "realism": (_PACKAGE / "assets" / "realism", _CHECKOUT / "assets" / "realism", (".toml",)),
+    "randomization": (_PACKAGE / "assets" / "randomization", _CHECKOUT / "assets" / "randomization", (".toml",)),
 }
 
 
 def resource_dir(kind: str) -> Path | None:
-    """The folder holding the shipped files of ``kind`` ("prototype", "policy", "config", "law"), or None.
+    """The folder holding the shipped files of ``kind`` ("prototype", "policy", "config", "law", "realism", "randomization"), or None.
 
     The installed package's copy wins; a source checkout's folder is used when the package was not
     built (an editable install or ``PYTHONPATH``).

@@ -21,10 +21,11 @@ LAYERS = {
     "physics": 1,
     "prototypes": 2,
     "sim": 3,
-    "envs": 4,
-    "paper": 5, "rl": 5, "viz": 5, "fitting": 5, "verification": 5,
-    "cli": 6,
-    "__init__": 7, "__main__": 7,  # the public API and `python -m softjet_env`, above everything
+    "realism": 4,
+    "envs": 5,
+    "paper": 6, "rl": 6, "viz": 6, "fitting": 6, "verification": 6, "identification": 6,
+    "cli": 7,
+    "__init__": 8, "__main__": 8,  # the public API and `python -m softjet_env`, above everything
 }
 
 
