@@ -32,6 +32,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
+from scipy.optimize import least_squares
 
 from .errors import ParameterError
 from .limits import check_pulse_rate
@@ -313,14 +315,27 @@ class FitResult:
         return "\n".join(lines)
 
 
+def jacobian_intervals(jac: np.ndarray, r: np.ndarray, dof: int, level: float = 0.95) -> tuple[np.ndarray, float]:
+    """Standard errors and the t quantile of a least-squares fit at its optimum: with the
+    residuals ``r`` (m,) and their Jacobian ``jac`` (m, k) in the parameters' units,
+    cov = s^2 (J^T J)^-1, s^2 = sum r^2 / dof (the Fisher information of Gaussian residuals of
+    variance s^2); the interval at ``level`` is estimate +- t_{dof} stderr. A singular J^T J
+    (a parameter the data cannot see) gives infinite errors."""
+    k = jac.shape[1]
+    s2 = float(r @ r) / dof
+    try:
+        cov = s2 * np.linalg.inv(jac.T @ jac)
+        stderr = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    except np.linalg.LinAlgError:
+        stderr = np.full(k, np.inf)
+    return stderr, float(stats.t.ppf(0.5 + 0.5 * level, dof))
+
+
 def fit(prototype, runs: Runs, names: Sequence[str] = DEFAULT_FIT, *, seconds: float | None = None,
         physics_dt: float = 1e-3, motor_time_constant: float = 0.05, rel_step: float = 1e-3,
         xtol: float = 1e-5, ftol: float = 1e-8, max_nfev: int = 40,
         initial: dict | None = None) -> FitResult:
     """Fit coefficients ``names`` of ``prototype`` to ``runs`` by bounded least squares."""
-    from scipy import stats
-    from scipy.optimize import least_squares
-
     p = load_prototype(prototype)
     names = parse_fit_names(names)
     k = len(names)
@@ -374,14 +389,7 @@ def fit(prototype, runs: Runs, names: Sequence[str] = DEFAULT_FIT, *, seconds: f
     r, jac, model = evaluate(res.x)
     estimate = res.x * scale
     dof = m - k
-    s2 = float(r @ r) / dof
-    jac_phys = jac / scale[None, :]
-    try:
-        cov = s2 * np.linalg.inv(jac_phys.T @ jac_phys)
-        stderr = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    except np.linalg.LinAlgError:
-        stderr = np.full(k, np.inf)
-    tq = float(stats.t.ppf(0.975, dof))
+    stderr, tq = jacobian_intervals(jac / scale[None, :], r, dof)
     fitted = p.replace(**{PARAMETERS[n][0]: float(v) for n, v in zip(names, estimate, strict=True)})
     return FitResult(names=names, initial=x0, estimate=estimate, stderr=stderr,
                      ci_low=estimate - tq * stderr, ci_high=estimate + tq * stderr, residuals=r,
