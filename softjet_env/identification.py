@@ -484,19 +484,7 @@ def identify(prototype, traces: Sequence[Trace], names: Sequence[str] = ("C_d", 
     status = ""
     for stage in ("first pass", "second pass"):
         if method == "lsq":
-            cache: dict = {}
-
-            def evaluate(x):
-                key = x.tobytes()
-                if key not in cache:
-                    cache.clear()
-                    cache[key] = idf.jacobian(x, rel_step)
-                return cache[key]
-
-            res = least_squares(lambda x: evaluate(x)[0], z, jac=lambda x: evaluate(x)[1], bounds=(lo, hi),
-                                method="trf", x_scale=1.0, xtol=1e-8, ftol=1e-10, gtol=1e-10,
-                                max_nfev=max_evaluations)
-            z, status = res.x, str(res.message)
+            z, status = _least_squares(idf, z, lo, hi, rel_step, max_evaluations)
         else:
             z, status = _cma(idf, z, lo, hi, seed, max_evaluations)
         if idf.fixed_sigma.keys() >= set(idf.channels):
@@ -516,6 +504,22 @@ def identify(prototype, traces: Sequence[Trace], names: Sequence[str] = ("C_d", 
         times=[tr.time for tr in idf.traces], cost=float(r @ r), dof=dof, evaluations=idf.model.runs,
         method=method, status=status, kind=idf.model.kind, prototype=idf.prototype.name,
         sources=[tr.source for tr in idf.traces])
+
+
+def _least_squares(idf: Identifier, z0, lo, hi, rel_step: float, max_evaluations: int):
+    """Bounded least squares (trust-region reflective); residuals and Jacobian from one batch."""
+    cache: dict = {}
+
+    def evaluate(x):
+        key = x.tobytes()
+        if key not in cache:
+            cache.clear()
+            cache[key] = idf.jacobian(x, rel_step)
+        return cache[key]
+
+    res = least_squares(lambda x: evaluate(x)[0], z0, jac=lambda x: evaluate(x)[1], bounds=(lo, hi),
+                        method="trf", x_scale=1.0, xtol=1e-8, ftol=1e-10, gtol=1e-10, max_nfev=max_evaluations)
+    return res.x, str(res.message)
 
 
 def _cma(idf: Identifier, z0, lo, hi, seed: int, max_evaluations: int):
