@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
+from . import limits
 from .atomic_files import atomic_savefig, atomic_write_json, atomic_write_text
 from .errors import ParameterError
 from .fitting import DataError, jacobian_intervals
@@ -217,6 +218,9 @@ class TraceModel:
     def __init__(self, prototype: Prototype, traces: Sequence[Trace], kind: str = "surge", *,
                  physics_dt: float = 1e-3, motor_time_constant: float = 0.05, nthread: int | None = None):
         self.prototype, self.kind = prototype, check_kind(kind)
+        physics_dt = limits.check("physics_dt", physics_dt, limits.OPTION_BOUNDS["physics_dt"], shown_as=repr(physics_dt))
+        motor_time_constant = limits.check("motor_time_constant", motor_time_constant,
+                                           limits.OPTION_BOUNDS["motor_time_constant"], shown_as=repr(motor_time_constant))
         self.traces = list(traces)
         if not self.traces:
             raise ParameterError("traces", "give at least one trace")
@@ -231,7 +235,10 @@ class TraceModel:
             raise ParameterError("physics_dt", f"the traces' step {dt:g} s must be a whole number of physics steps"
                                  f" of {physics_dt:g} s")
         self.frame_skip = int(round(steps))
-        self.physics_dt, self.motor_time_constant, self.nthread = physics_dt, motor_time_constant, nthread
+        # one thread unless told: the batches here are small (2p + 1 vehicles per trace), and the
+        # pool's hand-off per physics step cost more than the steps (4x slower at N = 3 on 2 cores)
+        self.physics_dt, self.motor_time_constant = physics_dt, motor_time_constant
+        self.nthread = 1 if nthread is None else nthread
         self.k_max = max(tr.time.size for tr in self.traces)
         T = len(self.traces)
         self.commands = np.zeros((T, self.k_max))
@@ -475,6 +482,10 @@ def identify(prototype, traces: Sequence[Trace], names: Sequence[str] = ("C_d", 
     """Fit coefficients ``names`` (:data:`PARAMETERS`) of ``prototype`` to ``traces`` (module docstring)."""
     if method not in METHODS:
         raise ParameterError("--method", f"unknown method {method!r}; allowed: {', '.join(METHODS)}")
+    if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, int) or max_evaluations < 1:
+        raise ParameterError("--max-evaluations", f"must be an integer >= 1, got {max_evaluations!r}")
+    if not (0.0 < rel_step < 0.5):
+        raise ParameterError("rel_step", f"must lie in (0, 0.5), got {rel_step!r}")
     idf = Identifier(prototype, traces, names, kind=kind, initial=initial, sigma=sigma, physics_dt=physics_dt,
                      motor_time_constant=motor_time_constant, nthread=nthread)
     say = progress or (lambda s: None)
@@ -491,6 +502,21 @@ def identify(prototype, traces: Sequence[Trace], names: Sequence[str] = ("C_d", 
             break  # every sigma given: one pass is the fit
         idf.update_sigma(z)
         say(f"{stage}: " + ", ".join(f"{n} = {v:.5g}" for n, v in zip(idf.names, z * idf.scale, strict=True)))
+    return _assess(idf, z, rel_step, method, status)
+
+
+def intervals_at(prototype, traces: Sequence[Trace], estimate: Mapping[str, float], *, kind: str = "surge",
+                 sigma: Mapping[str, float] | None = None, physics_dt: float = 1e-3, motor_time_constant: float = 0.05,
+                 rel_step: float = 2e-2, nthread: int | None = None) -> Identification:
+    """The intervals (and residuals) of coefficients ``estimate`` {name: SI value} on ``traces``
+    without fitting: what the data's Fisher information says at that point."""
+    values = parse_values(estimate)
+    idf = Identifier(prototype, traces, list(values), kind=kind, initial=values, sigma=sigma, physics_dt=physics_dt,
+                     motor_time_constant=motor_time_constant, nthread=nthread)
+    return _assess(idf, idf.x0 / idf.scale, rel_step, "none", "evaluated, not fitted")
+
+
+def _assess(idf: Identifier, z: np.ndarray, rel_step: float, method: str, status: str) -> Identification:
     r, J = idf.jacobian(z, rel_step)
     dof = idf.m - len(idf.names)
     stderr, tq = jacobian_intervals(J / idf.scale[None, :], r, dof)
@@ -616,5 +642,5 @@ def write_trace(trace: Trace, path) -> Path:
 
 
 __all__ = ["CHANNELS", "INPUT_COLUMNS", "Identification", "Identifier", "KINDS", "METHODS", "NOZZLE_COLUMNS",
-           "PARAMETERS", "Trace", "TraceModel", "identify", "parse_parameters", "parse_trace", "plot_residuals",
+           "PARAMETERS", "Trace", "TraceModel", "identify", "intervals_at", "parse_parameters", "parse_trace", "plot_residuals",
            "read_trace", "staircase_command", "synthesize_trace", "write_result", "write_trace"]

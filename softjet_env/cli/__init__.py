@@ -1,7 +1,7 @@
 """The ``softjet`` command line: one module per command group, each thin over library functions.
 
 model (info, export-xml, calibrate-tables), paper (profile, reproduce, calibrate-branch), fit
-(calibrate), rl (train, evaluate), media (record), sweep (sweep), verify (verify). Every mistake the library reports as a
+(calibrate, identify), rl (train, evaluate), media (record), sweep (sweep), verify (verify). Every mistake the library reports as a
 :class:`~softjet_env.errors.ParameterError` (or a missing optional extra, or a failed video write)
 is printed as one line, ``softjet <command>: error: ...``, with exit code 2; never a traceback. So is
 an OSError that escapes a command (a backstop: output paths are checked before any work).
