@@ -35,7 +35,9 @@ from softjet_env.realism import (
 )
 from softjet_env.realism.currents import autocorrelation, profile_factor
 from softjet_env.realism.noise import vehicle_seeds
+from softjet_env.realism.runtime import RealismRuntime
 from softjet_env.realism.sensors import GRAVITY, depth_of, specific_force, white_sigma
+from softjet_env.sim.backends import make_simulator
 from softjet_env.sim.free_body import euler_to_quat, quat_to_mat
 
 N = 4000
@@ -238,3 +240,63 @@ def test_randomization_file_resolves_relative_ranges_and_samples_inside():
 def test_randomization_file_errors(data, message):
     with pytest.raises(ParameterError, match=message):
         randomization_from_mapping(data).resolve(load_prototype("prototype3"))
+
+
+# -- the runtime on a simulator (realism/runtime.py) ------------------------------------------------
+def _quiet(tables):
+    """A realism file with the given sensors on and every noise off (exact readings)."""
+    zero = {"imu": {"accel_noise_density_m_per_s2_per_sqrt_hz": 0.0, "accel_bias_walk_m_per_s3_per_sqrt_hz": 0.0,
+                    "accel_bias_initial_m_per_s2": 0.0, "gyro_noise_density_rad_per_s_per_sqrt_hz": 0.0,
+                    "gyro_bias_walk_rad_per_s2_per_sqrt_hz": 0.0, "gyro_bias_initial_rad_per_s": 0.0,
+                    "sample_rate_hz": 0.0},
+            "depth": {"noise_pa": 0.0, "resolution_pa": 0.0}, "heading": {"noise_deg": 0.0, "bias_initial_deg": 0.0,
+                                                                          "resolution_deg": 0.0, "sample_rate_hz": 0.0},
+            "encoder": {}, "load": {"current_noise_a": 0.0, "current_resolution_a": 0.0}}
+    data = {name: {"enabled": True, **zero[name]} for name in tables}
+    return realism_from_mapping(data)
+
+
+def test_runtime_reads_the_surge_simulator_exactly_without_noise():
+    p = load_prototype("prototype3")
+    sim = make_simulator(p, 2, backend="batch", nthread=1)
+    sim.reset()
+    rt = RealismRuntime(_quiet(("imu", "encoder", "load")), p, 2, 0.05, seeds=[0, 1])
+    rt.reset()
+    d = 2 * math.pi / 1024
+    u_prev = sim.u.copy()
+    for _ in range(12):
+        cmd = rt.actuate(np.array([6.0, 9.0]))
+        sim.step(cmd, 50)
+        y = rt.observe(rt.truth(sim, cmd), sim.time)
+        assert np.allclose(y[:, 0], (sim.u - u_prev) / 0.05) and np.allclose(y[:, 2], GRAVITY)  # eq S4, level hull
+        assert np.array_equal(y[:, 6], d * np.floor(sim.shell.alpha / d))  # the encoder's counts
+        u_prev = sim.u.copy()
+    assert rt.names == ("accel_x", "accel_y", "accel_z", "gyro_x", "gyro_y", "gyro_z", "crank_angle", "load")
+    with pytest.raises(ParameterError, match="realism.heading: the surge hull"):
+        RealismRuntime(_quiet(("heading",)), p, 1, 0.05)
+
+
+def test_runtime_free_body_at_rest_reads_gravity_depth_and_heading():
+    p = load_prototype("prototype3")
+    sim = make_simulator(p, 2, backend="batch", kind="6dof", nthread=1)
+    sim.reset()
+    rt = RealismRuntime(_quiet(("imu", "depth", "heading")), p, 2, 0.05, kind="6dof", seeds=[0, 1])
+    rt.reset()
+    for _ in range(3):
+        sim.step(np.zeros(2), 50)
+        y = rt.observe(rt.truth(sim, np.zeros(2)), sim.shell.time)
+    # neutral, level and still: the accelerometer reads +g up, the gyro nothing, depth and yaw 0
+    assert np.allclose(y[:, :3], [0.0, 0.0, GRAVITY], atol=1e-6) and np.allclose(y[:, 3:], 0.0, atol=1e-9)
+
+
+def test_runtime_draws_delays_per_vehicle_from_the_randomization_file():
+    p = load_prototype("prototype3")
+    ranges = randomization_from_mapping({"delays": {"actuation_steps": [0, 3]}}).resolve(p)
+    rt = RealismRuntime(realism_from_mapping({}), p, 4, 0.05, ranges=ranges, seeds=vehicle_seeds(9, 4))
+    rt.reset()
+    steps = rt.draws["actuation_steps"]
+    out = np.array([rt.actuate(np.full(4, float(k))) for k in range(8)])
+    assert np.array_equal(out, np.maximum(np.arange(8)[:, None] - steps[None, :], 0))  # eq D1 per vehicle
+    one = RealismRuntime(realism_from_mapping({}), p, 1, 0.05, ranges=ranges, seeds=[9 + 2])
+    one.reset()
+    assert one.draws["actuation_steps"][0] == steps[2]  # vehicle i seeded s + i draws as one vehicle
