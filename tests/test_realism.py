@@ -300,3 +300,24 @@ def test_runtime_draws_delays_per_vehicle_from_the_randomization_file():
     one = RealismRuntime(realism_from_mapping({}), p, 1, 0.05, ranges=ranges, seeds=[9 + 2])
     one.reset()
     assert one.draws["actuation_steps"][0] == steps[2]  # vehicle i seeded s + i draws as one vehicle
+
+
+def test_set_current_is_the_constructors_current_per_vehicle():
+    """A current set per vehicle between intervals acts as the constructor's uniform current does
+    (both the added-mass term and MuJoCo's wind), and survives a snapshot."""
+    p = load_prototype("prototype3")
+    c = (0.03, -0.02, 0.01)
+    ref = make_simulator(p, 1, backend="batch", kind="6dof", nthread=1, current=c)
+    sim = make_simulator(p, 2, backend="batch", kind="6dof", nthread=1)
+    sim.set_current([c, (0.0, 0.0, 0.0)])
+    for s in (ref, sim):
+        s.reset()
+        for _ in range(10):
+            s.step(np.full(s.n, 8.0), 50)
+    assert np.array_equal(sim.position[0], ref.position[0])
+    assert np.linalg.norm(sim.position[0] - sim.position[1]) > 3e-4  # the current moved vehicle 0 (0.67 mm)
+    again = make_simulator(p, 2, backend="batch", kind="6dof", nthread=1)
+    again.set_state(sim.get_state())
+    assert np.array_equal(again.water_velocity, sim.water_velocity)
+    with pytest.raises(ParameterError, match="current: each magnitude"):
+        sim.set_current((9.0, 0.0, 0.0))

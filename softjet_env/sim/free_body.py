@@ -378,7 +378,7 @@ class _FreeBodyBase:
         # per vehicle: domain randomization changes m11 (set_coefficients)
         self._a_lin = np.tile(np.asarray(h.added_mass[:3], dtype=float), (self.n, 1))
         self.c_d = np.full(self.n, h.c_d)
-        self._wind = np.broadcast_to(self.current, (self.n, 3))
+        self._wind = np.tile(self.current, (self.n, 1))  # per vehicle: set_current changes it
         self.external_force = np.zeros((self.n, 3))   # body-frame force at O (N), e.g. for tests
         self.external_moment = np.zeros((self.n, 3))  # body-frame moment about O (N m)
         self.last: IntervalResult | None = None
@@ -437,6 +437,29 @@ class _FreeBodyBase:
             self._a_lin[sel, 0] = m11
             self._set_fluid(sel, _FLUID_VIRTUAL.start, m11 / RHO_WATER)
 
+    def set_current(self, current, index=None) -> None:
+        """The water's velocity (m/s, world) per vehicle from now on: (3,) or (N, 3) for vehicles
+        ``index`` (default all); each magnitude within limits.OPTION_BOUNDS["current"]. It enters
+        both the added-mass term and MuJoCo's fluid model (``wind``), as the constructor's
+        ``current`` does (a time-varying current, docs/REALISM.md section 3, is set per interval)."""
+        sel = slice(None) if index is None else np.asarray(index, dtype=np.int64).reshape(-1)
+        count = np.arange(self.n)[sel].size
+        c = np.broadcast_to(np.asarray(current, dtype=float), (count, 3))
+        speed = np.sqrt(np.sum(c * c, axis=1)) if count else np.zeros(0)
+        bound = limits.OPTION_BOUNDS["current"]
+        if not (np.all(np.isfinite(c)) and all(bound.contains(float(v)) for v in speed)):
+            raise ParameterError("current", f"each magnitude must lie in {bound.describe()}, got {c.tolist()!r}")
+        self._wind[sel] = c
+        self._set_wind(sel, c)
+
+    def _set_wind(self, sel, value) -> None:
+        raise NotImplementedError
+
+    @property
+    def water_velocity(self) -> np.ndarray:
+        """The current (N, 3) (m/s, world) each vehicle swims in."""
+        return self._wind.copy()
+
     @property
     def added_mass_m11(self) -> np.ndarray:
         """Surge added mass m11 (kg) per vehicle."""
@@ -482,6 +505,9 @@ class FreeBodyPhysics(_FreeBodyBase):
 
     def _set_fluid(self, sel, column, value) -> None:
         self.model.geom_fluid[self.hull_geom, column] = float(np.asarray(value).reshape(-1)[0])
+
+    def _set_wind(self, sel, value) -> None:
+        self.model.opt.wind[:] = np.asarray(value, dtype=float).reshape(-1, 3)[0]
 
     @property
     def qpos(self) -> np.ndarray:
@@ -627,10 +653,16 @@ class FreeBodyBatch(BatchBackend, _FreeBodyBase):
         self._body_mass = b.expand("body_mass")
         self._body_inertia = b.expand("body_inertia")
         self._fluid = b.expand("geom_fluid")
+        self._wind_field = None
         self.reset()
 
     def _set_fluid(self, sel, column, value) -> None:
         self._fluid[sel, self.hull_geom, column] = value
+
+    def _set_wind(self, sel, value) -> None:
+        if self._wind_field is None:  # expanded on first use: an expanded field costs every step a copy
+            self._wind_field = self.batch.expand("opt.wind")
+        self._wind_field[sel] = value
 
     # -- snapshots (pickling, deepcopy): sim/batch_state.py, plus these fields ---------------------
     def init_arguments(self) -> tuple[tuple, dict]:
@@ -646,7 +678,7 @@ class FreeBodyBatch(BatchBackend, _FreeBodyBase):
             "body_mass": self._body_mass[:, hb].copy(), "body_inertia": self._body_inertia[:, hb].copy(),
             "nozzle_angles": self.servo.angles.copy(),
             "external_force": self.external_force.copy(), "external_moment": self.external_moment.copy(),
-            "last": self.last, "last_nozzle": self.last_nozzle,
+            "last": self.last, "last_nozzle": self.last_nozzle, "wind": self._wind.copy(),
         }
 
     def restore_extra(self, state: dict) -> None:
@@ -659,6 +691,8 @@ class FreeBodyBatch(BatchBackend, _FreeBodyBase):
         self.external_force[:] = state["external_force"]
         self.external_moment[:] = state["external_moment"]
         self.last, self.last_nozzle = state["last"], state["last_nozzle"]
+        if "wind" in state and not np.array_equal(state["wind"], self._wind):
+            self.set_current(state["wind"])
 
     @property
     def unstable(self) -> np.ndarray:
