@@ -348,6 +348,7 @@ class Core3D:
             "crank_speed": act.crank_speed,
             "crank_command": np.array(self.command, dtype=float),
             "pulses": act.pulses,
+            "stroke_ratio": act.stroke_ratio,
             "time": act.time,
             "unstable": self.unstable.copy(),
             "task_done": self.done.copy(),

@@ -61,6 +61,9 @@ class Profile:
     reading: str = "run"
     converged: np.ndarray | None = None
     steady_seconds: np.ndarray | None = None
+    #: L/D of each run's last completed pulse (-): ejected column length over nozzle diameter
+    #: (docs/MODEL.md section 4); None for the steady reading.
+    stroke_ratio: np.ndarray | None = None
 
     # -- energy (docs/ENERGY.md) ------------------------------------------------------------------
     @property
@@ -138,6 +141,8 @@ class Profile:
             "wall_time_s": self.wall_time,
             "mean_speed_reading": self.reading,
         }
+        if self.stroke_ratio is not None:
+            out["stroke_ratio_last_pulse"] = self.stroke_ratio.tolist()
         if self.converged is not None:
             out["converged"] = self.converged.tolist()
             out["steady_seconds"] = self.steady_seconds.tolist()
@@ -343,8 +348,9 @@ def _profile_one(p: Prototype, freqs, seconds, physics_dt, motor_time_constant, 
             f_sync=p.f_sync, motor_range_pps=p.motor_range_pps, wall_time=time.perf_counter() - t0,
             reading=reading, converged=res.converged, steady_seconds=res.seconds)
     energies = EnergyAccumulator(p, omegas.size) if energy else None
-    x, pulses, _, _ = run_batch(p, omegas, seconds, physics_dt=physics_dt,
-                                motor_time_constant=motor_time_constant, progress=progress, accumulate=energies)
+    final: dict = {}
+    x, pulses, _, _ = run_batch(p, omegas, seconds, physics_dt=physics_dt, motor_time_constant=motor_time_constant,
+                                progress=progress, accumulate=energies, final=final)
     if report is not None and acc[0] > 0:
         report(acc[0])
     n_steps = int(round(seconds / physics_dt))
@@ -355,7 +361,7 @@ def _profile_one(p: Prototype, freqs, seconds, physics_dt, motor_time_constant, 
         motor_range_pps=p.motor_range_pps, wall_time=time.perf_counter() - t0,
         jet_energy=None if energies is None else energies.jet_energy,
         useful_work=None if energies is None else energies.useful_work,
-        mass=p.mass if energy else None,
+        mass=p.mass if energy else None, stroke_ratio=final["stroke_ratio"],
     )
 
 
@@ -466,7 +472,8 @@ def _check_run(seconds: float, physics_dt: float) -> int:
 
 def run_batch(prototype: Prototype, omegas, seconds: float, *, physics_dt: float = 1e-3,
               motor_time_constant: float = 0.05, coefficients: dict | None = None,
-              sample_every: int | None = None, nthread: int | None = 1, progress=None, accumulate=None):
+              sample_every: int | None = None, nthread: int | None = 1, progress=None, accumulate=None,
+              final: dict | None = None):
     """Run ``len(omegas)`` vehicles of one prototype from rest in ONE BatchSimulator.
 
     The general batch runner (not about the paper): it moves to ``softjet_env/sim/sweep.py``,
@@ -476,7 +483,8 @@ def run_batch(prototype: Prototype, omegas, seconds: float, *, physics_dt: float
     to per-vehicle arrays. ``sample_every`` (physics steps) also records the hull speeds every
     that many steps. ``progress`` is called with the simulated seconds of each chunk,
     ``accumulate(result, u_before)`` with each chunk's IntervalResult (per-step arrays, with the
-    hull speeds) and the speeds before it (e.g. :class:`EnergyAccumulator`).
+    hull speeds) and the speeds before it (e.g. :class:`EnergyAccumulator`). ``final``, a dict, gets
+    ``"stroke_ratio"``: each vehicle's last completed pulse's L/D at the end (-).
     Returns (x(T), pulses, t_samples or None, U samples (n_samples, N) or None).
     """
     from ..sim.batched import BatchSimulator
@@ -505,6 +513,8 @@ def run_batch(prototype: Prototype, omegas, seconds: float, *, physics_dt: float
             progress(k * physics_dt)
     x = b.x.copy()
     pulses = b.actuator.pulses.copy()
+    if final is not None:
+        final["stroke_ratio"] = b.shell.stroke_ratio
     if sample_every:
         return x, pulses, np.asarray(times), np.asarray(speeds)
     return x, pulses, None, None

@@ -183,7 +183,7 @@ class Actuator:
     # -- state --------------------------------------------------------------------------------
     _STATE = ("alpha", "motor_speed", "mode", "release_eps", "time_since_release", "pulses",
               "idle_time", "time", "eps", "eps_rate", "last_command", "loaded_ratio", "taut",
-              "crank_speed")
+              "crank_speed", "tight_eps", "pulse_eps")
 
     def reset(self, index=None, *, alpha=0.0, motor_speed=0.0):
         """Crank at ``alpha`` (rad, taken modulo pi: the first half-turn; scalar or one per selected
@@ -212,6 +212,17 @@ class Actuator:
         self.loaded_ratio[sel] = (self._half_turn.ratio(self.motor_speed)[sel] if self._motor
                                   else 1.0 if self._drop else self.c_tau[sel])
         self._refresh(sel, rates=True)
+        # the shell starts its first contraction where the taut cable holds it, eps_c(alpha)
+        self.tight_eps[sel] = self.eps[sel]
+        self.pulse_eps[sel] = 0.0
+
+    @property
+    def pulse_volume(self) -> np.ndarray:
+        """Water ejected by each vehicle's last completed pulse (m^3): dV(C_s 2 l) - dV(eps_t),
+        eps_t the contraction where the cable tightened for it (eq 5; the whole stroke when the
+        shell had refilled); 0 before the first pulse."""
+        dv = self.prototype.ejected_volume
+        return np.where(self.pulses > 0, dv(self._top) - dv(self.pulse_eps), 0.0)
 
     def _loaded_factor(self) -> np.ndarray:
         """The LOADED speed factor per vehicle now: C_tau (eq 8a), 1 (drop: the kernel applies the
@@ -341,7 +352,8 @@ class Actuator:
                  | (kernel.DROP if self._drop else 0))
         status = kernel.interval(tq, decay, omd, t_safe, self.motor_time_constant, w_c, self.motor_speed,
                                  self.alpha, self.mode, self.release_eps, self.time_since_release,
-                                 self.pulses, self.idle_time, self.time, self._top, self.v_e, c_tau,
+                                 self.pulses, self.idle_time, self.time, self.tight_eps, self.pulse_eps,
+                                 self._top, self.v_e, c_tau,
                                  tables, pc, t_end, flags, blk, taut, st, mode, pulses)
         if status:  # pragma: no cover - the bound counts every event a revolution can have
             raise ParameterError("n_steps", "more crank events in one interval than its revolutions allow")
@@ -352,7 +364,8 @@ class Actuator:
                              end_ejected_volume=st[k.S_DV])
         # the end state, fresh arrays (callers may keep the old ones)
         (self.alpha, self.release_eps, self.time_since_release, self.idle_time, self.time,
-         self.motor_speed, self.eps, self.eps_rate, self.last_command, _, self.crank_speed) = st
+         self.motor_speed, self.eps, self.eps_rate, self.last_command, _, self.crank_speed,
+         self.tight_eps, self.pulse_eps) = st
         self.mode, self.pulses, self.taut = mode, pulses, taut[n_steps]
         if self._motor:
             self.loaded_ratio = c_tau

@@ -60,10 +60,11 @@ MAX_ITER = 60
 #: has a ninth row, the free motor speed (rad/s).
 EPS, EPS_RATE, ALPHA, CRANK_SPEED, FLOW, THRUST, WATER, DV, MOTOR_SPEED = range(9)
 #: Rows of the float end state ``st``: alpha, eps_r, time since release, idle time, time, motor
-#: speed, eps, eps_rate, command, dV, crank speed.
+#: speed, eps, eps_rate, command, dV, crank speed, the contraction where the cable last tightened
+#: and that of the last completed pulse's start (m).
 (S_ALPHA, S_REL_E, S_TSR, S_IDLE, S_TIME, S_MOTOR, S_EPS, S_RATE, S_COMMAND, S_DV,
- S_CRANK) = range(11)
-STATE_ROWS = 11
+ S_CRANK, S_TIGHT, S_PULSE) = range(13)
+STATE_ROWS = 13
 #: Rows of the prototype's ``tables``: the eps grid, dV, its slopes, d dV/deps, its slopes.
 #: Rows of the constants ``pc``: nozzle area, C_f1, C_f2, rho, V_max, 1/h of the grid, the drop d.
 CHUNK = 16  # vehicles evaluated together (two cache lines of each output row)
@@ -304,10 +305,13 @@ def _bisect_left(tq, x):
 # -- the event walk of one vehicle ----------------------------------------------------------------
 @_jit
 def walk(tq, phiq, psiq, w, dw, T, ideal, d, ends_up, c, alpha, mode, rel_t, rel_e, pulses, idle,
-         c_tau, top, v_e, t_end, ratchet, drop, a_q, m_q, rt_q, re_q, k_q):
+         tight_e, pulse_e, c_tau, top, v_e, t_end, ratchet, drop, a_q, m_q, rt_q, re_q, k_q):
     """Walk one vehicle's mode events over the interval: fills the per-node crank angle, mode,
-    release anchor (time, eps) and speed factor; returns (pulses, idle time s, ok), ok False when
-    the events overran their bound (three a revolution).
+    release anchor (time, eps) and speed factor; returns (pulses, idle time s, tight_e, pulse_e,
+    ok), ok False when the events overran their bound (three a revolution). ``tight_e`` (m) is the
+    contraction where the cable last tightened (eps_c there: the start of the current or last
+    contraction), ``pulse_e`` (m) that of the last completed pulse: the pulse ejects
+    dV(C_s 2 l) - dV(pulse_e) (docs/MODEL.md section 4, stroke ratio).
 
     ``ratchet``: SLACK is a free revolution from alpha = 0 to 2 pi; the cable re-engages only at a
     revolution's start with the shell fully refilled, else the crank turns another one. ``drop``:
@@ -346,7 +350,7 @@ def walk(tq, phiq, psiq, w, dw, T, ideal, d, ends_up, c, alpha, mode, rel_t, rel
             k_q[k] = kappa
         idle = idle + (_max(_min(te, t_end) - ts, 0.0) if slack else 0.0)
         if not te < _INF:
-            return pulses, idle, True
+            return pulses, idle, tight_e, pulse_e, True
         # the event: LOADED -> RELEASE sets the release anchor and counts a pulse
         phi_e = motor_angle(te, w, dw, T, ideal)[0]
         if drop:
@@ -354,16 +358,19 @@ def walk(tq, phiq, psiq, w, dw, T, ideal, d, ends_up, c, alpha, mode, rel_t, rel
         if mode == LOADED:
             rel_t, rel_e = te, top
             pulses += 1
+            pulse_e = tight_e
         turned = ratchet and slack and not full  # a ratchet's free revolution ended
         if slack:
             als = 0.0 if turned else als + (phi_e - phis)
+            if not turned:  # the cable tightens at the crank's contraction (0 for the ratchet)
+                tight_e = crank_contraction(als, top)
         else:
             als = PI if mode == LOADED else 0.0
         if not turned:  # SLACK -> LOADED (the cable tightens) -> RELEASE (pi) -> SLACK (2 pi)
             mode = LOADED if mode == SLACK else (RELEASE if mode == LOADED else SLACK)
         phis = phi_e
         ts = te
-    return pulses, idle, False
+    return pulses, idle, tight_e, pulse_e, False
 
 
 # -- the volume tables (eq 5) ---------------------------------------------------------------------
@@ -398,13 +405,14 @@ def lookup(j, x, grid, f, s):
 # -- the interval --------------------------------------------------------------------------------
 @_jit
 def interval(tq, decay, omd, t_safe, t_motor, w_c, w0, alpha, mode, rel_e, tsr, pulses, idle, time,
-             top, v_e, c_tau, tables, pc, t_end, flags, blk, taut, st, mode_end, pulses_end):
+             tight, pulse0, top, v_e, c_tau, tables, pc, t_end, flags, blk, taut, st, mode_end, pulses_end):
     """One control interval of N vehicles on the CPU.
 
     Inputs: the query nodes tq (nq,) (s; step midpoints, then the end) with the motor's decay
     e^(-t/T) and 1 - decay there (nq, N), the motor time constants (s; ``t_safe`` 1 where 0), the
     command w_c (rad/s), the state (motor speed rad/s, alpha rad, mode, eps_r m, time since release
-    s, pulses, idle time s, time s), C_s 2 l (m), V_e (m/s^2) and the loaded speed factor (N,), the
+    s, pulses, idle time s, time s, the contractions where the cable last tightened and where the
+    last pulse started, m), C_s 2 l (m), V_e (m/s^2) and the loaded speed factor (N,), the
     prototype's ``tables`` (5, G) and constants ``pc`` (7,), t_end (s) and the reading ``flags``.
     Fills the per-step outputs ``blk`` (8 or 9, nq - 1, N) and ``taut`` (nq, N) (its last row: the
     end), the float end state ``st`` (STATE_ROWS, N), the mode and pulse count (N,); returns 1 when
@@ -466,7 +474,7 @@ def interval(tq, decay, omd, t_safe, t_motor, w_c, w0, alpha, mode, rel_e, tsr, 
                     psiq[c, k] = (phiq[c, k] - d * tq[k]) - phi_c if ends_up else phi_c
                 if m0 == LOADED:
                     event = psiq[c, last] >= PI - a0
-            p_end, idle_end = pulses[i], idle[i]
+            p_end, idle_end, tight_end, pulse_end = pulses[i], idle[i], tight[i], pulse0[i]
             if not event:
                 on_psi = drop and m0 == LOADED
                 for k in range(nq):
@@ -477,9 +485,10 @@ def interval(tq, decay, omd, t_safe, t_motor, w_c, w0, alpha, mode, rel_e, tsr, 
                     k_q[c, k] = kappa
                 idle_end = idle_end + (t_end if m0 == SLACK else 0.0)
             else:
-                p_end, idle_end, ok = walk(tq, phiq[c], psiq[c], w, dw, T, ideal, d, ends_up, sw, a0,
-                                           m0, rt0, re0, p_end, idle_end, ct, top_i, ve_i, t_end,
-                                           ratchet, drop, a_q[c], m_q[c], rt_q[c], re_q[c], k_q[c])
+                p_end, idle_end, tight_end, pulse_end, ok = walk(
+                    tq, phiq[c], psiq[c], w, dw, T, ideal, d, ends_up, sw, a0, m0, rt0, re0, p_end, idle_end,
+                    tight_end, pulse_end, ct, top_i, ve_i, t_end, ratchet, drop, a_q[c], m_q[c], rt_q[c],
+                    re_q[c], k_q[c])
                 if not ok:
                     status = 1
             st[S_REL_E, i] = re_q[c, last]
@@ -488,6 +497,8 @@ def interval(tq, decay, omd, t_safe, t_motor, w_c, w0, alpha, mode, rel_e, tsr, 
             st[S_TIME, i] = time[i] + t_end
             st[S_MOTOR, i] = wq[c, last]
             st[S_COMMAND, i] = w
+            st[S_TIGHT, i] = tight_end
+            st[S_PULSE, i] = pulse_end
             mode_end[i] = m_q[c, last]
             pulses_end[i] = p_end
         for k in range(nq):  # every node (eqs 6-8, 5, 10-13)

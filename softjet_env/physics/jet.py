@@ -86,5 +86,19 @@ def jet_power(flow, nozzle_area, c_f_out, c_f_in, rho=RHO_WATER):
     return _power(_f(flow), _f(nozzle_area), _f(c_f_out), _f(c_f_in), _f(rho))
 
 
-__all__ = ["coefficient_of", "flow_coefficient", "jet_power", "jet_thrust", "nozzle_speed",
-           "nozzle_speed_of", "power_of", "thrust_of"]
+#: The formation number (Gharib, Rambod & Shariff 1998, J. Fluid Mech. 360): a piston jet of
+#: stroke ratio L/D above about 4 no longer feeds its leading vortex ring, which pinches off and
+#: leaves a trailing jet behind it (docs/MODEL.md section 4).
+FORMATION_NUMBER = 4.0
+
+
+def stroke_ratio(volume, nozzle_area):
+    """Stroke ratio L/D (-) of a pulse ejecting ``volume`` (m^3) through a round nozzle of area
+    ``nozzle_area`` A_nz (m^2): the ejected column's length L = volume / A_nz over the nozzle
+    diameter D = sqrt(4 A_nz / pi), i.e. volume / (A_nz D) (docs/MODEL.md section 4)."""
+    a = _f(nozzle_area)
+    return _f(volume) / (a * np.sqrt(4.0 * a / np.pi))
+
+
+__all__ = ["FORMATION_NUMBER", "coefficient_of", "flow_coefficient", "jet_power", "jet_thrust", "nozzle_speed",
+           "nozzle_speed_of", "power_of", "stroke_ratio", "thrust_of"]

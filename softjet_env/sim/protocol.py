@@ -14,6 +14,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from ..physics.actuator import Actuator, IntervalResult
+from ..physics.jet import stroke_ratio
 from ..prototypes.prototype import Prototype
 
 #: Names :meth:`Simulator.set_coefficients` takes (SI units): C_s (-), V_e (m/s^2), C_tau (-),
@@ -34,7 +35,9 @@ class ShellState:
     pull C_s 2 l (m), ``alpha`` crank angle (rad), ``crank_speed`` (rad/s), ``taut`` the cable's
     state (bool), ``thrust`` (N) and ``flow`` (outflow, m^3/s) at the last physics step of the last
     interval (0 after a reset), ``water_volume`` (m^3), ``pulses``, ``idle_time`` (s), ``time``
-    (s since the reset); ``loaded_speed`` the actuator's loaded-speed reading (str).
+    (s since the reset); ``pulse_volume`` the water ejected by the last completed pulse (m^3, 0
+    before the first) and ``stroke_ratio`` its L/D, ejected column length over nozzle diameter
+    (-, docs/MODEL.md section 4); ``loaded_speed`` the actuator's loaded-speed reading (str).
     A backend owns one, over its :class:`~softjet_env.physics.actuator.Actuator`, and calls
     :meth:`record` after each interval and :meth:`reset` with its vehicles' reset.
     """
@@ -85,6 +88,18 @@ class ShellState:
     @property
     def water_volume(self) -> np.ndarray:
         return np.asarray(self._prototype.water_volume(self._actuator.eps), dtype=float)
+
+    @property
+    def pulse_volume(self) -> np.ndarray:
+        return self._actuator.pulse_volume
+
+    @property
+    def stroke_ratio(self) -> np.ndarray:
+        return stroke_ratio(self._actuator.pulse_volume, self._prototype.nozzle_area)
+
+    def stroke_ratio_one(self) -> float:
+        """Vehicle 0's :attr:`stroke_ratio` as a Python float."""
+        return self.stroke_ratio.item(0)
 
     def one(self) -> tuple[float, float, float, float, float, bool]:
         """Vehicle 0's (alpha rad, eps m, eps_rate m/s, eps_max m, crank speed rad/s, taut) as
