@@ -13,21 +13,31 @@ import dataclasses
 import logging
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
 
 import mujoco
 import numpy as np
 
 from ..physics import energy
+from ..physics.actuator import IntervalResult
 from ..physics.added_mass import lamb_coefficients
 from ..physics.free_hull import GRAVITY, FreeHull
 from ..physics.hull import SurgeHull
+from ..physics.jet import jet_thrust
 from ..physics.reference import simulate_reference
 from ..prototypes.prototype import RHO_WATER, Prototype, load_prototype
 from ..sim.free_body import FreeBodyPhysics, quat_to_mat
-from ..sim.hull_mapping import blunt_drag
-from ..sim.mjcf import route_mujoco_warnings
-from ..sim.single import MujocoSimulator
+from ..sim.hull_mapping import blunt_drag, end_interval, surge_inputs, write_step
+from ..sim.mjcf import FLUID_BLUNT, route_mujoco_warnings
+from ..sim.single import MujocoSimulator, compile_model
+from .closed_forms import (
+    ellipsoid_added_mass,
+    rocket_constant_added_mass,
+    rocket_in_vacuum,
+    rocket_shrinking,
+    spheroid_coefficients,
+)
+from .paper_cases import PAPER_CASES
+from .result import CaseResult, error_of, native_of
 
 #: Lamb, Hydrodynamics (6th ed., 1932) §373: k1, k2, k' of a prolate spheroid against a/b (his
 #: table, to three decimals).
@@ -41,60 +51,19 @@ LAMB_TABLE = (
 
 PROTOTYPE = "prototype1"
 DT = 1e-3  # s, every case's physics step unless it says otherwise
+#: The centre of buoyancy above the centre of mass (m) of the pitch case, given to the hull.
+PITCH_H = 5e-3
 
 
-@dataclass
-class NativeResult:
-    """The same case on MuJoCo's native fluid model; ``measured`` None when it has no such value
-    (``note`` says why)."""
-
-    measured: float | None
-    error: float | None
-    passed: bool
-    note: str = ""
-
-
-@dataclass
-class CaseResult:
-    """One verification case; ``error`` is relative when ``relative`` else absolute (in ``unit``)."""
-
-    name: str
-    checks: str
-    source: str
-    unit: str
-    expected: float
-    measured: float
-    error: float
-    tolerance: float
-    relative: bool
-    native: NativeResult | None = None
-    #: a curve worth plotting: {"x": [...], "y": [...], "x_label": ..., "y_label": ..., "native_y": [...]}
-    curve: dict | None = field(default=None, repr=False)
-
-    @property
-    def passed(self) -> bool:
-        return bool(math.isfinite(self.error) and abs(self.error) <= self.tolerance)
-
-    def to_dict(self, curves: bool = False) -> dict:
-        d = asdict(self)
-        d["passed"] = self.passed
-        if not curves:
-            d.pop("curve")
-        return d
-
-
-def _error(measured: float, expected: float, relative: bool) -> float:
-    if relative:
-        return (measured - expected) / abs(expected)
-    return measured - expected
-
-
-def _native(measured: float | None, expected: float, relative: bool, tolerance: float,
-            note: str = "") -> NativeResult:
-    if measured is None or not math.isfinite(measured):
-        return NativeResult(None, None, False, note)
-    err = _error(measured, expected, relative)
-    return NativeResult(float(measured), float(err), bool(abs(err) <= tolerance), note)
+def hull_constants(p: Prototype) -> dict:
+    """The rigid body and Lamb's added masses of the prototype's spheroid, from the prototype file
+    alone (not from the hull classes): semi-axes a = L / 2, b = R_1 (m), M = M_th + rho V_max (kg),
+    the uniform spheroid's inertia M (a^2 + b^2) / 5 (kg m^2), X_AM (kg) and Lamb's added masses
+    (:func:`~.closed_forms.ellipsoid_added_mass`, by quadrature)."""
+    a, b = 0.5 * p.shell_length, p.sections[0].radius
+    mass = p.mass + RHO_WATER * p.v_max
+    return dict(a=a, b=b, mass=mass, i_yy=mass * (a * a + b * b) / 5.0, x_am=p.added_mass,
+                lamb=ellipsoid_added_mass(a, b, b, RHO_WATER), volume=4.0 / 3.0 * math.pi * a * b * b)
 
 
 def native_model(p: Prototype, hull: FreeHull, *, physics_dt: float = DT, drag: bool = True,
@@ -161,7 +130,8 @@ def _acceleration_case(axis: int) -> Callable[[bool], CaseResult]:
     def case(quick: bool) -> CaseResult:
         p = load_prototype(PROTOTYPE)
         hull = FreeHull.from_prototype(p, cb_offset=0.0)
-        mass, m_a = float(hull.mass(p.v_max)), hull.added_mass[axis]
+        k = hull_constants(p)
+        mass, m_a = k["mass"], (k["x_am"] if axis == 0 else float(k["lamb"][axis]))
         force = np.zeros(3)
         force[axis] = F = 0.05
         sim = FreeBodyPhysics(p, hull=hull)
@@ -177,9 +147,10 @@ def _acceleration_case(axis: int) -> Callable[[bool], CaseResult]:
         native = float(data.qvel[axis] / DT) + (GRAVITY if axis == 2 else 0.0)
         return CaseResult(
             f"acceleration_{label}", f"{label}-force 0.05 N from rest: acceleration F / (M + m_a{axis + 1}{axis + 1})",
-            "Newton with added mass (docs/VERIFICATION.md 1); m11 = X_AM, m22 = m33 Lamb", "m/s^2",
-            expected, measured, _error(measured, expected, True), 1e-9, True,
-            _native(native, expected, True, 1e-9, "MuJoCo has no added-mass acceleration term: F / M"))
+            "Newton with added mass (docs/VERIFICATION.md 1); M and m11 = X_AM from the prototype file,"
+            " m22 = m33 Lamb's by quadrature of the spheroid's integrals", "m/s^2",
+            expected, measured, error_of(measured, expected, True), 1e-9, True,
+            native_of(native, expected, True, 1e-9, "MuJoCo has no added-mass acceleration term: F / M"))
     case.__name__ = f"acceleration_{label}"
     return case
 
@@ -208,7 +179,7 @@ def neutral_buoyancy(quick: bool) -> CaseResult:
     return CaseResult(
         "neutral_buoyancy", f"depth change after {seconds:g} s at rest (buoyancy rho g (V_s + V) = M g)",
         "Archimedes; V_s = M_th / rho (docs/MODEL_6DOF.md)", "m", 0.0, z[-1], z[-1], 1e-9, False,
-        _native(zn[-1], 0.0, False, 1e-9, "no buoyancy in MuJoCo: it sinks"),
+        native_of(zn[-1], 0.0, False, 1e-9, "no buoyancy in MuJoCo: it sinks"),
         dict(x=t, y=z, native_y=zn, x_label="time (s)", y_label="depth change z (m)"))
 
 
@@ -232,8 +203,8 @@ def terminal_velocity(quick: bool) -> CaseResult:
     return CaseResult(
         "terminal_velocity", "sinking speed of a hull 10% heavy: sqrt(W_net / (rho C_blunt pi a b))",
         "quadratic drag, C_blunt = C_d / 2 on the projected area pi a b (docs/VERIFICATION.md 3)", "m/s",
-        expected, w[-1], _error(w[-1], expected, True), 1e-4, True,
-        _native(wn[-1], expected, True, 1e-4,
+        expected, w[-1], error_of(w[-1], expected, True), 1e-4, True,
+        native_of(wn[-1], expected, True, 1e-4,
                 "no buoyancy: the whole weight M g sinks it (the native hull has no V_s to set)"),
         dict(x=t, y=w, native_y=wn, x_label="time (s)", y_label="vertical velocity (m/s)"))
 
@@ -254,11 +225,11 @@ def _down_crossings(t: np.ndarray, y: np.ndarray) -> np.ndarray:
 def pitch_period(quick: bool) -> CaseResult:
     """Released at 10 degrees of pitch in still water (drag off: the amplitude holds)."""
     p = load_prototype(PROTOTYPE)
-    hull = FreeHull.from_prototype(p)
-    h, theta0 = hull.cb_offset, math.radians(10.0)
-    mass = float(hull.mass(p.v_max))
-    m11, m55 = hull.added_mass[0], hull.added_mass[4]
-    J = float(hull.inertia(p.v_max)[1]) + m55 + mass * h * h * m11 / (mass + m11)
+    h, theta0 = PITCH_H, math.radians(10.0)
+    hull = FreeHull.from_prototype(p, cb_offset=h)
+    k = hull_constants(p)
+    mass, m11, m55 = k["mass"], k["x_am"], float(k["lamb"][4])
+    J = k["i_yy"] + m55 + mass * h * h * m11 / (mass + m11)
     expected = pendulum_period(theta0, J, mass, h)
     sim = FreeBodyPhysics(p, hull=hull, drag=False)
     sim.reset(attitude=(0.0, theta0, 0.0))
@@ -293,8 +264,8 @@ def pitch_period(quick: bool) -> CaseResult:
     return CaseResult(
         "pitch_period", "pitch period released at 10 deg, centre of buoyancy h = 5 mm above the centre of mass",
         "2 pi sqrt(J / (M g h)) (1 + theta0^2/16 + 11 theta0^4/3072), J = I_yy + m55 + M h^2 m11/(M + m11)"
-        " (docs/MODEL_6DOF.md)", "s", expected, measured, _error(measured, expected, True), 1e-4, True,
-        _native(native, expected, True, 1e-4, note),
+        " (docs/MODEL_6DOF.md), I_yy = M (a^2 + b^2)/5, m55 Lamb's by quadrature", "s", expected, measured, error_of(measured, expected, True), 1e-4, True,
+        native_of(native, expected, True, 1e-4, note),
         dict(x=t.tolist(), y=np.degrees(pitch).tolist(), native_y=np.degrees(pn).tolist(),
              x_label="time (s)", y_label="pitch (deg)"))
 
@@ -303,16 +274,12 @@ def munk_moment(quick: bool) -> CaseResult:
     """Moving at 0.1 m/s, 20 degrees off its axis, in ideal fluid: the Munk yaw moment's initial
     angular acceleration, potential-flow coefficients throughout (m11 = Lamb's k1 rho V)."""
     p = load_prototype(PROTOTYPE)
-    base = FreeHull.from_prototype(p, cb_offset=0.0)
-    a, b, _ = base.semi_axes
-    k1, k2, kr = lamb_coefficients(a / b)
-    vol = 4.0 / 3.0 * math.pi * a * b * b
-    hull = FreeHull.from_prototype(p, cb_offset=0.0, m11=k1 * RHO_WATER * vol)
+    k = hull_constants(p)
+    m11, m22, m66 = (float(k["lamb"][i]) for i in (0, 1, 5))
+    hull = FreeHull.from_prototype(p, cb_offset=0.0, m11=m11)
     U, aoa = 0.1, math.radians(20.0)
     u, v = U * math.cos(aoa), U * math.sin(aoa)
-    izz = float(hull.inertia(p.v_max)[2])
-    m66 = kr * RHO_WATER * vol * (a * a + b * b) / 5.0
-    expected = (k1 - k2) * RHO_WATER * vol * u * v / (izz + m66)
+    expected = (m11 - m22) * u * v / (k["i_yy"] + m66)  # I_zz = I_yy for the spheroid
     sim = FreeBodyPhysics(p, hull=hull, drag=False, gravity=False)
     sim.reset(velocity=(u, v, 0.0))
     sim.step(0.0, 1)
@@ -323,9 +290,10 @@ def munk_moment(quick: bool) -> CaseResult:
     native = float(data.qvel[5] / DT)
     return CaseResult(
         "munk_moment", "initial yaw acceleration at 20 deg incidence, 0.1 m/s, ideal fluid",
-        "Munk: N = (m11 - m22) u v, r' = N / (I_zz + m66); Lamb's k1, k2, k' (docs/VERIFICATION.md 5)", "rad/s^2",
-        expected, measured, _error(measured, expected, True), 1e-9, True,
-        _native(native, expected, True, 1e-9, "right moment, no added inertia m66 (no armature)"))
+        "Munk: N = (m11 - m22) u v, r' = N / (I_zz + m66); m11, m22, m66 Lamb's by quadrature,"
+        " I_zz = M (a^2 + b^2)/5 (docs/VERIFICATION.md 2)", "rad/s^2",
+        expected, measured, error_of(measured, expected, True), 1e-9, True,
+        native_of(native, expected, True, 1e-9, "right moment, no added inertia m66 (no armature)"))
 
 
 def lamb_table(quick: bool) -> CaseResult:
@@ -346,7 +314,7 @@ def lamb_table(quick: bool) -> CaseResult:
     return CaseResult(
         "lamb_coefficients", "k1, k2, k' at a/b = 1.5, 2, 3, 4, 10: largest |computed - table|",
         "Lamb, Hydrodynamics (1932) §373, table (3 decimals)", "-", 0.0, worst, worst, 2e-3, False,
-        _native(worst_native, 0.0, False, 2e-3, "MuJoCo's virtual masses of the same ellipsoids"))
+        native_of(worst_native, 0.0, False, 2e-3, "MuJoCo's virtual masses of the same ellipsoids"))
 
 
 def eq9_reference(quick: bool) -> CaseResult:
@@ -365,7 +333,7 @@ def eq9_reference(quick: bool) -> CaseResult:
             u.append(float(sim.u[0]))
         ref = simulate_reference(p, omega, seconds, DT)
         measured, expected = float(sim.x[0]) / seconds, float(ref.mean_speed)
-        err = _error(measured, expected, True)
+        err = error_of(measured, expected, True)
         if worst is None or abs(err) > abs(worst[2]):
             worst = (name, measured, err, expected, t, u, ref.U[49::50].tolist())
     name, measured, err, expected, t, u, ref_u = worst
@@ -449,7 +417,7 @@ def ideal_fluid_energy(quick: bool) -> CaseResult:
     return CaseResult(
         "ideal_fluid_energy", "kinetic-energy drift T(10 s) / T(0) - 1 in ideal fluid (drag, gravity, thrust off), dt = 1 ms",
         _IDEAL_SOURCE, "-", 0.0, drift, drift, 1e-3, False,
-        _native(native, 0.0, False, 1e-3, "MuJoCo's virtual masses in the velocity terms only"),
+        native_of(native, 0.0, False, 1e-3, "MuJoCo's virtual masses in the velocity terms only"),
         dict(x=runs[DT]["t"], y=runs[DT]["e"], native_y=runs["native"]["e"], x_label="time (s)",
              y_label="T / T0 - 1"))
 
@@ -461,7 +429,7 @@ def ideal_fluid_impulse(quick: bool) -> CaseResult:
     return CaseResult(
         "ideal_fluid_impulse", "max(|P - P0| / |P0|, |H - H0| / (|P0| a)) after 10 s in ideal fluid, dt = 1 ms",
         _IDEAL_SOURCE, "-", 0.0, drift, drift, 1e-3, False,
-        _native(runs["native"]["impulse"], 0.0, False, 1e-3, "impulses with MuJoCo's virtual masses"))
+        native_of(runs["native"]["impulse"], 0.0, False, 1e-3, "impulses with MuJoCo's virtual masses"))
 
 
 def ideal_fluid_order(quick: bool) -> CaseResult:
@@ -501,13 +469,148 @@ def shrinking_added_mass(quick: bool) -> CaseResult:
     ratio = total * res.U / p0 - 1.0
     drift = float(np.max(np.abs(ratio)))
     swing = float(np.ptp(total) / total[0])
+    # native MuJoCo: the same body and shell volumes without added mass (nothing acts: U stays U0)
+    still = dataclasses.replace(hull, added_mass=0.0, added_mass_law="constant")
+    u_native = _prescribed_surge(p, still, res.flow, np.zeros_like(res.flow), res.water_volume, DT, u0=u0)
+    ratio_native = total * u_native / p0 - 1.0
     return CaseResult(
         "shrinking_added_mass", f"P3, shape law, thrust and drag off: max |(M + m_a) U / (M + m_a0) U0 - 1| over"
         f" {seconds:g} s (M + m_a swings by {100 * swing:.1f}%)",
         "Weymouth & Triantafyllou 2013, J. Fluid Mech. 721: d(m_a U)/dt in place of m_a dU/dt"
-        " (docs/MODEL.md 5a)", "-", 0.0, drift, drift, 2e-4, False, None,
-        dict(x=res.t[::10].tolist(), y=ratio[::10].tolist(), x_label="time (s)",
+        " (docs/MODEL.md 5a)", "-", 0.0, drift, drift, 2e-4, False,
+        native_of(float(np.max(np.abs(ratio_native))), 0.0, False, 2e-4,
+                  "no added mass: U stays U0 and the fluid's momentum m_a U swings with the shell"),
+        dict(x=res.t[::10].tolist(), y=ratio[::10].tolist(), native_y=ratio_native[::10].tolist(), x_label="time (s)",
              y_label="(M + m_a) U / (M + m_a0) U0 - 1"))
+
+
+def lamb_closed_form(quick: bool) -> CaseResult:
+    """The model's Lamb coefficients (closed forms in the eccentricity, physics/added_mass.py)
+    against the ellipsoid's integrals by quadrature, a/b from 1.01 to 20: the largest relative
+    difference; native: MuJoCo's virtual masses of the same ellipsoids."""
+    ratios = np.geomspace(1.01, 20.0, 12 if quick else 40)
+    worst = worst_native = 0.0
+    for ratio in map(float, ratios):
+        exact = np.array(spheroid_coefficients(ratio))
+        worst = max(worst, float(np.max(np.abs(np.array(lamb_coefficients(ratio)) / exact - 1.0))))
+        b = 0.02
+        a = ratio * b
+        model = mujoco.MjModel.from_xml_string(
+            f'<mujoco><option density="{RHO_WATER!r}"/><worldbody><body><freejoint/><geom type="ellipsoid"'
+            f' size="{a!r} {b!r} {b!r}" fluidshape="ellipsoid"/></body></worldbody></mujoco>')
+        vm = _native_virtual(model)
+        vol = 4.0 / 3.0 * math.pi * a * b * b
+        native = np.array([vm[0] / (RHO_WATER * vol), vm[1] / (RHO_WATER * vol),
+                           vm[5] / (RHO_WATER * vol * (a * a + b * b) / 5.0)])
+        worst_native = max(worst_native, float(np.max(np.abs(native / exact - 1.0))))
+    return CaseResult(
+        "lamb_closed_form", f"k1, k2, k' at {ratios.size} ratios a/b in [1.01, 20]: largest relative difference"
+        " from the quadrature", "Lamb §114, §373: alpha0 = a b c int d lambda / ((a^2 + lambda) Delta) by"
+        " quadrature (verification/closed_forms.py)", "-", 0.0, worst, worst, 1e-9, False,
+        native_of(worst_native, 0.0, False, 1e-9, f"MuJoCo's virtual masses of the same ellipsoids:"
+                  f" Lamb's to {worst_native:.1e} relative"))
+
+
+def _prescribed_surge(p: Prototype, hull: SurgeHull, flow, thrust, water, dt: float, u0: float = 0.0) -> np.ndarray:
+    """SoftJet-v0's MuJoCo hull (sim/single.compile_model, drag off) driven through the surge
+    mapping (sim/hull_mapping.surge_inputs and write_step, as every surge backend) by a prescribed
+    interval: per-step ``flow`` (m^3/s), ``thrust`` (N) and ``water`` volume (m^3) in place of the
+    shell's, from the speed ``u0`` (m/s); returns the speed after each step (m/s)."""
+    model = compile_model(p, dt)
+    data = mujoco.MjData(model)
+    data.qvel[0] = u0
+    model.geom_fluid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "hull"), FLUID_BLUNT] = 0.0
+    n = len(flow)
+    z = np.zeros((n, 1))
+    res = IntervalResult(dt, eps=z, eps_rate=z, alpha=z, crank_speed=z, taut=np.zeros((n, 1), bool),
+                         flow=np.asarray(flow, float)[:, None], thrust=np.asarray(thrust, float)[:, None],
+                         water_volume=np.asarray(water, float)[:, None],
+                         ejected_volume=p.v_max - np.asarray(water, float)[:, None])
+    inputs = surge_inputs(hull, hull.added_mass, res)
+    speeds = np.empty(n)
+    m0, qf, damping, qv = model.dof_M0, data.qfrc_applied, model.dof_damping, data.qvel
+    for j in range(n):
+        write_step(inputs, j, m0, qf, damping, qv)
+        mujoco.mj_step(model, data)
+        speeds[j] = qv[0]
+    end_interval(inputs, damping)
+    return speeds
+
+
+#: The shrinking rocket (docs/VERIFICATION.md 11): P3's spheroid with a shell of 2% of its water's
+#: mass, emptied at a constant outflow from V_max to 5% of it in 1 s.
+ROCKET_SHELL, ROCKET_EMPTY, ROCKET_SECONDS = 0.02, 0.05, 1.0
+
+
+def _rocket_runs(quick: bool) -> dict:
+    """The shrinking rocket in this project (the shape law, Lamb's added mass of the current
+    spheroid) and on native MuJoCo (no added mass), and its closed forms. Cached per process."""
+    if "rocket" in _ROCKET_CACHE:
+        return _ROCKET_CACHE["rocket"]
+    p = load_prototype("prototype3")
+    a, b0, v_max = 0.5 * p.shell_length, p.sections[0].radius, p.v_max
+    k10 = spheroid_coefficients(a / b0)[0]
+    x_am = k10 * RHO_WATER * 4.0 / 3.0 * math.pi * a * b0 * b0  # Lamb's m11 of the full spheroid
+    shell = ROCKET_SHELL * RHO_WATER * v_max
+    base = SurgeHull.from_prototype(p, added_mass=x_am, added_mass_law="shape")
+    hull = dataclasses.replace(base, mass=shell)
+    vacuum_hull = dataclasses.replace(hull, added_mass=0.0, added_mass_law="constant")
+    n = int(round(ROCKET_SECONDS / DT))
+    q_flow = (1.0 - ROCKET_EMPTY) * v_max / ROCKET_SECONDS  # m^3/s
+    flow = np.full(n, q_flow)
+    water = v_max - q_flow * (np.arange(n) + 0.5) * DT  # step midpoints
+    thrust = jet_thrust(flow, p.nozzle_area, p.c_f_out, p.c_f_in)
+    u = _prescribed_surge(p, hull, flow, thrust, water, DT)
+    u_native = _prescribed_surge(p, vacuum_hull, flow, thrust, water, DT)
+    q = p.c_f_out * q_flow / p.nozzle_area  # the jet's speed relative to the hull (m/s), eq 10
+    v1 = ROCKET_EMPTY * v_max
+
+    def added(v):  # Lamb's m11 of the spheroid of the same length holding v
+        b = b0 * math.sqrt(v / v_max)
+        return spheroid_coefficients(a / b)[0] * RHO_WATER * 4.0 / 3.0 * math.pi * a * b * b
+
+    expected = rocket_shrinking(q, RHO_WATER, v_max, v1, lambda v: shell + RHO_WATER * v, added)
+    out = dict(t=((np.arange(n) + 1) * DT).tolist(), u=u, u_native=u_native, q=q, expected=expected,
+               vacuum=rocket_in_vacuum(q, shell + RHO_WATER * v_max, shell + RHO_WATER * v1),
+               constant=rocket_constant_added_mass(q, shell + RHO_WATER * v_max, shell + RHO_WATER * v1, x_am),
+               ratio=(shell + RHO_WATER * v_max) / (shell + RHO_WATER * v1))
+    _ROCKET_CACHE["rocket"] = out
+    return out
+
+
+_ROCKET_CACHE: dict = {}
+
+
+def shrinking_rocket(quick: bool) -> CaseResult:
+    """Weymouth & Triantafyllou (2013): a body that ejects its volume, its added mass shrinking
+    with it, in ideal fluid; its speed when it has emptied against the momentum equation's
+    closed form."""
+    r = _rocket_runs(quick)
+    measured, native = float(r["u"][-1]), float(r["u_native"][-1])
+    return CaseResult(
+        "shrinking_rocket", f"P3's spheroid, shell 2% of its water, emptied to 5% in 1 s at q = {r['q']:.3f} m/s"
+        f" (mass ratio {r['ratio']:.1f}), drag off: final speed (vacuum {r['vacuum']:.4f},"
+        f" constant X_AM {r['constant']:.4f} m/s)",
+        "d[(M + m_a) U]/dV = rho (U - q), m_a Lamb's m11 of the shrinking spheroid (docs/VERIFICATION.md 11)",
+        "m/s", r["expected"], measured, error_of(measured, r["expected"], True), 1e-4, True,
+        native_of(native, r["expected"], True, 1e-4, "no added mass: the rocket in vacuum, q ln(M0 / M1)"),
+        dict(x=r["t"], y=r["u"].tolist(), native_y=r["u_native"].tolist(), x_label="time (s)",
+             y_label="speed (m/s)"))
+
+
+def shrinking_rocket_vs_vacuum(quick: bool) -> CaseResult:
+    """Weymouth & Triantafyllou (2013)'s finding: the shrinking rocket in a dense fluid ends faster
+    than the same rocket in vacuum (its added-mass energy recovered): U / U_vacuum above 1."""
+    r = _rocket_runs(quick)
+    measured, native = float(r["u"][-1]) / r["vacuum"], float(r["u_native"][-1]) / r["vacuum"]
+    return CaseResult(
+        "shrinking_rocket_vs_vacuum", "the shrinking rocket's final speed over the same rocket's in vacuum"
+        f" ({r['vacuum']:.4f} m/s; with a constant X_AM it would be {r['constant'] / r['vacuum']:.3f})",
+        "Weymouth & Triantafyllou 2013, J. Fluid Mech. 721: added-mass recovery beats the vacuum rocket",
+        "-", 1.0, measured, error_of(measured, 1.0, False), 0.0, False,
+        native_of(native, 1.0, False, 0.0, "no added mass: exactly the vacuum rocket", bound="above"),
+        bound="above")
+
 
 
 def energy_closure(quick: bool) -> CaseResult:
@@ -554,14 +657,15 @@ def pulsed_jet_efficiency(quick: bool) -> CaseResult:
         "pulsed_jet_efficiency", f"steady pulsed jet, U = {u} m/s, q_o = {q_o} m/s, q_i = {q_i:.3g} m/s:"
         f" efficiency 2 U (q_o - q_i) / (q_o^2 + q_i^2) (Froude bound {bound:.4f})",
         "energy per cycle of the jet's two phases (docs/ENERGY.md)", "-", expected, measured,
-        _error(measured, expected, True), 1e-9, True, None)
+        error_of(measured, expected, True), 1e-9, True, None)
 
 
 CASES: tuple[Callable[[bool], CaseResult], ...] = (
     _acceleration_case(0), _acceleration_case(1), _acceleration_case(2),
-    munk_moment, lamb_table, neutral_buoyancy, pitch_period, terminal_velocity,
+    munk_moment, lamb_table, lamb_closed_form, neutral_buoyancy, pitch_period, terminal_velocity,
     ideal_fluid_energy, ideal_fluid_impulse, ideal_fluid_order, pulsed_jet_efficiency,
-    energy_closure, shrinking_added_mass, eq9_reference,
+    energy_closure, shrinking_added_mass, shrinking_rocket, shrinking_rocket_vs_vacuum, *PAPER_CASES,
+    eq9_reference,
 )
 
 

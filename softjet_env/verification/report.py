@@ -9,10 +9,10 @@ from pathlib import Path
 import mujoco
 
 from ..atomic_files import atomic_write, atomic_write_json
-from .cases import CaseResult
+from .result import CaseResult, ClaimResult
 
-#: JSON layout version of ``verification.json``.
-SCHEMA = 1
+#: JSON layout version of ``verification.json`` (2: ``bound`` per case, ``claims``, ``stroke_ratios``).
+SCHEMA = 2
 
 
 def _num(x: float | None) -> str:
@@ -29,16 +29,25 @@ def _err(x: float | None, relative: bool) -> str:
     return f"{x:+.2e}" + (" rel" if relative else "")
 
 
-def format_table(results: list[CaseResult]) -> str:
+def _expected(r: CaseResult) -> str:
+    return {"below": "< ", "above": "> "}.get(r.bound, "") + _num(r.expected)
+
+
+def _tolerance(r: CaseResult) -> str:
+    return "bound" if r.bound != "within" else f"{r.tolerance:.0e}"
+
+
+def format_table(results: list[CaseResult], claims: list[ClaimResult] = (), stroke: list[dict] = ()) -> str:
     """One line per case: expected, this project's value, error, tolerance, pass/fail, and the
-    native MuJoCo value and error; the native notes below."""
+    native MuJoCo value and error; the native notes below; then the paper's claims by reading and
+    the stroke ratios, when given."""
     head = ("case", "unit", "expected", "softjet", "error", "tol", "ok", "native MuJoCo", "native error")
     rows = [head]
     notes = []
     for r in results:
         n = r.native
-        rows.append((r.name, r.unit, _num(r.expected), _num(r.measured), _err(r.error, r.relative),
-                     f"{r.tolerance:.0e}", "pass" if r.passed else "FAIL",
+        rows.append((r.name, r.unit, _expected(r), _num(r.measured), _err(r.error, r.relative),
+                     _tolerance(r), "pass" if r.passed else "FAIL",
                      "n/a" if n is None else _num(n.measured),
                      "n/a" if n is None else (_err(n.error, r.relative) + ("" if n.passed else " x")
                                               if n.error is not None else "fails")))
@@ -50,7 +59,27 @@ def format_table(results: list[CaseResult]) -> str:
     passed = sum(r.passed for r in results)
     lines.append(f"{passed}/{len(results)} cases pass. Native MuJoCo (x: outside the case's tolerance, n/a: no"
                  " native counterpart):")
-    return "\n".join(lines + notes)
+    lines += notes
+    if claims:
+        lines += ["", "The paper's claims under the model's readings (docs/VERIFICATION.md):"]
+        width = max(len(c.name) for c in claims)
+        for c in claims:
+            d = c.cells["default"]
+            extra = ""
+            if c.reading not in (None, "default"):
+                extra = f"; {c.reading}: {c.cells[c.reading]['value']}"
+            lines.append(f"  {c.name.ljust(width)}  {c.status}  (default: {d['value']}{extra})")
+        counted = [c for c in claims if c.counted]
+        lines.append(f"{sum(c.passed for c in counted)}/{len(counted)} reproduced claims hold;"
+                     f" {len(claims) - len(counted)} claims no reading reproduces.")
+    if stroke:
+        lines += ["", "Stroke ratio L/D of the last pulse at the paper's validation frequencies (formation number"
+                  f" {stroke[0]['formation_number']:g}):"]
+        for s_ in stroke:
+            lines.append(f"  {s_['prototype']} {s_['frequency_pps']:g} pps ({s_['crank_speed_rad_per_s']:.3g} rad/s):"
+                         f" {s_['pulse_volume_mL']:.1f} mL, L/D {s_['stroke_ratio']:.2f}"
+                         f" (full stroke {s_['full_stroke']:.2f})")
+    return "\n".join(lines)
 
 
 def _finite_or_none(value):
@@ -64,12 +93,18 @@ def _finite_or_none(value):
     return value
 
 
-def report_dict(results: list[CaseResult], *, quick: bool) -> dict:
+def all_passed(results: list[CaseResult], claims: list[ClaimResult] = ()) -> bool:
+    """Every case passes and every claim the model reproduces holds under its reading."""
+    return all(r.passed for r in results) and all(c.passed for c in claims)
+
+
+def report_dict(results: list[CaseResult], *, quick: bool, claims: list[ClaimResult] = (),
+                stroke: list[dict] = ()) -> dict:
     """The scorecard as plain data (JSON-ready, no curves; a non-finite number is None)."""
     return _finite_or_none(dict(
         schema=SCHEMA, quick=bool(quick), mujoco=mujoco.__version__, python=platform.python_version(),
-        passed=all(r.passed for r in results), n_cases=len(results), n_passed=sum(r.passed for r in results),
-        cases=[r.to_dict() for r in results],
+        passed=all_passed(results, claims), n_cases=len(results), n_passed=sum(r.passed for r in results),
+        cases=[r.to_dict() for r in results], claims=[c.to_dict() for c in claims], stroke_ratios=list(stroke),
     ))
 
 
@@ -96,12 +131,14 @@ def plot_case(result: CaseResult, path) -> Path:
     return written
 
 
-def write_report(results: list[CaseResult], out_dir, *, quick: bool, plots: bool = True) -> list[Path]:
+def write_report(results: list[CaseResult], out_dir, *, quick: bool, plots: bool = True,
+                 claims: list[ClaimResult] = (), stroke: list[dict] = ()) -> list[Path]:
     """Write ``verification.json`` and, with ``plots``, ``<case>.png`` for each case with a curve,
     into ``out_dir`` (atomically). The PNGs need matplotlib (the viz extra)."""
     out = Path(out_dir)
     written = []
     if plots:
         written += [plot_case(r, out / f"{r.name}.png") for r in results if r.curve is not None]
-    written.append(atomic_write_json(out / "verification.json", report_dict(results, quick=quick)))
+    written.append(atomic_write_json(out / "verification.json",
+                                     report_dict(results, quick=quick, claims=claims, stroke=stroke)))
     return written
