@@ -19,12 +19,13 @@ from softjet_env.verification import cases
 from softjet_env.verification.cases import CaseResult, pendulum_period
 
 QUICK_CASES = {
-    "acceleration_x", "acceleration_y", "acceleration_z", "munk_moment", "lamb_coefficients",
+    "acceleration_x", "acceleration_y", "acceleration_z", "munk_moment", "lamb_coefficients", "lamb_closed_form",
     "neutral_buoyancy", "pitch_period", "terminal_velocity", "ideal_fluid_energy", "ideal_fluid_impulse",
-    "ideal_fluid_order", "pulsed_jet_efficiency", "energy_closure", "shrinking_added_mass", "eq9_reference",
+    "ideal_fluid_order", "pulsed_jet_efficiency", "energy_closure", "shrinking_added_mass", "shrinking_rocket",
+    "shrinking_rocket_vs_vacuum", "fig13_rig_area", "fig13_cables", "stroke_ratio", "eq9_reference",
 }
 CASE_KEYS = {"name", "checks", "source", "unit", "expected", "measured", "error", "tolerance", "relative",
-             "native", "passed"}
+             "native", "passed", "bound"}
 
 
 @pytest.fixture(scope="module")
@@ -41,19 +42,27 @@ def test_verify_quick_passes_every_case_and_writes_its_json_and_plots(quick_run)
     status, text, out = quick_run
     assert status == 0
     report = json.loads(text)
-    assert report["schema"] == 1 and report["quick"] is True and report["passed"] is True
+    assert report["schema"] == 2 and report["quick"] is True and report["passed"] is True
+    assert report["claims"] == []  # the claims by reading need the full profiles
+    assert [(r["prototype"], r["frequency_pps"]) for r in report["stroke_ratios"]] == [
+        ("prototype1", 0.5), ("prototype1", 2.0), ("prototype2", 0.73), ("prototype2", 1.77),
+        ("prototype3", 0.88), ("prototype3", 1.13)]
     assert report["n_cases"] == report["n_passed"] == len(QUICK_CASES)
     by_name = {c["name"]: c for c in report["cases"]}
     assert set(by_name) == QUICK_CASES
     for c in report["cases"]:
         assert set(c) == CASE_KEYS, c["name"]
-        assert c["passed"] is True and abs(c["error"]) <= c["tolerance"], c["name"]
+        assert c["passed"] is True, c["name"]
+        if c["bound"] == "within":
+            assert abs(c["error"]) <= c["tolerance"], c["name"]
+        else:  # a one-sided claim: measured below / above expected
+            assert (c["measured"] < c["expected"]) == (c["bound"] == "below"), c["name"]
         assert all(math.isfinite(c[k]) for k in ("expected", "measured", "error", "tolerance"))
         assert c["source"] and c["checks"]
     assert json.loads((out / "verification.json").read_text()) == report
     pngs = {p.stem for p in out.glob("*.png")}
     assert pngs == {"neutral_buoyancy", "pitch_period", "terminal_velocity", "ideal_fluid_energy",
-                    "shrinking_added_mass", "eq9_reference"}
+                    "shrinking_added_mass", "shrinking_rocket", "fig13_rig_area", "eq9_reference"}
     assert all((out / f"{n}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for n in pngs)
 
 
@@ -77,6 +86,15 @@ def test_the_two_columns_against_numbers_computed_here(quick_run):
     assert by_name["shrinking_added_mass"]["checks"].endswith("(M + m_a swings by 7.1%)")  # the term matters
     assert by_name["energy_closure"]["native"] is None and by_name["pulsed_jet_efficiency"]["native"] is None
     assert by_name["lamb_coefficients"]["native"]["passed"] is True  # MuJoCo's virtual masses are Lamb's
+    # the shrinking rocket: plain MuJoCo is the rocket in vacuum, q ln(M0 / M1), written out here
+    p3 = load_prototype("prototype3")
+    shell, v0 = 0.02 * 1000.0 * p3.v_max, p3.v_max
+    q = p3.c_f_out * 0.95 * v0 / p3.nozzle_area
+    vacuum = q * math.log((shell + 1000.0 * v0) / (shell + 50.0 * v0))
+    rocket = by_name["shrinking_rocket"]
+    assert rocket["native"]["measured"] == pytest.approx(vacuum, rel=1e-5)
+    assert rocket["measured"] > 1.04 * vacuum  # Weymouth & Triantafyllou: faster than in vacuum
+    assert by_name["shrinking_rocket_vs_vacuum"]["native"]["passed"] is False
 
 
 def test_pendulum_period_series_matches_the_elliptic_integral():
@@ -112,12 +130,12 @@ def _failing(quick: bool) -> CaseResult:
 
 def test_a_failing_case_exits_1_and_the_table_says_fail(monkeypatch, capsys):
     monkeypatch.setattr(cases, "CASES", (_failing,))
-    assert main(["verify"]) == 1
+    assert main(["verify", "--quick"]) == 1
     out = capsys.readouterr().out.splitlines()
     assert out[0].split()[:3] == ["case", "unit", "expected"]
     row = next(line for line in out if line.startswith("always_off"))
     assert "FAIL" in row and "+5.00e-01 rel" in row
-    assert out[-1] == "0/1 cases pass. Native MuJoCo (x: outside the case's tolerance, n/a: no native counterpart):"
+    assert "0/1 cases pass. Native MuJoCo (x: outside the case's tolerance, n/a: no native counterpart):" in out
 
 
 def _raises(quick: bool) -> CaseResult:
@@ -126,7 +144,7 @@ def _raises(quick: bool) -> CaseResult:
 
 def test_a_case_that_raises_is_a_failed_row_and_the_json_has_no_nan(monkeypatch, capsys):
     monkeypatch.setattr(cases, "CASES", (_raises, _failing))
-    assert main(["verify", "--json"]) == 1
+    assert main(["verify", "--quick", "--json"]) == 1
     report = json.loads(capsys.readouterr().out)
     assert report["passed"] is False and report["n_passed"] == 0
     bad = report["cases"][0]
@@ -154,3 +172,61 @@ def test_verify_refuses_an_unwritable_out_before_any_case(where, tmp_path, monke
     }[where]
     assert first == expected
     assert np.array_equal(sorted(p.name for p in tmp_path.iterdir()), ["file"])  # nothing written
+
+
+# -- the closed forms the cases expect (verification/closed_forms.py) against simpler ones ---------
+def test_lamb_quadrature_meets_the_sphere_and_lambs_table():
+    """The sphere's added mass is half the displaced water and it has no added inertia; the
+    prolate spheroid's coefficients meet Lamb's table (3 decimals)."""
+    from softjet_env.verification.closed_forms import ellipsoid_added_mass, spheroid_coefficients
+
+    m = ellipsoid_added_mass(0.1, 0.1, 0.1, 1000.0)
+    assert m[:3] == pytest.approx([0.5 * 1000.0 * 4.0 / 3.0 * math.pi * 1e-3] * 3, rel=1e-12)
+    assert np.all(m[3:] == 0.0)
+    for ratio, *table in cases.LAMB_TABLE:
+        assert spheroid_coefficients(ratio) == pytest.approx(table, abs=1.5e-3)
+    tri = ellipsoid_added_mass(0.3, 0.2, 0.1, 1.0)  # a triaxial one: m11 < m22 < m33
+    assert tri[0] < tri[1] < tri[2] and np.all(tri[3:] > 0.0)
+
+
+def test_the_shrinking_rocket_reduces_to_its_closed_forms():
+    """dP/dV = rho (U - q) integrated: no added mass is Tsiolkovsky's rocket, a constant one
+    ln((M0 + m_a) / (M1 + m_a)), a massless shell with m_a = c rho V the power law."""
+    from softjet_env.verification.closed_forms import proportional_shrinking, rocket_shrinking
+
+    q, rho, v0, v1 = 0.4, 1000.0, 3e-4, 1.5e-5
+    m = lambda v: 0.01 + rho * v  # noqa: E731
+    assert rocket_shrinking(q, rho, v0, v1, m, lambda v: 0.0) == pytest.approx(
+        q * math.log(m(v0) / m(v1)), rel=1e-10)
+    assert rocket_shrinking(q, rho, v0, v1, m, lambda v: 0.1) == pytest.approx(
+        q * math.log((m(v0) + 0.1) / (m(v1) + 0.1)), rel=1e-10)
+    shrink = rocket_shrinking(q, rho, v0, v1, lambda v: rho * v, lambda v: 0.5 * rho * v)
+    assert shrink == pytest.approx(proportional_shrinking(q, v0 / v1, 0.5), rel=1e-10)
+    assert shrink > q * math.log(v0 / v1)  # ratio 20 > ~10: faster than in vacuum
+
+
+def test_the_rigs_section_closed_form_at_its_ends():
+    """Unstrained it is the circle; pulled until each arc is taut, the k-gon."""
+    from softjet_env.verification.closed_forms import even_section_area
+
+    assert even_section_area(0.025, 5, 0.0) == pytest.approx(math.pi * 0.025**2, rel=1e-12)
+    r_taut = 2 * math.pi * 0.025 / 4 / (2 * math.sin(math.pi / 4))  # chord = arc
+    assert even_section_area(0.025, 4, 0.025 - r_taut) == pytest.approx(2 * r_taut**2, rel=1e-12)
+
+
+def test_each_claim_has_its_documented_reading_and_status():
+    from softjet_env.verification.paper_cases import claim_reading
+    from softjet_env.verification.result import ClaimResult
+
+    assert claim_reading("prototype2: first local maximum at f_sync") == "ratchet"
+    assert claim_reading("prototype1: first local maximum at f_sync") == "default"
+    assert claim_reading("prototype3: maximum at f_sync (1.235 pps)") is None
+    assert claim_reading("prototype3: negative mean speed at low frequency") == "free refill"
+    assert claim_reading("prototype3: rising branch on 0.88-1.5 pps") == "default"
+    cells = {"default": {"holds": False, "value": "+0.6"}, "free refill": {"holds": True, "value": "-4.9"}}
+    c = ClaimResult("x", "paper", cells, "free refill")
+    assert c.passed and c.counted and c.status == "holds under free refill"
+    none = ClaimResult("y", "paper", {**cells, "free refill": {"holds": False, "value": "+1"}}, None)
+    assert none.passed and not none.counted and none.status == "not reproduced"
+    bad = ClaimResult("z", "paper", {**cells, "free refill": {"holds": False, "value": "+1"}}, "free refill")
+    assert not bad.passed and bad.status == "FAILS under free refill"

@@ -24,10 +24,10 @@ def judged(error: float | None, tolerance: float, bound: str) -> bool:
     if error is None or not math.isfinite(error):
         return False
     if bound == "below":
-        return error < 0.0
+        return bool(error < 0.0)
     if bound == "above":
-        return error > 0.0
-    return abs(error) <= tolerance
+        return bool(error > 0.0)
+    return bool(abs(error) <= tolerance)
 
 
 @dataclass
