@@ -5,6 +5,9 @@ its source, this project's measured value, its error and tolerance, and, where t
 it, the same case on MuJoCo's native fluid model (:func:`native_model`: the hull alone with
 ``fluidshape="ellipsoid"`` and water's density, no buoyancy force and no added-mass acceleration).
 The native column is information, not a pass criterion: it shows what plain MuJoCo gets wrong.
+The rows are :mod:`.result`'s, the expected values :mod:`.closed_forms`' (from the prototype file,
+never from the hull classes); the paper's cases (Fig 13, the stroke ratio) are
+:mod:`.paper_cases`' and run in :data:`CASES` with these.
 """
 
 from __future__ import annotations
