@@ -230,3 +230,32 @@ def test_each_claim_has_its_documented_reading_and_status():
     assert none.passed and not none.counted and none.status == "not reproduced"
     bad = ClaimResult("z", "paper", {**cells, "free refill": {"holds": False, "value": "+1"}}, "free refill")
     assert not bad.passed and bad.status == "FAILS under free refill"
+
+
+def _passing(quick: bool) -> CaseResult:
+    return CaseResult("always_on", "a case that passes", "this test", "m", 1.0, 1.0, 0.0, 1e-3, True)
+
+
+@pytest.mark.parametrize("holds", [True, False])
+def test_the_full_run_counts_a_reproduced_claim_and_reports_the_others(holds, monkeypatch, capsys):
+    """Without --quick the claims by reading join the scorecard: a claim documented to hold under
+    the free refill fails the run when it does not; one no reading reproduces is only reported."""
+    from softjet_env.verification import paper_cases
+
+    def table(freqs, seconds, fig17_seconds, columns):
+        assert list(columns) == list(paper_cases.CLAIM_COLUMNS) and len(freqs) == 41 and seconds == 25.0
+        cell = lambda h, v: {"holds": h, "value": v}  # noqa: E731
+        return {"rows": ["prototype3: negative mean speed at low frequency", "Fig 17: inflow slower than outflow"],
+                "cells": {"prototype3: negative mean speed at low frequency":
+                          {c: cell(holds and c == "free refill", f"{c} speed") for c in columns},
+                          "Fig 17: inflow slower than outflow": {c: cell(False, "in 488") for c in columns}}}
+
+    monkeypatch.setattr(cases, "CASES", (_passing,))
+    monkeypatch.setattr(paper_cases, "claims_by_reading", table)
+    assert main(["verify", "--json"]) == (0 if holds else 1)
+    report = json.loads(capsys.readouterr().out)
+    low, inflow = report["claims"]
+    assert low["reading"] == "free refill" and low["options"] == {"refill": "free"} and low["counted"] is True
+    assert low["status"] == ("holds under free refill" if holds else "FAILS under free refill")
+    assert inflow["status"] == "not reproduced" and inflow["counted"] is False and inflow["passed"] is True
+    assert report["passed"] is holds

@@ -65,8 +65,12 @@ def run_claims(quick: bool = False) -> list[ClaimResult]:
         return []
     columns = {c: READING_COLUMNS[c] for c in CLAIM_COLUMNS}
     table = claims_by_reading(paper_frequencies(), PAPER_SECONDS, FIG17_SECONDS["full"], columns=columns)
-    return [ClaimResult(row, "Giorgio-Serchi et al., section 4.3, Figs 6, 13, 17, 21 (docs/REPRODUCTION.md)",
-                        table["cells"][row], claim_reading(row)) for row in table["rows"]]
+    out = []
+    for row in table["rows"]:
+        reading = claim_reading(row)
+        out.append(ClaimResult(row, "Giorgio-Serchi et al., section 4.3, Figs 6, 13, 17, 21 (docs/REPRODUCTION.md)",
+                               table["cells"][row], reading, dict(columns.get(reading, {})) if reading else {}))
+    return out
 
 
 # -- cases ---------------------------------------------------------------------------------------

@@ -67,7 +67,8 @@ def format_table(results: list[CaseResult], claims: list[ClaimResult] = (), stro
             d = c.cells["default"]
             extra = ""
             if c.reading not in (None, "default"):
-                extra = f"; {c.reading}: {c.cells[c.reading]['value']}"
+                opts = ", ".join(f"{k}={v!r}" for k, v in c.options.items())
+                extra = f"; {c.reading} ({opts}): {c.cells[c.reading]['value']}"
             lines.append(f"  {c.name.ljust(width)}  {c.status}  (default: {d['value']}{extra})")
         counted = [c for c in claims if c.counted]
         lines.append(f"{sum(c.passed for c in counted)}/{len(counted)} reproduced claims hold;"

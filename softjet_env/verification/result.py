@@ -95,6 +95,8 @@ class ClaimResult:
     source: str
     cells: dict
     reading: str | None
+    #: the reading's model options (``reengagement``, ``refill``, ``loaded_speed``, ``speed_drop``)
+    options: dict = field(default_factory=dict)
 
     @property
     def counted(self) -> bool:
@@ -115,7 +117,7 @@ class ClaimResult:
 
     def to_dict(self) -> dict:
         return dict(name=self.name, source=self.source, cells=self.cells, reading=self.reading,
-                    status=self.status, counted=self.counted, passed=self.passed)
+                    options=dict(self.options), status=self.status, counted=self.counted, passed=self.passed)
 
 
 __all__ = ["BOUNDS", "CaseResult", "ClaimResult", "NativeResult", "error_of", "judged", "native_of"]
