@@ -30,7 +30,7 @@ CASE_KEYS = {"name", "checks", "source", "unit", "expected", "measured", "error"
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
-    """One `softjet verify --quick --json --out DIR` run (about 7 s): exit status, stdout, folder."""
+    """One `softjet verify --quick --json --out DIR` run (about 4 CPU-s): exit status, stdout, folder."""
     out = tmp_path_factory.mktemp("verify") / "out"
     stdout = io.StringIO()
     with contextlib.redirect_stdout(stdout):
