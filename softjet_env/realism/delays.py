@@ -104,7 +104,8 @@ class FirstOrderLag:
         if fresh.any():
             self.y[fresh] = x[fresh]
             self._started[fresh] = True
-        self.y = self.y + self.gain[:, None] * (x - self.y)
+        g = self.gain[:, None]
+        self.y = np.where(g == 1.0, x, self.y + g * (x - self.y))  # tau = 0 passes the input exactly
         out = self.y.copy()
         return out.reshape(np.shape(u)) if np.ndim(u) == 1 and self.dim == 1 else out
 

@@ -38,7 +38,7 @@ class RealismRuntime:
     """
 
     def __init__(self, realism: Realism, prototype: Prototype, n: int, control_dt: float, *, kind: str = "surge",
-                 ranges: Ranges | None = None, seeds: Sequence[int | None] | None = None):
+                 ranges: Ranges | None = None, seeds: Sequence[int | None] | None = None, action_dim: int = 1):
         self.realism, self.prototype, self.n, self.dt, self.kind = realism, prototype, int(n), float(control_dt), kind
         specs = realism.sensor_specs(self.dt)
         if kind == "surge":
@@ -51,7 +51,8 @@ class RealismRuntime:
                                      "currents need SoftJet3D-v0")
         self.sensors = SensorSuite(specs, self.n, seeds)
         d = realism.delays
-        self.actuation = DelayPath(self.n, self.dt, 1, d["actuation_steps"], d["actuation_lag_s"])
+        self.action_dim = int(action_dim)
+        self.actuation = DelayPath(self.n, self.dt, self.action_dim, d["actuation_steps"], d["actuation_lag_s"])
         self.sensing = DelayPath(self.n, self.dt, max(self.sensors.dim, 1), d["sensing_steps"], d["sensing_lag_s"])
         self.current = Current.from_table(realism.current, self.n, seeds) if realism.current["enabled"] else None
         self.ranges = ranges if ranges else None
@@ -111,8 +112,11 @@ class RealismRuntime:
 
     # -- a control step ---------------------------------------------------------------------------
     def actuate(self, command) -> np.ndarray:
-        """The crank command (N,) (rad/s) after the actuation path (eqs D1, D2)."""
-        return self.actuation(np.asarray(command, dtype=float).reshape(self.n))
+        """The command (N,) (or (N, action_dim)) after the actuation path (eqs D1, D2): the crank
+        speed (rad/s), or an environment's whole action (delay and lag commute with its affine
+        map to the crank speed)."""
+        c = np.asarray(command, dtype=float)
+        return self.actuation(c.reshape(self.n) if self.action_dim == 1 else c.reshape(self.n, self.action_dim))
 
     def water(self, depth) -> np.ndarray | None:
         """The current (N, 3) (m/s, world) at the end of this step for vehicles at ``depth`` (N,) (m),

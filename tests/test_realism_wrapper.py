@@ -1,0 +1,51 @@
+"""RealismWrapper (softjet_env/envs/realism_wrapper.py): an empty realism file changes nothing;
+a dead time of d steps is the unwrapped environment driven by the actions d steps late (from
+rest); the 6-DOF vehicle swims in the file's current."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import softjet_env  # noqa: F401  (registers the environments)
+from softjet_env.envs.realism_wrapper import RealismWrapper
+from softjet_env.errors import ParameterError
+
+ACTIONS = np.array([0.6, -0.2, 1.0, 0.3, 0.8, -1.0, 0.5, 0.1])
+
+
+def test_an_empty_realism_file_changes_nothing():
+    plain = gym.make("SoftJet-v0")
+    wrapped = RealismWrapper(gym.make("SoftJet-v0"), realism={}, keep_exact=True)
+    o1, _ = plain.reset(seed=3)
+    o2, _ = wrapped.reset(seed=3)
+    assert np.array_equal(o1, o2)
+    for a in ACTIONS:
+        s1, s2 = plain.step(np.array([a])), wrapped.step(np.array([a]))
+        assert np.array_equal(s1[0], s2[0]) and s1[1] == s2[1]
+
+
+def test_dead_time_is_the_actions_shifted_from_rest():
+    d = 2
+    plain = gym.make("SoftJet-v0")
+    wrapped = RealismWrapper(gym.make("SoftJet-v0"), realism={"delays": {"actuation_steps": d}}, keep_exact=True)
+    plain.reset(seed=1)
+    wrapped.reset(seed=1)
+    late = np.concatenate([[-1.0] * d, ACTIONS[:-d]])  # the resting command first
+    for a, b in zip(ACTIONS, late, strict=True):
+        o2, _, _, _, info = wrapped.step(np.array([a]))
+        o1 = plain.step(np.array([b]))[0]
+        assert info["delayed_action"][0] == b and np.array_equal(o1, o2[:o1.size])
+
+
+def test_the_free_vehicle_swims_in_the_files_current():
+    c = [0.02, -0.01, 0.0]
+    env = RealismWrapper(gym.make("SoftJet3D-v0"), realism={"current": {
+        "enabled": True, "mean_m_per_s": c, "turbulence_intensity_m_per_s": [0.0, 0.0, 0.0]}})
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == env.observation_space.shape
+    env.step(env.action_space.sample())
+    assert np.allclose(env.unwrapped.simulator.water_velocity, c)
+    with pytest.raises(ParameterError, match="realism.current: the surge hull"):
+        RealismWrapper(gym.make("SoftJet-v0"), realism={"current": {"enabled": True}})
