@@ -212,7 +212,7 @@ def test_first_order_lag_step_response_is_exact():
 # -- randomization file -------------------------------------------------------------------------
 def test_randomization_file_resolves_relative_ranges_and_samples_inside():
     p = load_prototype("prototype3")
-    ranges = load_randomization("default").resolve(p, motor_time_constant=0.05)
+    ranges = load_randomization("vehicles").resolve(p, motor_time_constant=0.05)
     r = ranges.ranges
     assert r["c_d"] == pytest.approx((0.8 * p.c_d, 1.2 * p.c_d))
     assert r["cb_offset"] == pytest.approx((3e-3, 7e-3))

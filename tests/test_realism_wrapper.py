@@ -49,3 +49,21 @@ def test_the_free_vehicle_swims_in_the_files_current():
     assert np.allclose(env.unwrapped.simulator.water_velocity, c)
     with pytest.raises(ParameterError, match="realism.current: the surge hull"):
         RealismWrapper(gym.make("SoftJet-v0"), realism={"current": {"enabled": True}})
+
+
+def test_randomization_files_go_where_they_can_be_drawn():
+    env = gym.make("SoftJet-v0", domain_randomization="coefficients")
+    ranges = env.unwrapped.randomization.ranges
+    p = env.unwrapped.prototype
+    assert ranges["c_d"] == pytest.approx((0.8 * p.c_d, 1.2 * p.c_d)) and ranges["motor_time_constant"] == (0.03, 0.08)
+    env.reset(seed=0)
+    lo, hi = ranges["c_d"]
+    assert lo <= env.unwrapped.coefficients["c_d"] <= hi
+    with pytest.raises(ParameterError, match="randomization.hull.mass_g: the environments' domain_randomization"
+                                             " cannot draw it"):
+        gym.make("SoftJet-v0", domain_randomization="vehicles")
+    with pytest.raises(ParameterError, match="randomization.shell.stretch_coefficient: RealismWrapper cannot"):
+        RealismWrapper(gym.make("SoftJet-v0"), realism={}, randomization="coefficients")
+    wrapped = RealismWrapper(gym.make("SoftJet-v0"), realism={}, randomization="realism")
+    wrapped.reset(seed=4)
+    assert 0 <= wrapped.runtime.draws["actuation_steps"][0] <= 2

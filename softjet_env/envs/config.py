@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import os
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -225,9 +226,13 @@ class EnvConfig:
         if isinstance(dr, Mapping):  # frozen copy: a caller's dict changed later cannot reach us
             dr = {k: tuple(v) if hasattr(v, "__iter__") else v for k, v in dr.items()}
             set_(self, "domain_randomization", dr)
-        elif not (dr is None or isinstance(dr, bool)):
+        elif isinstance(dr, os.PathLike):
+            dr = os.fspath(dr)
+            set_(self, "domain_randomization", dr)
+        elif not (dr is None or isinstance(dr, (bool, str))):
             raise ParameterError(
-                "domain_randomization", f"expected True, False/None or a mapping name -> (low, high), got {dr!r}"
+                "domain_randomization", f"expected True, False/None, a mapping name -> (low, high) or a randomization"
+                f" file, got {dr!r}"
             )
         set_(self, "_randomization", DomainRandomization(dr, proto, self.motor_time_constant))
 

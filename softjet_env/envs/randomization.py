@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
 from collections.abc import Mapping
 
 import numpy as np
 
 from ..errors import ParameterError
 from ..prototypes.prototype import Prototype
+from ..realism.randomization import EPISODE_COEFFICIENTS, load_randomization
 
 #: Coefficients that can be randomized, with their SI units. These are the canonical names; a
 #: mapping may also spell them as the docs do (C_s, V_e, C_d, X_AM, C_tau), in any case.
@@ -46,14 +48,22 @@ class DomainRandomization:
     """Uniform ranges (low, high) per coefficient, SI units.
 
     ``spec`` is None/False (off), True (each of C_s, V_e, C_d, X_AM and C_tau within +-10% of the
-    prototype's value, C_s and C_tau capped at their allowed maxima), or a mapping from names in
+    prototype's value, C_s and C_tau capped at their allowed maxima), a mapping from names in
     :data:`RANDOMIZABLE` (any case: ``"C_s"`` is ``"c_s"``, :func:`canonical_name`) to (low, high),
-    absolute values in SI units (not factors of the nominal value).
+    absolute values in SI units (not factors of the nominal value), or a randomization file (a
+    path, or a shipped name such as ``"coefficients"``; docs/REALISM.md section 4) holding only
+    these six coefficients (its other entries are the realism models' or a built vehicle's).
     """
 
     def __init__(self, spec, prototype: Prototype, motor_time_constant: float = 0.05):
         self.ranges: dict[str, tuple[float, float]] = {}
         nominal = nominal_values(prototype, motor_time_constant)
+        if isinstance(spec, (str, os.PathLike)):
+            spec = load_randomization(spec).resolve(prototype, motor_time_constant).only(
+                EPISODE_COEFFICIENTS, "the environments' domain_randomization",
+                "the sensors, delays and current are RealismWrapper(randomization=...)'s, a vehicle's mass, buoyancy"
+                " offset, added masses, thrust line and motor constants are softjet_env.realism.vehicle_variant's"
+            ).episode_spec()
         cs_max = prototype.geometric_limit / (2.0 * prototype.crank_length)
         limits = {"c_s": (0.0, cs_max), "v_e": (0.0, math.inf), "c_d": (0.0, math.inf),
                   "x_am": (0.0, math.inf), "c_tau": (0.0, 1.0), "motor_time_constant": (0.0, 60.0)}

@@ -8,8 +8,10 @@ The wrapped observation is the sensor readings (each divided by its scale in
 controller is told, not measured); ``keep_exact=True`` puts the exact observation first (a
 privileged critic, or a check). The action passes the actuation path (dead time, lag) before the
 environment sees it; the 6-DOF vehicle swims in the file's current, set on the simulator before
-each step. ``randomization`` (a randomization file) draws the sensor noise scale, the delays and
-the current statistics per episode. Noise is seeded by ``reset(seed=...)`` (its own streams: the
+each step. ``randomization`` (a randomization file holding only ``[sensors]``, ``[delays]`` and
+``[current]`` entries, e.g. the shipped ``"realism"``) draws the sensor noise scale, the delays and
+the current statistics per episode; the model coefficients are the environment's own
+``domain_randomization`` (e.g. the shipped ``"coefficients"``). Noise is seeded by ``reset(seed=...)`` (its own streams: the
 environment's draws are unchanged). Works on one vehicle (the Gymnasium Env, not the vector envs).
 """
 
@@ -23,7 +25,7 @@ from gymnasium import spaces
 
 from ..errors import ParameterError
 from ..realism.config import Realism, load_realism, realism_from_mapping
-from ..realism.randomization import load_randomization
+from ..realism.randomization import REALISM_DRAWS, load_randomization
 from ..realism.runtime import RealismRuntime
 
 #: Each reading is divided by its scale in the observation (units of the reading).
@@ -56,13 +58,9 @@ class RealismWrapper(gym.Wrapper):
         cfg = base.config
         ranges = None
         if randomization is not None:
-            ranges = load_randomization(randomization).resolve(base.prototype, cfg.motor_time_constant)
-            episode = sorted(set(ranges.episode_spec()) | {k for k in ranges.ranges if not k.startswith(
-                ("sensor", "actuation", "sensing", "current", "turbulence"))})
-            if episode:
-                raise ParameterError("randomization", f"the wrapper draws the sensors, delays and current; give the"
-                                     f" model coefficients ({', '.join(episode)}) to the environment's"
-                                     " domain_randomization")
+            ranges = load_randomization(randomization).resolve(base.prototype, cfg.motor_time_constant).only(
+                REALISM_DRAWS, "RealismWrapper", "the model coefficients are the environment's domain_randomization="
+                " (a file such as 'coefficients'), a vehicle's build softjet_env.realism.vehicle_variant's")
         self.action_dim = int(np.prod(env.action_space.shape))
         self.runtime = RealismRuntime(self.realism, base.prototype, 1, base.control_dt, kind=self.kind,
                                       ranges=ranges, seeds=[None], action_dim=self.action_dim)

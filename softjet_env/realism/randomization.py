@@ -51,6 +51,8 @@ COEFFICIENT_KEYS = {
 }
 #: The environments' per-episode coefficients (names of envs' DomainRandomization).
 EPISODE_COEFFICIENTS = ("c_s", "v_e", "c_d", "x_am", "c_tau", "motor_time_constant")
+#: What a vehicle is built with: a held-out vehicle (vehicle_variant), not an episode's draw.
+VEHICLE_COEFFICIENTS = ("mass", "cb_offset", "m22", "m55", "thrust_line_height", "torque_constant", "resistance")
 
 _INT = "int"
 #: dotted key -> (draw name, bound in the key's units, kind) of the realism entries.
@@ -66,6 +68,8 @@ OTHER_KEYS: dict[str, tuple[str, Bound, str]] = {
     "current.turbulence_intensity_m_per_s": ("turbulence_intensity", Bound(0.0, 1.0, low_open=False, unit="m/s"), "float"),
     "current.turbulence_time_constant_s": ("turbulence_time_constant", Bound(0.0, 3600.0, unit="s"), "float"),
 }
+#: The draws of the realism models (RealismRuntime / RealismWrapper).
+REALISM_DRAWS = tuple(v[0] for v in OTHER_KEYS.values())
 #: Every key a file may give, in the order of the draws.
 KEYS = (*COEFFICIENT_KEYS, *OTHER_KEYS)
 _TIME_CONSTANT_BOUND = limits.OPTION_BOUNDS["motor_time_constant"]
@@ -110,6 +114,15 @@ class Ranges:
             else:
                 out[name] = float(rng.uniform(lo, hi)) if n is None else rng.uniform(lo, hi, size=n)
         return out
+
+    def only(self, allowed, user: str, elsewhere: str) -> Ranges:
+        """These ranges if every one is in ``allowed`` (draw names), else ParameterError naming the
+        first other entry by its file key, ``user`` (who refused it) and ``elsewhere`` (who takes it)."""
+        for name in self.ranges:
+            if name not in allowed:
+                key = next(k for k in KEYS if (COEFFICIENT_KEYS.get(k) or OTHER_KEYS[k][0]) == name)
+                raise ParameterError(f"randomization.{key}", f"{user} cannot draw it; {elsewhere}")
+        return self
 
     def episode_spec(self) -> dict[str, tuple[float, float]]:
         """The per-episode coefficients' ranges as the environments' ``domain_randomization``
@@ -237,5 +250,5 @@ def vehicle_variant(prototype: Prototype, draw: Mapping[str, float]) -> Prototyp
     return prototype.replace(free_hull=free, model=model, **changes)
 
 
-__all__ = ["COEFFICIENT_KEYS", "EPISODE_COEFFICIENTS", "FILE_TABLES", "KEYS", "OTHER_KEYS", "RandomizationFile",
+__all__ = ["COEFFICIENT_KEYS", "EPISODE_COEFFICIENTS", "REALISM_DRAWS", "VEHICLE_COEFFICIENTS", "FILE_TABLES", "KEYS", "OTHER_KEYS", "RandomizationFile",
            "Ranges", "load_randomization", "nominal_coefficients", "randomization_from_mapping", "vehicle_variant"]
