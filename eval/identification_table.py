@@ -4,7 +4,7 @@ sensor noise, with their 95 % intervals, for one and for several traces (the int
 
 Surge hull (SoftJet-v0): C_d, X_AM, V_e, C_tau from position (2 mm) and speed (3 mm/s) traces.
 6-DOF hull (SoftJet3D-v0): C_d, X_AM, V_e from position (2 mm), attitude (0.5 deg) and gyro
-(2.6 mrad/s) traces with a steered nozzle. Prints Markdown; ``--out DIR`` also writes each fit's
+(2.6 mrad/s) traces (prototype3's nozzle is fixed: the run is straight, pitching with each pulse). Prints Markdown; ``--out DIR`` also writes each fit's
 JSON and residual plot there.
 """
 
@@ -15,8 +15,6 @@ import math
 import time
 from pathlib import Path
 
-import numpy as np
-
 from softjet_env.atomic_files import check_output_dir
 from softjet_env.identification import identify, staircase_command, synthesize_trace, write_result
 
@@ -24,16 +22,9 @@ CASES = {
     "surge": dict(true={"C_d": 1.05, "X_AM": 0.12, "V_e": 0.11, "C_tau": 0.82},
                   noise={"x_m": 0.002, "u_m_per_s": 0.003}, duration=12.0),
     "6dof": dict(true={"C_d": 1.05, "X_AM": 0.12, "V_e": 0.11},
-                 noise={"x_m": 0.002, "y_m": 0.002, "z_m": 0.002, "yaw_rad": math.radians(0.5),
-                        "pitch_rad": math.radians(0.5), "gyro_z_rad_per_s": 2.6e-3}, duration=10.0),
+                 noise={"x_m": 0.002, "z_m": 0.002,
+                        "pitch_rad": math.radians(0.5), "gyro_z_rad_per_s": 2.6e-3}, duration=8.0),
 }
-
-
-def _nozzle(t: np.ndarray, seed: int) -> np.ndarray:
-    """A slow seeded weave of the nozzle (pitch, yaw) within +-0.3 rad."""
-    rng = np.random.default_rng(seed)
-    f = rng.uniform(0.1, 0.3, 2)
-    return 0.3 * np.stack([np.sin(2 * math.pi * f[0] * t), np.sin(2 * math.pi * f[1] * t + 1.0)], axis=1)
 
 
 def run(kind: str, n_traces: int, out: Path | None, physics_dt: float) -> str:
@@ -41,9 +32,8 @@ def run(kind: str, n_traces: int, out: Path | None, physics_dt: float) -> str:
     traces = []
     for s in range(n_traces):
         cmd = staircase_command(case["duration"], 0.05, seed=100 + s, hold=1.5)
-        nozzle = _nozzle(cmd[0], s) if kind == "6dof" else None
         traces.append(synthesize_trace("prototype3", cmd, kind=kind, coefficients=case["true"], noise=case["noise"],
-                                       seed=200 + s, physics_dt=physics_dt, nozzle=nozzle))
+                                       seed=200 + s, physics_dt=physics_dt))
     t0 = time.perf_counter()
     res = identify("prototype3", traces, tuple(case["true"]), kind=kind, physics_dt=physics_dt, nthread=1)
     wall = time.perf_counter() - t0
