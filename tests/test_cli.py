@@ -77,7 +77,7 @@ def test_every_command_is_listed_and_every_option_has_help_with_its_default():
 
     cmds = _subparsers()
     assert set(cmds) == {"info", "export-xml", "calibrate-tables", "record", "profile", "reproduce",
-                         "calibrate-branch", "calibrate", "train", "evaluate", "sweep", "optimize", "export", "curves",
+                         "calibrate-branch", "calibrate", "identify", "train", "evaluate", "sweep", "optimize", "export", "curves",
                          "verify"}
     for name, p in cmds.items():
         text = " ".join(p.format_help().split())

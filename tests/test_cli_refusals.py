@@ -326,6 +326,20 @@ def test_calibrate_out_is_checked_before_the_data_is_read_or_fitted(tmp_path, ca
     assert first_line(capsys) == f"softjet calibrate: error: --out: '{tmp_path}/f.txt' must end in .toml"
 
 
+def test_identify_out_is_checked_before_the_traces_are_read(tmp_path, capsys):
+    (tmp_path / "file").write_text("x")
+    argv = ["identify", str(tmp_path / "missing.csv"), "--out"]
+    assert main([*argv, str(tmp_path / "file" / "f.json")]) == 2
+    assert first_line(capsys) == (f"softjet identify: error: --out: cannot write '{tmp_path}/file/f.json':"
+                                  f" '{tmp_path}/file' is a file, not a folder")
+    assert main([*argv, str(tmp_path / "f.txt")]) == 2
+    assert first_line(capsys) == f"softjet identify: error: --out: '{tmp_path}/f.txt' must end in .json"
+    assert main(["identify", str(tmp_path / "missing.csv")]) == 2
+    assert first_line(capsys).startswith(f"softjet identify: error: {tmp_path}/missing.csv: cannot read")
+    assert main(["identify", str(tmp_path / "missing.csv"), "--sigma", "x_m"]) == 2
+    assert first_line(capsys) == "softjet identify: error: --sigma: expected NAME=VALUE[,NAME=VALUE...], got 'x_m'"
+
+
 def test_record_out_is_checked_before_the_environment_is_built(tmp_path, capsys, no_work):
     for path, message in bad_file_paths(tmp_path, "v.mp4").values():
         assert main(["record", "--out", path, "--seconds", "0.1"]) == 2
