@@ -321,3 +321,21 @@ def test_set_current_is_the_constructors_current_per_vehicle():
     assert np.array_equal(again.water_velocity, sim.water_velocity)
     with pytest.raises(ParameterError, match="current: each magnitude"):
         sim.set_current((9.0, 0.0, 0.0))
+
+
+def test_a_drawn_mass_is_a_trim_error_the_free_body_sinks_with():
+    """vehicle_variant keeps the solid volume: 2 % more dry mass Delta m sinks the vehicle from
+    rest at a = Delta m g / (M + rho V + m33), the heave added mass included (drag ~ v^2 is
+    negligible over 0.2 s), so z(t) = -a t^2 / 2."""
+    p = load_prototype("prototype3")
+    dm = 0.02 * p.mass
+    v = vehicle_variant(p, {"mass": p.mass + dm})
+    hull = FreeHull.from_prototype(v)
+    sim = make_simulator(v, 1, backend="batch", kind="6dof", nthread=1)
+    sim.reset()
+    water = float(v.water_volume(sim.shell.eps[0]))
+    a = dm * GRAVITY / (float(hull.mass(water)) + hull.added_mass[2])
+    for _ in range(4):
+        sim.step(np.zeros(1), 50)
+    t = 0.2
+    assert sim.position[0, 2] == pytest.approx(-0.5 * a * t * t, rel=0.02)
