@@ -67,3 +67,17 @@ def test_randomization_files_go_where_they_can_be_drawn():
     wrapped = RealismWrapper(gym.make("SoftJet-v0"), realism={}, randomization="realism")
     wrapped.reset(seed=4)
     assert 0 <= wrapped.runtime.draws["actuation_steps"][0] <= 2
+
+
+def test_the_imu_reads_the_intervals_acceleration_from_a_moving_start():
+    """With reset noise the vehicle starts moving (u0 != 0): the first reading is still the first
+    interval's mean acceleration (u1 - u0) / dt, not (u1 - 0) / dt."""
+    quiet = {"imu": {"enabled": True, "sample_rate_hz": 0.0, "accel_noise_density_m_per_s2_per_sqrt_hz": 0.0,
+                     "accel_bias_walk_m_per_s3_per_sqrt_hz": 0.0, "accel_bias_initial_m_per_s2": 0.0}}
+    env = RealismWrapper(gym.make("SoftJet-v0", reset_noise_scale=1.0), realism=quiet)
+    obs, _ = env.reset(seed=2)
+    sim = env.unwrapped.simulator
+    u0 = float(sim.u[0])
+    assert u0 != 0.0 and obs[0] == 0.0
+    obs, *_ = env.step(np.array([0.4]))
+    assert obs[0] * 9.81 == pytest.approx((float(sim.u[0]) - u0) / env.unwrapped.control_dt, rel=1e-12)

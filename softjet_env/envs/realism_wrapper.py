@@ -99,7 +99,7 @@ class RealismWrapper(gym.Wrapper):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
-        self.runtime.reset(seeds=None if seed is None else [int(seed)])
+        self.runtime.reset(seeds=None if seed is None else [int(seed)], sim=self.env.unwrapped.simulator)
         # the actuation line starts full of the resting command (crank stopped, nozzle centred),
         # what the vehicle was doing before the episode, not of the first action
         rest = np.zeros((1, self.action_dim))

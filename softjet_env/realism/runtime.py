@@ -73,8 +73,10 @@ class RealismRuntime:
         return self.sensors.dim
 
     # -- episodes ---------------------------------------------------------------------------------
-    def reset(self, index=None, *, seeds: Sequence[int | None] | None = None, time=0.0) -> None:
-        """New episodes for vehicles ``index`` (default all); ``seeds`` reseed their streams."""
+    def reset(self, index=None, *, seeds: Sequence[int | None] | None = None, time=0.0, sim=None) -> None:
+        """New episodes for vehicles ``index`` (default all); ``seeds`` reseed their streams; ``sim``
+        (after its reset) gives the starting velocity and shell rate, so that the first step's
+        IMU reads the first interval's acceleration (without it: from rest)."""
         ids = np.arange(self.n) if index is None else np.atleast_1d(np.asarray(index, dtype=np.int64))
         if seeds is not None:
             for i, s in zip(ids.tolist(), seeds, strict=True):
@@ -104,6 +106,12 @@ class RealismRuntime:
             self.current.reset(ids, seeds=seeds)
         self._prev_velocity[ids] = 0.0
         self._prev_eps_rate[ids] = 0.0
+        if sim is not None:
+            if self.kind == "surge":
+                self._prev_velocity[ids, 0] = np.asarray(sim.u, dtype=float)[ids]
+            else:
+                self._prev_velocity[ids] = sim.velocity.reshape(self.n, 3)[ids]
+            self._prev_eps_rate[ids] = sim.shell.eps_rate[ids]
 
     @property
     def draws(self) -> Mapping[str, np.ndarray]:
