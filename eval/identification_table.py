@@ -50,7 +50,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hull", choices=(*CASES, "both"), default="both")
     ap.add_argument("--traces", default="1,3", help="numbers of traces to fit, comma-separated")
-    ap.add_argument("--physics-dt", type=float, default=1e-3)
+    ap.add_argument("--physics-dt", type=float, default=2.5e-4,
+                    help="physics step (s); 1e-3 leaves the thrust sampling jumps of docs/REALISM.md section 5")
     ap.add_argument("--out", help="folder for the JSON and PNG of each fit")
     args = ap.parse_args()
     out = check_output_dir(args.out) if args.out else None

@@ -617,8 +617,10 @@ def plot_residuals(result: Identification, path) -> Path:
         s = result.sigma[c]
         ax.axhspan(-2 * s, 2 * s, color="0.85", zorder=0, label="+-2 sigma")
         ax.set_ylabel(f"{c}\nresidual")
-    axes[0, 0].set_title(f"{result.prototype} ({result.kind}): " + ", ".join(
-        f"{n} = {e:.4g} +- {1.96 * s:.2g}" for n, e, s in zip(result.names, result.estimate, result.stderr, strict=True)))
+    parts = [f"{n} = {e:.4g} +- {(hi - e):.2g}" for n, e, hi in zip(result.names, result.estimate, result.ci_high,
+                                                                    strict=True)]
+    lines = [", ".join(parts[i:i + 3]) for i in range(0, len(parts), 3)]
+    axes[0, 0].set_title(f"{result.prototype} ({result.kind}), 95 %: " + "\n".join(lines), fontsize=9)
     axes[0, 0].legend(loc="upper right", fontsize=7)
     axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
