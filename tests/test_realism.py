@@ -339,3 +339,21 @@ def test_a_drawn_mass_is_a_trim_error_the_free_body_sinks_with():
         sim.step(np.zeros(1), 50)
     t = 0.2
     assert sim.position[0, 2] == pytest.approx(-0.5 * a * t * t, rel=0.02)
+
+
+def test_docs_tables_give_every_key_and_its_default():
+    """docs/REALISM.md's key tables are the schema's: every key with its default in the key's units."""
+    from pathlib import Path
+
+    from softjet_env.realism.config import DELAY_SCHEMA
+    from softjet_env.realism.currents import CURRENT_SCHEMA
+    from softjet_env.realism.schema import describe
+    from softjet_env.realism.sensors import SENSOR_SCHEMA
+
+    doc = Path(__file__).resolve().parents[1] / "docs" / "REALISM.md"
+    if not doc.is_file():
+        pytest.skip("docs/ is not beside an installed package")
+    text = doc.read_text(encoding="utf-8")
+    for schema in (*SENSOR_SCHEMA.values(), DELAY_SCHEMA, CURRENT_SCHEMA):
+        for key, default, meaning in describe(schema):
+            assert f"| `{key}` | {default} | {meaning} |" in text, key

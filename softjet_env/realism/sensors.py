@@ -198,10 +198,6 @@ class Channel:
             self.last_sample = np.where(due, nxt if period > 0 else t, self.last_sample)
         return self.held.copy()
 
-    def get_state(self) -> dict[str, np.ndarray]:
-        return {"bias": self.bias.copy(), "held": self.held.copy(), "last_sample": self.last_sample.copy(),
-                "last_bias": self.last_bias.copy(), "scale": self.scale.copy()}
-
 
 def sensor_specs(tables: Mapping[str, Mapping[str, Any]], control_dt: float) -> dict[str, ChannelSpec]:
     """The enabled sensors' :class:`ChannelSpec` from read sensor tables (SI), in READINGS order."""
