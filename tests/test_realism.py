@@ -10,6 +10,7 @@ fixed, so a run is reproducible)."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -33,10 +34,12 @@ from softjet_env.realism import (
     realism_from_mapping,
     vehicle_variant,
 )
-from softjet_env.realism.currents import autocorrelation, profile_factor
+from softjet_env.realism.config import DELAY_SCHEMA
+from softjet_env.realism.currents import CURRENT_SCHEMA, autocorrelation, profile_factor
 from softjet_env.realism.noise import vehicle_seeds
 from softjet_env.realism.runtime import RealismRuntime
-from softjet_env.realism.sensors import GRAVITY, depth_of, specific_force, white_sigma
+from softjet_env.realism.schema import describe
+from softjet_env.realism.sensors import GRAVITY, SENSOR_SCHEMA, depth_of, specific_force, white_sigma
 from softjet_env.sim.backends import make_simulator
 from softjet_env.sim.free_body import euler_to_quat, quat_to_mat
 
@@ -343,13 +346,6 @@ def test_a_drawn_mass_is_a_trim_error_the_free_body_sinks_with():
 
 def test_docs_tables_give_every_key_and_its_default():
     """docs/REALISM.md's key tables are the schema's: every key with its default in the key's units."""
-    from pathlib import Path
-
-    from softjet_env.realism.config import DELAY_SCHEMA
-    from softjet_env.realism.currents import CURRENT_SCHEMA
-    from softjet_env.realism.schema import describe
-    from softjet_env.realism.sensors import SENSOR_SCHEMA
-
     doc = Path(__file__).resolve().parents[1] / "docs" / "REALISM.md"
     if not doc.is_file():
         pytest.skip("docs/ is not beside an installed package")
