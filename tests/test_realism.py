@@ -353,3 +353,27 @@ def test_docs_tables_give_every_key_and_its_default():
     for schema in (*SENSOR_SCHEMA.values(), DELAY_SCHEMA, CURRENT_SCHEMA):
         for key, default, meaning in describe(schema):
             assert f"| `{key}` | {default} | {meaning} |" in text, key
+
+
+def test_reading_some_vehicles_leaves_the_others_streams_alone():
+    """A partial read (a vector env's reset of some vehicles) draws nothing for the others: their
+    next readings are those of a suite that never made the partial read."""
+    r = load_realism("default")
+    specs = r.sensor_specs(0.05)
+    truth = {"specific_force": np.ones((3, 3)), "angular_rate": np.zeros((3, 3)), "depth": np.zeros(3),
+             "yaw": np.zeros(3), "crank_angle": np.zeros(3), "load": np.zeros(3)}
+    a, b = (SensorSuite(specs, 3, vehicle_seeds(1, 3)) for _ in range(2))
+    for s in (a, b):
+        s.reset()
+        s.read(truth, 0.0)
+    a.read(truth, 0.01, index=[1])  # only vehicle 1 of suite a
+    ya, yb = a.read(truth, 0.05), b.read(truth, 0.05)
+    assert np.array_equal(ya[[0, 2]], yb[[0, 2]]) and not np.array_equal(ya[1], yb[1])
+    dl = DelayPath(3, 0.05, 1, steps=1, tau=0.1)
+    ref = DelayPath(3, 0.05, 1, steps=1, tau=0.1)
+    for d in (dl, ref):
+        d.reset()
+        d(np.zeros(3))
+    dl(np.ones(3), index=[0])
+    out, expect = dl(np.full(3, 2.0)), ref(np.full(3, 2.0))
+    assert np.array_equal(out[1:], expect[1:]) and out[0] != expect[0]

@@ -34,6 +34,14 @@ def _per_vehicle(key: str, value, n: int, *, integer: bool = False) -> np.ndarra
     return v
 
 
+def _mask(n: int, index) -> np.ndarray:
+    act = np.ones(n, dtype=bool)
+    if index is not None:
+        act[:] = False
+        act[np.asarray(index, dtype=np.int64)] = True
+    return act
+
+
 class DeadTime:
     """Eq D1 for N vehicles and ``dim`` components; ``steps`` (N,) per-vehicle delays (ints)."""
 
@@ -53,18 +61,20 @@ class DeadTime:
         sel = slice(None) if index is None else np.asarray(index, dtype=np.int64)
         self._filled[sel] = False
 
-    def __call__(self, u) -> np.ndarray:
-        """Push inputs ``u`` (N, dim) (or (N,) for dim 1) and return the outputs d steps old."""
+    def __call__(self, u, index=None) -> np.ndarray:
+        """Push inputs ``u`` (N, dim) (or (N,) for dim 1) and return the outputs d steps old;
+        with ``index`` only those vehicles' lines move (the others' outputs are as before)."""
         x = np.asarray(u, dtype=float).reshape(self.n, self.dim)
-        fresh = ~self._filled
+        act = _mask(self.n, index)
+        fresh = act & ~self._filled
         if fresh.any():
             self._line[fresh] = x[fresh, None, :]
             self._filled[fresh] = True
         size = MAX_DELAY_STEPS + 1
-        self._head = (self._head + 1) % size
-        rows = np.arange(self.n)
-        self._line[rows, self._head] = x
-        out = self._line[rows, (self._head - self.steps) % size]
+        self._head = np.where(act, (self._head + 1) % size, self._head)
+        rows = np.flatnonzero(act)
+        self._line[rows, self._head[rows]] = x[rows]
+        out = self._line[np.arange(self.n), (self._head - self.steps) % size]
         return out.reshape(np.shape(u)) if np.ndim(u) == 1 and self.dim == 1 else out
 
 
@@ -97,15 +107,18 @@ class FirstOrderLag:
             self.y[sel] = np.asarray(value, dtype=float).reshape(-1, self.dim)
             self._started[sel] = True
 
-    def __call__(self, u) -> np.ndarray:
-        """The output after one step of input ``u`` (N, dim) held over dt."""
+    def __call__(self, u, index=None) -> np.ndarray:
+        """The output after one step of input ``u`` (N, dim) held over dt (with ``index``: only
+        those vehicles step)."""
         x = np.asarray(u, dtype=float).reshape(self.n, self.dim)
-        fresh = ~self._started
+        act = _mask(self.n, index)
+        fresh = act & ~self._started
         if fresh.any():
             self.y[fresh] = x[fresh]
             self._started[fresh] = True
         g = self.gain[:, None]
-        self.y = np.where(g == 1.0, x, self.y + g * (x - self.y))  # tau = 0 passes the input exactly
+        new = np.where(g == 1.0, x, self.y + g * (x - self.y))  # tau = 0 passes the input exactly
+        self.y = np.where(act[:, None], new, self.y)
         out = self.y.copy()
         return out.reshape(np.shape(u)) if np.ndim(u) == 1 and self.dim == 1 else out
 
@@ -132,8 +145,8 @@ class DelayPath:
         """No dead time and no lag on any vehicle (the path changes nothing)."""
         return not self.dead.steps.any() and not self.lag.tau.any()
 
-    def __call__(self, u) -> np.ndarray:
-        return self.lag(self.dead(u))
+    def __call__(self, u, index=None) -> np.ndarray:
+        return self.lag(self.dead(u, index), index)
 
 
 __all__ = ["DeadTime", "DelayPath", "FirstOrderLag", "MAX_DELAY_STEPS"]

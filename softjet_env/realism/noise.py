@@ -58,16 +58,20 @@ class VehicleNormals:
             self._rngs[int(i)] = vehicle_generator(s, self.stream)
             self._next[int(i)] = self.block
 
-    def draw(self) -> np.ndarray:
-        """(N, dim) standard normals: the next row of every vehicle's stream."""
+    def draw(self, active=None) -> np.ndarray:
+        """(N, dim) standard normals: the next row of every vehicle's stream, or only of the
+        vehicles where the (N,) mask ``active`` is true (the others' rows are 0, their streams
+        do not advance)."""
         if self.dim == 0:
             return self._buffer[:, 0, :]
-        empty = np.flatnonzero(self._next >= self.block)
+        act = np.ones(self.n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
+        empty = np.flatnonzero(act & (self._next >= self.block))
         for i in empty.tolist():
             self._buffer[i] = self._rngs[i].standard_normal((self.block, self.dim))
             self._next[i] = 0
-        out = self._buffer[np.arange(self.n), self._next]
-        self._next += 1
+        rows = np.minimum(self._next, self.block - 1)
+        out = np.where(act[:, None], self._buffer[np.arange(self.n), rows], 0.0)
+        self._next += act
         return out
 
     def generator(self, i: int) -> np.random.Generator:

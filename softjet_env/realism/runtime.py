@@ -133,9 +133,19 @@ class RealismRuntime:
             return None
         return self.current.step(self.dt, depth)
 
-    def truth(self, sim, command) -> dict[str, np.ndarray]:
+    def truth(self, sim, command, index=None) -> dict[str, np.ndarray]:
         """The true values the enabled sensors read, from simulator ``sim`` after a step at crank
-        command ``command`` (N,) (rad/s, the motor's free speed)."""
+        command ``command`` (N,) (rad/s, the motor's free speed). The accelerations are the
+        velocity change since the last call; ``index`` keeps that memory for those vehicles only
+        (a partial reset reads its vehicles at rest, the others keep their step)."""
+        keep_v, keep_r = self._prev_velocity.copy(), self._prev_eps_rate.copy()
+        out = self._truth(sim, command)
+        if index is not None:
+            sel = np.setdiff1d(np.arange(self.n), np.asarray(index, dtype=np.int64))
+            self._prev_velocity[sel], self._prev_eps_rate[sel] = keep_v[sel], keep_r[sel]
+        return out
+
+    def _truth(self, sim, command) -> dict[str, np.ndarray]:
         shell = sim.shell
         out: dict[str, np.ndarray] = {"crank_angle": shell.alpha}
         if self.kind == "surge":
@@ -162,16 +172,17 @@ class RealismRuntime:
             else:  # the cable tension the shell's motion needs, 0 while the cable is slack
                 rate = shell.eps_rate
                 acc_eps = (rate - self._prev_eps_rate) / self.dt
-                self._prev_eps_rate = rate
+                self._prev_eps_rate = np.asarray(rate, dtype=float).copy()
                 out["load"] = np.where(shell.taut, self.load.tension(shell.eps, rate, acc_eps), 0.0)
         return out
 
-    def observe(self, truth: Mapping[str, np.ndarray], time) -> np.ndarray:
-        """The readings (N, dim) of ``truth`` at ``time`` (N,) (s), after the sensing path."""
-        y = self.sensors.read(truth, time)
+    def observe(self, truth: Mapping[str, np.ndarray], time, index=None) -> np.ndarray:
+        """The readings (N, dim) of ``truth`` at ``time`` (N,) (s), after the sensing path; with
+        ``index`` only those vehicles are read (the others' rows: their last readings)."""
+        y = self.sensors.read(truth, time, index)
         if self.sensing.identity or y.shape[1] == 0:
             return y
-        return self.sensing(y)
+        return self.sensing(y, index)
 
 
 def reading_units() -> dict[str, str]:

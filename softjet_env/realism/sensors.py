@@ -168,14 +168,20 @@ class Channel:
         self.last_sample[ids] = -math.inf
         self.last_bias[ids] = time
 
-    def read(self, truth, time) -> np.ndarray:
-        """Readings (N, dim) of true values ``truth`` (N, dim) at times ``time`` (N,) (s)."""
+    def read(self, truth, time, index=None) -> np.ndarray:
+        """Readings (N, dim) of true values ``truth`` (N, dim) at times ``time`` (N,) (s); with
+        ``index`` only those vehicles are read (a partial reset), the others' state and streams
+        stay as they were."""
         x = np.asarray(truth, dtype=float).reshape(self.n, self.spec.dim)
         t = np.broadcast_to(np.asarray(time, dtype=float), (self.n,))
         spec = self.spec
         period = 1.0 / spec.sample_rate if spec.sample_rate > 0 else 0.0
-        due = t >= self.last_sample + period - 1e-9 * max(period, 1.0)
-        xi = self.normals.draw()  # drawn every call, used where due: a vehicle's stream is its own
+        active = np.ones(self.n, dtype=bool)
+        if index is not None:
+            active[:] = False
+            active[np.asarray(index, dtype=np.int64)] = True
+        due = active & (t >= self.last_sample + period - 1e-9 * max(period, 1.0))
+        xi = self.normals.draw(active)  # drawn at every read, used where due: a vehicle's stream is its own
         if due.any():
             d = spec.dim
             dt = np.maximum(t - self.last_bias, 0.0)
@@ -265,8 +271,9 @@ class SensorSuite:
         for c in self.channels.values():
             c.reset(index, seeds=seeds, time=time, noise_scale=noise_scale)
 
-    def read(self, truth: Mapping[str, np.ndarray], time) -> np.ndarray:
-        """(N, dim) readings from ``truth`` (TRUTH's keys of the enabled sensors, (N,) or (N, 3))."""
+    def read(self, truth: Mapping[str, np.ndarray], time, index=None) -> np.ndarray:
+        """(N, dim) readings from ``truth`` (TRUTH's keys of the enabled sensors, (N,) or (N, 3));
+        ``index``: read only those vehicles (:meth:`Channel.read`)."""
         parts = []
         for name, ch in self.channels.items():
             try:
@@ -274,7 +281,7 @@ class SensorSuite:
             except KeyError as exc:
                 raise ParameterError(f"sensors.{name}", f"needs the true value {exc.args[0]!r}; this "
                                      "environment does not provide it") from None
-            parts.append(ch.read(x, time))
+            parts.append(ch.read(x, time, index))
         return np.concatenate(parts, axis=1) if parts else np.zeros((self.n, 0))
 
 
