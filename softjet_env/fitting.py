@@ -315,20 +315,24 @@ class FitResult:
         return "\n".join(lines)
 
 
-def jacobian_intervals(jac: np.ndarray, r: np.ndarray, dof: int, level: float = 0.95) -> tuple[np.ndarray, float]:
-    """Standard errors and the t quantile of a least-squares fit at its optimum: with the
+def jacobian_intervals(jac: np.ndarray, r: np.ndarray, dof: int, level: float = 0.95, *,
+                       known_variance: bool = False) -> tuple[np.ndarray, float]:
+    """Standard errors and the quantile of a least-squares fit at its optimum: with the
     residuals ``r`` (m,) and their Jacobian ``jac`` (m, k) in the parameters' units,
     cov = s^2 (J^T J)^-1, s^2 = sum r^2 / dof (the Fisher information of Gaussian residuals of
-    variance s^2); the interval at ``level`` is estimate +- t_{dof} stderr. A singular J^T J
-    (a parameter the data cannot see) gives infinite errors."""
+    variance s^2); the interval at ``level`` is estimate +- t_{dof} stderr. With
+    ``known_variance`` the residuals are already divided by their known standard deviations:
+    s^2 = 1 and the normal quantile. A singular J^T J (a parameter the data cannot see) gives
+    infinite errors."""
     k = jac.shape[1]
-    s2 = float(r @ r) / dof
+    s2 = 1.0 if known_variance else float(r @ r) / dof
     try:
         cov = s2 * np.linalg.inv(jac.T @ jac)
         stderr = np.sqrt(np.maximum(np.diag(cov), 0.0))
     except np.linalg.LinAlgError:
         stderr = np.full(k, np.inf)
-    return stderr, float(stats.t.ppf(0.5 + 0.5 * level, dof))
+    q = 0.5 + 0.5 * level
+    return stderr, float(stats.norm.ppf(q) if known_variance else stats.t.ppf(q, dof))
 
 
 def fit(prototype, runs: Runs, names: Sequence[str] = DEFAULT_FIT, *, seconds: float | None = None,

@@ -17,7 +17,8 @@ Jacobian by central differences, all 2p + 1 points in one batch) or by CMA-ES (t
 package, one batch per generation). sigma_c is a channel's noise: given, or estimated from the
 residuals (a first pass with sigma_c = the channel's spread, then sigma_c^2 = S_c / (m_c (1 - p/m))
 and a second pass). The intervals are cov = s^2 (J^T J)^-1 at the optimum (the Fisher
-information of the weighted residuals; :func:`softjet_env.fitting.jacobian_intervals`).
+information of the weighted residuals; :func:`softjet_env.fitting.jacobian_intervals`), s^2 the
+weighted residuals' variance, or 1 when every channel's sigma is given.
 
 The synthetic traces of the tests and of docs/REALISM.md come from :func:`synthesize_trace`:
 the simulator with known coefficients plus white Gaussian sensor noise.
@@ -519,7 +520,9 @@ def intervals_at(prototype, traces: Sequence[Trace], estimate: Mapping[str, floa
 def _assess(idf: Identifier, z: np.ndarray, rel_step: float, method: str, status: str) -> Identification:
     r, J = idf.jacobian(z, rel_step)
     dof = idf.m - len(idf.names)
-    stderr, tq = jacobian_intervals(J / idf.scale[None, :], r, dof)
+    # every channel's noise given: the weighted residuals have unit variance by assumption
+    known = idf.fixed_sigma.keys() >= set(idf.channels)
+    stderr, tq = jacobian_intervals(J / idf.scale[None, :], r, dof, known_variance=known)
     estimate = z * idf.scale
     preds = idf.model.predict({PARAMETERS[n][0]: estimate[i:i + 1] for i, n in enumerate(idf.names)})
     residuals = [{c: _difference(c, pred[c][0], tr.measured[c]) for c in tr.measured}

@@ -14,6 +14,8 @@ import pytest
 from softjet_env.cli import main
 from softjet_env.errors import ParameterError
 from softjet_env.identification import (
+    Trace,
+    TraceModel,
     identify,
     intervals_at,
     parse_trace,
@@ -23,6 +25,7 @@ from softjet_env.identification import (
     write_trace,
 )
 from softjet_env.prototypes.prototype import load_prototype
+from softjet_env.sim.backends import make_simulator
 
 TRUE = {"C_d": 1.05, "X_AM": 0.12}       # prototype3 has C_d 1.2, X_AM 0.1027 kg: the fit starts there
 NOISE = {"x_m": 0.002, "u_m_per_s": 0.003}
@@ -53,15 +56,13 @@ def test_recovers_the_true_coefficients_inside_their_intervals(fitted):
 
 
 def test_twice_the_data_shrinks_the_intervals_by_root_two(fitted, traces):
-    """Both traces share their command, so J of the pair is J of one trace stacked twice:
-    (J^T J)^-1 halves and the standard errors shrink by sqrt(2) (up to the residual variance)."""
+    """Both traces share their command, so with the noise known J of the pair is J of one trace
+    stacked twice (J depends on the model, not on the noise drawn): (J^T J)^-1 halves and the
+    standard errors shrink by exactly sqrt(2)."""
     at = dict(zip(fitted.names, fitted.estimate, strict=True))
     one = intervals_at("prototype3", traces[:1], at, sigma=fitted.sigma, physics_dt=DT)
     two = intervals_at("prototype3", traces, at, sigma=fitted.sigma, physics_dt=DT)
-    s2 = [two.cost / two.dof, one.cost / one.dof]
-    ratio = two.stderr / one.stderr
-    assert np.allclose(ratio, math.sqrt(s2[0] / s2[1] / 2.0), rtol=0.02)
-    assert np.all(ratio < 0.8)
+    assert np.allclose(two.stderr / one.stderr, 1.0 / math.sqrt(2.0), rtol=1e-9)
 
 
 def test_cma_es_finds_the_drag_coefficient():
@@ -105,3 +106,30 @@ def test_cli_identify_writes_json_and_plot(tmp_path, capsys):
     assert out.with_suffix(".png").stat().st_size > 1000
     assert main(["identify", str(trace), "--fit", "C_q"]) == 2
     assert "unknown coefficient 'C_q'" in capsys.readouterr().err
+
+
+def test_the_6dof_channels_are_the_free_bodys_state():
+    """TraceModel's 6-DOF predictions are the simulator's pose, body velocity, attitude, gyro and
+    specific force (eq S4), vehicle by vehicle, read off an independent run."""
+    cmd = staircase_command(0.6, 0.1, seed=2, hold=0.3, low=8.0, high=12.0)
+    cols = ("x_m", "z_m", "u_m_per_s", "w_m_per_s", "pitch_rad", "gyro_y_rad_per_s", "accel_x_m_per_s2",
+            "accel_z_m_per_s2")
+    tr = Trace(time=cmd[0], command=cmd[1], measured={c: np.zeros_like(cmd[0]) for c in cols})
+    p = load_prototype("prototype3")
+    pred = TraceModel(p, [tr], "6dof", physics_dt=DT).predict({"c_d": np.array([0.9, 1.3])})[0]
+    sim = make_simulator(p, 1, backend="batch", kind="6dof", physics_dt=DT, nthread=1)
+    sim.set_coefficients(c_d=1.3)
+    sim.reset()
+    v_prev = sim.velocity[0]
+    for k in range(cmd[0].size - 1):
+        sim.step(np.array([cmd[1][k]]), 50)
+        R, v = sim.rotation[0], sim.velocity[0]
+        body, f = R.T @ v, R.T @ ((v - v_prev) / 0.1 + np.array([0.0, 0.0, 9.81]))
+        want = {"x_m": sim.position[0, 0], "z_m": sim.position[0, 2], "u_m_per_s": body[0], "w_m_per_s": body[2],
+                "pitch_rad": math.asin(-R[2, 0]), "gyro_y_rad_per_s": sim.angular_velocity[0, 1],
+                "accel_x_m_per_s2": f[0], "accel_z_m_per_s2": f[2]}
+        for c in cols:
+            assert pred[c][1, k + 1] == pytest.approx(want[c], rel=1e-9, abs=1e-12), (c, k)
+        v_prev = v
+    assert pred["accel_z_m_per_s2"][0, 0] == pytest.approx(9.81)  # at rest before the first step
+    assert not np.allclose(pred["x_m"][0], pred["x_m"][1])  # the two drag coefficients differ
