@@ -59,7 +59,7 @@ class DomainRandomization:
         self.ranges: dict[str, tuple[float, float]] = {}
         nominal = nominal_values(prototype, motor_time_constant)
         if isinstance(spec, (str, os.PathLike)):
-            spec = load_randomization(spec).resolve(prototype, motor_time_constant).only(
+            spec = load_randomization(spec, key="domain_randomization").resolve(prototype, motor_time_constant).only(
                 EPISODE_COEFFICIENTS, "the environments' domain_randomization",
                 "the sensors, delays and current are RealismWrapper(randomization=...)'s, a vehicle's mass, buoyancy"
                 " offset, added masses, thrust line and motor constants are softjet_env.realism.vehicle_variant's"

@@ -221,10 +221,11 @@ def randomization_from_mapping(data: Mapping[str, Any], source: str = "") -> Ran
     return RandomizationFile(entries, source)
 
 
-def load_randomization(path_or_name) -> RandomizationFile:
-    """Read a randomization file: a path, or the name of a shipped one (``"default"``)."""
-    path = resources.resolve("randomization", path_or_name, key="randomization")
-    return randomization_from_mapping(load_toml(path, "randomization"), source=str(path))
+def load_randomization(path_or_name, *, key: str = "randomization") -> RandomizationFile:
+    """Read a randomization file: a path, or the name of a shipped one (``"coefficients"``,
+    ``"realism"``, ``"vehicles"``); a missing or malformed file raises naming ``key``."""
+    path = resources.resolve("randomization", path_or_name, key=key)
+    return randomization_from_mapping(load_toml(path, key), source=str(path))
 
 
 def vehicle_variant(prototype: Prototype, draw: Mapping[str, float]) -> Prototype:
