@@ -38,6 +38,8 @@ import numpy as np
 from ..errors import ParameterError
 from . import jet
 from .constants import G_STANDARD, RHO_WATER
+from .hull import SurgeHull
+from .motor import ShellLoad
 
 if TYPE_CHECKING:  # physics/ imports nothing of prototypes/ at run time
     from ..prototypes.prototype import Prototype
@@ -464,3 +466,367 @@ __all__ = [
     "step_powers",
     "window_energy",
 ]
+
+
+# -- the whole account: battery to wake (docs/ENERGY.md section 8) -------------------------------
+@dataclasses.dataclass
+class RunSeries:
+    """One vehicle's per-step series of a run, SI, the input of :func:`account`.
+
+    Step quantities are the actuator's step-midpoint samples (physics/actuator.py
+    ``IntervalResult``), held over each step of ``dt`` (s): ``eps`` (m), ``eps_rate`` (m/s),
+    ``alpha`` (rad), ``crank_speed`` (rad/s), ``taut`` (bool), ``flow`` Q (m^3/s), ``thrust``
+    (N), ``water_volume`` (m^3); ``speed`` U (m/s) at the step ends, ``u0`` before the first step,
+    ``water_volume0`` (m^3, default the first step's). The drive, W per step: ``shaft_power`` the
+    mechanical power the drive delivers to the crank (None: an ideal crank that turns at the
+    imposed speed and delivers whatever the cable asks, the ``"ratio"`` and ``"drop"`` readings),
+    ``electrical_power`` V i, ``resistive_power`` R i^2, ``friction_power`` b (G omega)^2 (the
+    motor reading; None otherwise).
+    """
+
+    dt: float
+    eps: np.ndarray
+    eps_rate: np.ndarray
+    alpha: np.ndarray
+    crank_speed: np.ndarray
+    taut: np.ndarray
+    flow: np.ndarray
+    thrust: np.ndarray
+    water_volume: np.ndarray
+    speed: np.ndarray
+    u0: float = 0.0
+    water_volume0: float | None = None
+    shaft_power: np.ndarray | None = None
+    electrical_power: np.ndarray | None = None
+    resistive_power: np.ndarray | None = None
+    friction_power: np.ndarray | None = None
+
+    @property
+    def n_steps(self) -> int:
+        return int(np.shape(self.flow)[0])
+
+    @classmethod
+    def from_intervals(cls, results, *, u0: float = 0.0, water_volume0: float | None = None,
+                       motor=None, vehicle: int = 0) -> RunSeries:
+        """The series of vehicle ``vehicle`` from a run's consecutive ``IntervalResult``s (each
+        with ``hull_speed`` filled by the simulator; None: the hull at rest). ``motor`` (a
+        physics/motor.py ``DCMotor``) gives the drive's powers from each step's free motor speed
+        and crank speed (``loaded_speed="motor"``); None: an ideal crank."""
+        results = list(results)
+        if not results:
+            raise ParameterError("results", "needs at least one control interval")
+
+        def cat(key):
+            return np.concatenate([np.asarray(getattr(r, key))[:, vehicle] for r in results])
+
+        flow = cat("flow")
+        speed = (np.concatenate([np.asarray(r.hull_speed)[:, vehicle] for r in results])
+                 if all(r.hull_speed is not None for r in results) else np.zeros_like(flow))
+        series = cls(dt=float(results[0].dt), eps=cat("eps"), eps_rate=cat("eps_rate"), alpha=cat("alpha"),
+                     crank_speed=cat("crank_speed"), taut=cat("taut").astype(bool), flow=flow,
+                     thrust=cat("thrust"), water_volume=cat("water_volume"), speed=speed, u0=float(u0),
+                     water_volume0=water_volume0)
+        if motor is not None:
+            series.set_motor(motor, cat("motor_speed"))
+        return series
+
+    def set_motor(self, motor, motor_speed) -> None:
+        """Fill the drive's powers from ``motor`` (``DCMotor``) at the free motor speeds
+        ``motor_speed`` (rad/s, per step) and the series' crank speeds (its torque-speed line)."""
+        pw = motor.powers(np.asarray(motor_speed, dtype=float), self.crank_speed)
+        self.shaft_power = pw["mechanical"]
+        self.electrical_power = pw["electrical"]
+        self.resistive_power = pw["resistive"]
+        self.friction_power = pw["friction"]
+
+
+def crank_series(run, load) -> RunSeries:
+    """:func:`~.motor.simulate_crank`'s run (a ``CrankRun``, no hull) as a :class:`RunSeries`.
+
+    The shell's rate is its kinematics: s(alpha) omega while the cable is taut (eps = eps_c),
+    the refill law's -2 sqrt(V_e (eps_max - eps)) while it is slack (simulate_crank releases
+    always from eps_max); Q = dV'(eps) eps_rate (eq 5); the hull stays at rest. The drive: the
+    run's mechanical power (its torque times its crank speed) and, under the motor law, its
+    electrical, resistive and friction powers.
+    """
+    eps = np.asarray(run.eps, dtype=float)
+    taut = np.asarray(run.taut, dtype=bool)
+    s = load.crank_profile(run.alpha)[1]
+    rate = np.where(taut, s * run.crank_speed,
+                    -2.0 * np.sqrt(np.maximum(load.v_e * (load.top - eps), 0.0)) * (eps > 0.0))
+    flow = load.dv(eps) * rate
+    p = load.prototype
+    has_motor = bool(np.any(run.electrical))
+    return RunSeries(dt=float(run.dt), eps=eps, eps_rate=rate, alpha=np.asarray(run.alpha, dtype=float),
+                     crank_speed=np.asarray(run.crank_speed, dtype=float), taut=taut, flow=flow,
+                     thrust=np.zeros_like(eps), water_volume=np.asarray(p.water_volume(eps), dtype=float),
+                     speed=np.zeros_like(eps), shaft_power=np.asarray(run.mechanical, dtype=float),
+                     electrical_power=run.electrical if has_motor else None,
+                     resistive_power=run.resistive if has_motor else None,
+                     friction_power=run.friction if has_motor else None)
+
+
+#: The account's terms (J), in the order of docs/ENERGY.md section 8's chain.
+ACCOUNT_TERMS = (
+    "input", "electrical", "winding_loss", "friction_loss", "shaft_work", "drive_mismatch", "cable_work",
+    "constraint_work_slack", "constraint_work_taut", "impulsive_work", "elastic_change", "pressure_work",
+    "column_change", "nozzle_loss", "jet_out", "jet_in", "useful_work", "wake", "kinetic_body",
+    "kinetic_water", "kinetic_added", "drag", "mass_flux", "added_mass_flux",
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class EnergyAccount:
+    """Every energy (J) of a window of steps, from the battery to the wake (docs/ENERGY.md
+    section 8). One vehicle, floats. The chain, each line an equation of the model:
+
+    * motor: ``electrical`` = ``winding_loss`` + ``friction_loss`` + ``shaft_work``
+    * drive: ``shaft_work`` = ``cable_work`` + ``drive_mismatch``
+    * wall: ``cable_work`` + ``constraint_work`` = ``elastic_change`` + ``pressure_work``
+    * water: ``pressure_work`` + ``impulsive_work`` = ``jet_out`` + ``jet_in`` + ``column_change``
+      + ``nozzle_loss``
+    * jet: ``jet_out`` + ``jet_in`` = ``useful_work`` + ``wake``
+    * hull: ``useful_work`` = ``kinetic_body`` + ``kinetic_water`` + ``kinetic_added`` (their
+      changes) + ``drag`` + ``mass_flux`` + ``added_mass_flux``
+
+    ``input`` is ``electrical`` under the motor reading, else ``shaft_work`` (an ideal crank:
+    ``shaft_work`` = ``cable_work``). The model-defect terms, energy the paper's kinematics
+    supplies (> 0) or absorbs (< 0) that no force of the model does: ``constraint_work_slack``
+    (the wall's imposed motion with the cable slack, against the force model's F = 0),
+    ``constraint_work_taut`` (the "cannot push" phase: the shell follows the crank while the force
+    model would need a pushing cable), ``impulsive_work`` (the flow's jumps, the water column's
+    kinetic energy changed in no time), and ``drive_mismatch`` (shaft work not passed to the
+    cable: the motor reading's constant half-turn speed). ``residual`` is what no term holds.
+    """
+
+    input: float
+    electrical: float
+    winding_loss: float
+    friction_loss: float
+    shaft_work: float
+    drive_mismatch: float
+    cable_work: float
+    constraint_work_slack: float
+    constraint_work_taut: float
+    impulsive_work: float
+    elastic_change: float
+    pressure_work: float
+    column_change: float
+    nozzle_loss: float
+    jet_out: float
+    jet_in: float
+    useful_work: float
+    wake: float
+    kinetic_body: float
+    kinetic_water: float
+    kinetic_added: float
+    drag: float
+    mass_flux: float
+    added_mass_flux: float
+    duration: float = 0.0
+    cycles: int = 0
+
+    @property
+    def constraint_work(self) -> float:
+        return self.constraint_work_slack + self.constraint_work_taut
+
+    @property
+    def model_defect(self) -> float:
+        """The model-defect terms as sinks (J): drive_mismatch - constraint_work - impulsive_work."""
+        return self.drive_mismatch - self.constraint_work - self.impulsive_work
+
+    @property
+    def sinks(self) -> dict[str, float]:
+        """Where the input goes (J): every term of the summed chain, as sinks (they add to ``input``
+        up to :attr:`residual`); the model defects enter with their sign as sinks."""
+        return {
+            "winding_loss": self.winding_loss, "friction_loss": self.friction_loss,
+            "drive_mismatch": self.drive_mismatch, "constraint_work": -self.constraint_work,
+            "impulsive_work": -self.impulsive_work, "elastic_change": self.elastic_change,
+            "column_change": self.column_change, "nozzle_loss": self.nozzle_loss, "wake": self.wake,
+            "kinetic_change": self.kinetic_body + self.kinetic_water + self.kinetic_added,
+            "drag": self.drag, "mass_flux": self.mass_flux, "added_mass_flux": self.added_mass_flux,
+        }
+
+    @property
+    def links(self) -> dict[str, float]:
+        """Each equation's own residual (J): motor, drive, wall, water, hull (the jet line is the
+        definition of ``wake``)."""
+        ke = self.kinetic_body + self.kinetic_water + self.kinetic_added
+        return {
+            "motor": (self.electrical - self.winding_loss - self.friction_loss - self.shaft_work
+                      if self.electrical else 0.0),
+            "drive": self.shaft_work - self.cable_work - self.drive_mismatch,
+            "wall": self.cable_work + self.constraint_work - self.elastic_change - self.pressure_work,
+            "water": (self.pressure_work + self.impulsive_work - self.jet_out - self.jet_in
+                      - self.column_change - self.nozzle_loss),
+            "hull": self.useful_work - ke - self.drag - self.mass_flux - self.added_mass_flux,
+        }
+
+    @property
+    def residual(self) -> float:
+        """input minus every sink (J): the sum of :attr:`links`."""
+        return self.input - sum(self.sinks.values())
+
+    @property
+    def relative_residual(self) -> float:
+        """|residual| / |input| (-)."""
+        return abs(self.residual) / abs(self.input) if self.input else math.inf
+
+    def to_dict(self) -> dict:
+        """JSON-ready: every term (J), the links, the residual and its relative size."""
+        d = {f"{k}_J": float(getattr(self, k)) for k in ACCOUNT_TERMS}
+        d.update({"duration_s": self.duration, "cycles": self.cycles,
+                  "model_defect_J": self.model_defect, "residual_J": self.residual,
+                  "relative_residual": finite_or_none(self.relative_residual)})
+        d["links_J"] = {k: float(v) for k, v in self.links.items()}
+        return d
+
+
+def _crank_acceleration(w, taut, dt) -> np.ndarray:
+    """d omega/dt (rad/s^2) per step by central differences where the crank speed is smooth (both
+    neighbours taut like the step, no jump), one-sided at a run's ends, 0 at a jump of the speed
+    (a mode change: its energy is the flow's jump, :func:`account`'s impulsive work)."""
+    w = np.asarray(w, dtype=float)
+    n = w.size
+    out = np.zeros(n)
+    if n < 3:
+        return out
+    d = np.diff(w)
+    small = np.abs(d) <= 2e-3 * np.maximum(np.abs(w[1:]), np.abs(w[:-1])) + 1e-12
+    same = taut[1:] == taut[:-1]
+    ok = small & same  # a smooth link between steps j and j+1
+    both = ok[1:] & ok[:-1]
+    out[1:-1] = np.where(both, (w[2:] - w[:-2]) / (2.0 * dt), 0.0)
+    return out
+
+
+def contraction_ends(run: RunSeries, load) -> np.ndarray:
+    """Steps where a contraction has just ended: alpha crossed pi with the shell at eps_max
+    (within 0.1 %). The flow is smooth there (eps_rate = 0 on both sides, Q = 0), so the stores
+    are read without a jump: :func:`cycle_account`'s cycle boundaries."""
+    a = np.asarray(run.alpha, dtype=float)
+    crossed = (a[1:] >= math.pi) & (a[:-1] < math.pi)
+    full = np.asarray(run.eps, dtype=float)[1:] >= 0.999 * load.top
+    return np.nonzero(crossed & full)[0] + 1
+
+
+def account(prototype, run: RunSeries, *, hull=None, load=None, start: int = 0,
+            stop: int | None = None) -> EnergyAccount:
+    """The energy account (:class:`EnergyAccount`) of steps ``start:stop`` of ``run``.
+
+    ``prototype`` gives the shell's force model (physics/motor.py ``ShellLoad``: elastic force F_e,
+    cavity pressure p = 1/2 rho q|q| + rho L_eff dq/dt); ``load`` overrides it (e.g. per-vehicle
+    C_s, V_e); ``hull`` the hull's mass, added mass and drag (default the prototype's
+    ``SurgeHull``; its ``added_mass_law`` "shape" adds the added-mass terms). A control interval,
+    a cycle or a run: any window. Derivation: docs/ENERGY.md section 8.
+    """
+    load = ShellLoad(prototype) if load is None else load
+    hull = SurgeHull.from_prototype(prototype) if hull is None else hull
+    dt = _positive_dt(run.dt)
+    n = run.n_steps
+    stop = n if stop is None else int(stop)
+    start = int(start)
+    if not (0 <= start < stop <= n):
+        raise ParameterError("start", f"window {start}:{stop} must lie in 0:{n} with start < stop")
+    sl = slice(start, stop)
+    eps, rate = np.asarray(run.eps, dtype=float), np.asarray(run.eps_rate, dtype=float)
+    taut = np.asarray(run.taut, dtype=bool)
+    w = np.asarray(run.crank_speed, dtype=float)
+    _, s, s2 = load.crank_profile(run.alpha)
+    wdot = _crank_acceleration(w, taut, dt)
+    # the shell's acceleration from its kinematics: the crank's profile while taut, the refill law
+    # eps_r - V_e (t - t_r)^2 while slack (0 once refilled)
+    acc = np.where(taut, s2 * w * w + s * wdot, np.where(eps > 0.0, -2.0 * load.v_e, 0.0))
+    rho, a_nz = load.rho, prototype.nozzle_area
+    flow = np.asarray(run.flow, dtype=float)
+    c_f = np.where(flow > 0.0, prototype.c_f_out, prototype.c_f_in)
+    d1, d2 = load.dv(eps), load.d2v(eps)
+    pressure = load.pressure(eps, rate, acc)
+    f_req = load.elastic_force(eps) + d1 * pressure  # the force the imposed motion needs (N)
+    tension = np.where(taut & (f_req > 0.0), f_req, 0.0)  # a cable pulls only
+    p_req, p_cable = f_req * rate, tension * rate
+    q = c_f * flow / a_nz
+    jet_p = 0.5 * rho * np.abs(flow) * q * q
+    flow_rate = d2 * rate * rate + d1 * acc  # dQ/dt from the kinematics
+
+    def col(Q):
+        return 0.5 * rho * load.l_eff * np.where(Q > 0.0, prototype.c_f_out, prototype.c_f_in) * Q * Q / a_nz
+
+    # the flow on either side of each step boundary inside the window (step midpoint +- dt/2)
+    q_after = flow[sl] + 0.5 * dt * flow_rate[sl]
+    q_before = flow[sl] - 0.5 * dt * flow_rate[sl]
+    impulsive = float(np.sum(col(q_before[1:]) - col(q_after[:-1])))
+    eps_start = eps[start] - 0.5 * dt * rate[start]
+    eps_end = eps[stop - 1] + 0.5 * dt * rate[stop - 1]
+    # the hull: U continuous (trapezoid of the end speeds), thrust, flow and masses held per step
+    u = np.asarray(run.speed, dtype=float)
+    u_a = np.concatenate([[run.u0], u[:-1]])[sl]
+    u_b = u[sl]
+    u_mean, u2_mean = 0.5 * (u_a + u_b), 0.5 * (u_a * u_a + u_b * u_b)
+    vol = np.asarray(run.water_volume, dtype=float)
+    v0 = (vol[0] if run.water_volume0 is None else float(run.water_volume0)) if start == 0 else vol[start - 1]
+    m_a = hull.added_mass_matrix(np.array([v0, vol[stop - 1]]))[:, 0, 0]
+    am_rate = hull.added_mass_rate(vol[sl], flow[sl])[:, 0, 0]
+    ua, ub = float(u_a[0]), float(u_b[-1])
+    out = flow[sl] > 0.0
+    shaft = (float(np.sum(p_cable[sl]) * dt) if run.shaft_power is None
+             else float(np.sum(np.asarray(run.shaft_power)[sl]) * dt))
+    cable = float(np.sum(p_cable[sl]) * dt)
+
+    def total(x):
+        return 0.0 if x is None else float(np.sum(np.asarray(x)[sl]) * dt)
+
+    electrical = total(run.electrical_power)
+    jet_out = float(np.sum(np.where(out, jet_p[sl], 0.0)) * dt)
+    jet_in = float(np.sum(np.where(out, 0.0, jet_p[sl])) * dt)
+    useful = float(np.sum(np.asarray(run.thrust)[sl] * u_mean) * dt)
+    drag = float(np.sum(0.5 * hull.drag_constant * (np.abs(u_a) ** 3 + np.abs(u_b) ** 3)) * dt)
+    slack_k = float(np.sum(np.where(taut, 0.0, p_req - p_cable)[sl]) * dt)
+    taut_k = float(np.sum(np.where(taut, p_req - p_cable, 0.0)[sl]) * dt)
+    bernoulli = 0.5 * rho * q * np.abs(q) * flow  # the steady part of p Q
+    return EnergyAccount(
+        input=electrical if run.electrical_power is not None else shaft,
+        electrical=electrical,
+        winding_loss=total(run.resistive_power),
+        friction_loss=total(run.friction_power),
+        shaft_work=shaft,
+        drive_mismatch=shaft - cable,
+        cable_work=cable,
+        constraint_work_slack=slack_k,
+        constraint_work_taut=taut_k,
+        impulsive_work=impulsive,
+        elastic_change=float(load.elastic_energy(eps_end) - load.elastic_energy(eps_start)),
+        pressure_work=float(np.sum((pressure * flow)[sl]) * dt),
+        column_change=float(col(q_after[-1]) - col(q_before[0])),
+        nozzle_loss=float(np.sum((bernoulli - jet_p)[sl]) * dt),
+        jet_out=jet_out,
+        jet_in=jet_in,
+        useful_work=useful,
+        wake=jet_out + jet_in - useful,
+        kinetic_body=0.5 * hull.mass * (ub * ub - ua * ua),
+        kinetic_water=0.5 * rho * (vol[stop - 1] * ub * ub - v0 * ua * ua),
+        kinetic_added=0.5 * float(m_a[1] * ub * ub - m_a[0] * ua * ua),
+        drag=drag,
+        mass_flux=float(np.sum(0.5 * rho * flow[sl] * u2_mean) * dt),
+        added_mass_flux=float(np.sum(0.5 * am_rate * u2_mean) * dt),
+        duration=(stop - start) * dt,
+    )
+
+
+def cycle_account(prototype, run: RunSeries, *, hull=None, load=None, start: int | None = None) -> EnergyAccount | None:
+    """The account (:func:`account`) over the whole cycles of ``run`` from step ``start`` on
+    (default: half the run, past the spin-up): contraction end to contraction end
+    (:func:`contraction_ends`, where the flow is smooth and the stores are back where they were:
+    their change over a steady cycle is zero). None with fewer than two contraction ends there.
+
+    The library entry for a closure check (``softjet verify``'s energy case, eval/energy_table.py):
+    ``cycle_account(p, series).relative_residual``.
+    """
+    load = ShellLoad(prototype) if load is None else load
+    ends = contraction_ends(run, load)
+    ends = ends[ends >= (run.n_steps // 2 if start is None else int(start))]
+    if ends.size < 2:
+        return None
+    acc = account(prototype, run, hull=hull, load=load, start=int(ends[0]), stop=int(ends[-1]))
+    return dataclasses.replace(acc, cycles=int(ends.size - 1))

@@ -163,6 +163,7 @@ class ShellLoad:
         self._grid = grid
         self._d1 = slopes
         self._d2 = np.gradient(slopes, grid)
+        self._elastic_table: tuple[np.ndarray, np.ndarray] | None = None  # built at first use
 
     # volume derivatives
     def dv(self, eps):
@@ -208,6 +209,18 @@ class ShellLoad:
         rate = -2.0 * np.sqrt(self.v_e * (self.top - e))
         f = -self.dv(e) * self.pressure(e, rate, -2.0 * self.v_e)
         return np.maximum(f, 0.0)
+
+    def elastic_energy(self, eps):
+        """The shell's elastic energy E_e(eps) = int_0^eps F_e de (J), the store that pays the
+        passive refill (docs/ENERGY.md section 8); the trapezoid of :meth:`elastic_force` on 4097
+        contractions over [0, eps_max], built once, interpolated linearly (clipped to the range)."""
+        table = self._elastic_table
+        if table is None:
+            e = np.linspace(0.0, self.top, 4097)
+            f = self.elastic_force(e)
+            w = np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(e))])
+            table = self._elastic_table = (e, w)
+        return np.interp(np.clip(np.asarray(eps, dtype=float), 0.0, self.top), *table)
 
     def tension(self, eps, eps_rate, eps_acc):
         """Cable-bundle force F = F_e(eps) + p dV'(eps) (N) the shell needs, >= 0 (a cable cannot push)."""

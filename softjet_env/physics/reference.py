@@ -80,6 +80,10 @@ class ReferenceResult:
     resistive_power: np.ndarray | None = None
     friction_power: np.ndarray | None = None
     motor_speed: np.ndarray | None = None  # free motor speed omega_m (rad/s), the supply voltage's
+    # the shell's rate (m/s) and the crank angle (rad) per step, for the whole account (series())
+    eps_rate: np.ndarray | None = None
+    alpha: np.ndarray | None = None
+    hull: Hull | None = None  # the hull integrated (its added-mass law enters the account)
 
     @property
     def duration(self) -> float:
@@ -152,6 +156,19 @@ class ReferenceResult:
     def _kinetic_energy0(self) -> float:
         return float(energy_model.kinetic_energies(self.u0, self.water_volume0, self.energy_constants)["total"])
 
+    def series(self) -> energy_model.RunSeries:
+        """The run as :class:`~.energy.RunSeries`, the input of :func:`~.energy.account` and
+        :func:`~.energy.cycle_account` (docs/ENERGY.md section 8), with the motor's powers under
+        ``loaded_speed="motor"``."""
+        s = energy_model.RunSeries(
+            dt=self.dt, eps=self.eps, eps_rate=self.eps_rate, alpha=self.alpha, crank_speed=self.crank_speed,
+            taut=self.taut, flow=self.flow, thrust=self.thrust, water_volume=self.water_volume, speed=self.U,
+            u0=self.u0, water_volume0=self.water_volume0)
+        if self.electrical_power is not None:
+            s.shaft_power, s.electrical_power = self.mechanical_power, self.electrical_power
+            s.resistive_power, s.friction_power = self.resistive_power, self.friction_power
+        return s
+
     def energy_summary(self, mass: float | None = None) -> dict:
         """The run's energy figures as a JSON-ready dict (:meth:`.energy.WindowEnergy.to_dict`),
         costs with ``mass`` (default M_th), plus the balance's relative residual."""
@@ -200,7 +217,7 @@ def simulate_reference(
     water_volume0 = float(p.water_volume(act.eps)[0])
     command = omega if callable(omega) else (lambda _t, w=float(omega): w)
 
-    keys = ("eps", "thrust", "flow", "water_volume", "crank_speed", "taut") + (
+    keys = ("eps", "eps_rate", "alpha", "thrust", "flow", "water_volume", "crank_speed", "taut") + (
         ("motor_speed",) if act.loaded_speed == "motor" else ())
     parts: dict[str, list[np.ndarray]] = {k: [] for k in keys}
     done = 0
@@ -298,5 +315,8 @@ def simulate_reference(
         water_volume0=water_volume0,
         u0=float(u0),
         energy_constants=constants,
+        eps_rate=series["eps_rate"],
+        alpha=series["alpha"],
+        hull=hull,
         **motor,
     )

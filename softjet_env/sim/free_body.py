@@ -522,6 +522,7 @@ class FreeBodyPhysics(_FreeBodyBase):
         a_one = a_lin[0].tolist()
         w_one = wind[0].tolist()
         half_dt = 0.5 * self.physics_dt
+        speeds = np.empty(n_steps)
         for j in range(n_steps):
             bm[b] = massl[j]
             bi[b] = inertial[j]
@@ -534,6 +535,10 @@ class FreeBodyPhysics(_FreeBodyBase):
             _added_mass_force_one(model, data, xflat.tolist(), qvel.tolist(), bias.tolist(), passive.tolist(),
                                   fl[j], ml[j], bl[j], a_one, w_one, rate, half_dt, y, x, qfrc)
             mujoco.mj_step2(model, data)
+            speeds[j] = qvel[0]
+        # the world-x velocity of O at every step's end (m/s): the surge speed of a hull that keeps
+        # its initial heading (nozzle angle 0), for the energy account (physics/energy.py)
+        res.hull_speed = speeds[:, None]
         self.last = res
         self.last_nozzle = angles
         self.update_visuals()
