@@ -141,7 +141,7 @@ def _end_speeds(speed, u0, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def step_powers(thrust, flow, water_volume, speed, constants: EnergyConstants, *,
-                u0=0.0) -> dict[str, np.ndarray]:
+                u0=0.0, added_mass=None, added_mass_rate=None) -> dict[str, np.ndarray]:
     """Step-averaged powers (W) and step-end kinetic energies (J), arrays of the input's shape.
 
     ``thrust`` tau (N), ``flow`` Q (m^3/s) and ``water_volume`` V (m^3) are the step values held
@@ -150,7 +150,13 @@ def step_powers(thrust, flow, water_volume, speed, constants: EnergyConstants, *
 
     ``jet`` 1/2 rho |Q| q^2 (``jet_expulsion``, ``jet_ingestion``), ``useful`` tau U,
     ``drag`` k |U|^3, ``mass_flux`` +1/2 rho Q U^2 (= -1/2 dM/dt U^2), and the step-end
-    ``ke_body``, ``ke_added_mass``, ``ke_water`` and ``ke_total``.
+    ``ke_body``, ``ke_added_mass``, ``ke_water`` and ``ke_total``; ``added_mass_flux``
+    +1/2 (dm_a/dt) U^2.
+
+    A shape-dependent added mass (docs/MODEL.md section 5a) passes ``added_mass`` m_a(V) (kg) and
+    ``added_mass_rate`` dm_a/dt (kg/s) per step (the input's shape): the kinetic energy then uses
+    m_a(V) and the balance gains +1/2 (dm_a/dt) U^2 (docs/ENERGY.md section 2); default: the
+    constant X_AM of ``constants``, no rate.
     """
     thrust = np.asarray(thrust, dtype=float)
     flow = np.asarray(flow, dtype=float)
@@ -158,7 +164,10 @@ def step_powers(thrust, flow, water_volume, speed, constants: EnergyConstants, *
     u_mean = 0.5 * (u_a + u_b)
     u2_mean = 0.5 * (u_a * u_a + u_b * u_b)
     out_p, in_p = jet_power_split(flow, constants)
+    if added_mass is not None:
+        constants = dataclasses.replace(constants, added_mass=np.asarray(added_mass, dtype=float))
     ke = kinetic_energies(u_b, water_volume, constants)
+    rate = 0.0 if added_mass_rate is None else np.asarray(added_mass_rate, dtype=float)
     return {
         "jet": out_p + in_p,
         "jet_expulsion": out_p,
@@ -170,6 +179,7 @@ def step_powers(thrust, flow, water_volume, speed, constants: EnergyConstants, *
         "ke_added_mass": ke["added_mass"],
         "ke_water": ke["water"],
         "ke_total": ke["total"],
+        "added_mass_flux": 0.5 * rate * u2_mean * np.ones_like(u2_mean),
     }
 
 
@@ -178,8 +188,10 @@ class EnergyBalance:
     """Energies (J) over a run; arrays of shape (N,) for N vehicles, floats for one.
 
     ``jet_work`` int tau U dt, ``kinetic_energy_change`` Delta(1/2 M U^2), ``drag_energy``
-    int D U dt, ``mass_flux_energy`` int -1/2 (dM/dt) U^2 dt; the balance (docs/ENERGY.md) is
-    jet_work = kinetic_energy_change + drag_energy + mass_flux_energy, and ``residual`` is
+    int D U dt, ``mass_flux_energy`` int -1/2 (dM/dt) U^2 dt (the water's), ``added_mass_flux_energy``
+    int 1/2 (dm_a/dt) U^2 dt (a shape-dependent added mass); the balance (docs/ENERGY.md) is
+    jet_work = kinetic_energy_change + drag_energy + mass_flux_energy + added_mass_flux_energy, and
+    ``residual`` is
     jet_work minus that right-hand side.
     """
 
@@ -187,10 +199,13 @@ class EnergyBalance:
     kinetic_energy_change: np.ndarray
     drag_energy: np.ndarray
     mass_flux_energy: np.ndarray
+    #: int 1/2 (dm_a/dt) U^2 dt (J): the shape-dependent added mass's term, 0 for a constant X_AM
+    added_mass_flux_energy: np.ndarray | float = 0.0
 
     @property
     def residual(self) -> np.ndarray:
-        return self.jet_work - (self.kinetic_energy_change + self.drag_energy + self.mass_flux_energy)
+        return self.jet_work - (self.kinetic_energy_change + self.drag_energy + self.mass_flux_energy
+                                + self.added_mass_flux_energy)
 
     @property
     def relative_residual(self) -> np.ndarray:
@@ -199,22 +214,31 @@ class EnergyBalance:
 
 
 def energy_balance(thrust, flow, water_volume, speed, dt: float, constants: EnergyConstants, *,
-                   u0=0.0, water_volume0=None) -> EnergyBalance:
+                   u0=0.0, water_volume0=None, added_mass=None, added_mass_rate=None,
+                   added_mass0=None) -> EnergyBalance:
     """The kinetic-energy balance of eq 9 over a run (see :class:`EnergyBalance`).
 
     The initial kinetic energy uses ``water_volume0`` (m^3; default: the first step's V) with
-    ``u0``; the final one the last step's V with the last speed.
+    ``u0``; the final one the last step's V with the last speed. A shape-dependent added mass:
+    ``added_mass`` and ``added_mass_rate`` per step as :func:`step_powers`, ``added_mass0`` (kg)
+    the added mass before the first step (default the first step's).
     """
     dt = _positive_dt(dt)
-    p = step_powers(thrust, flow, water_volume, speed, constants, u0=u0)
+    p = step_powers(thrust, flow, water_volume, speed, constants, u0=u0, added_mass=added_mass,
+                    added_mass_rate=added_mass_rate)
     v = np.asarray(water_volume, dtype=float)
     v0 = v[0] if water_volume0 is None else np.asarray(water_volume0, dtype=float)
-    ke0 = kinetic_energies(np.broadcast_to(np.asarray(u0, dtype=float), v[0].shape), v0, constants)["total"]
+    c0 = constants
+    if added_mass is not None:
+        a0 = np.asarray(added_mass, dtype=float)[0] if added_mass0 is None else added_mass0
+        c0 = dataclasses.replace(constants, added_mass=np.asarray(a0, dtype=float))
+    ke0 = kinetic_energies(np.broadcast_to(np.asarray(u0, dtype=float), v[0].shape), v0, c0)["total"]
     return EnergyBalance(
         jet_work=p["useful"].sum(axis=0) * dt,
         kinetic_energy_change=p["ke_total"][-1] - ke0,
         drag_energy=p["drag"].sum(axis=0) * dt,
         mass_flux_energy=p["mass_flux"].sum(axis=0) * dt,
+        added_mass_flux_energy=p["added_mass_flux"].sum(axis=0) * dt,
     )
 
 

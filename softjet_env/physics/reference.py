@@ -44,7 +44,7 @@ class ReferenceResult:
     step's held thrust, flow and volume and the step-end speeds): ``jet_power`` 1/2 rho |Q| q^2
     (W, >= 0 in both phases), ``useful_power`` tau U (W, signed), ``drag_power`` k |U|^3 (W),
     ``mass_flux_power`` -1/2 (dM/dt) U^2 (W), each a step average, and ``kinetic_energy``
-    1/2 (M_th + rho V + X_AM) U^2 (J) at the step end (``thrust=False``: tau = 0, the flow and its jet power remain).
+    1/2 (M_th + rho V + m_a(V)) U^2 (J) at the step end, m_a = X_AM or the shape law's (``thrust=False``: tau = 0, the flow and its jet power remain).
     ``water_volume0`` (m^3) and ``u0`` (m/s) are the state before the first step,
     ``energy_constants`` the constants used. Episode summaries:
     :meth:`energy` (any window), :attr:`propulsive_efficiency`, :attr:`energy_per_pulse`,
@@ -84,6 +84,9 @@ class ReferenceResult:
     eps_rate: np.ndarray | None = None
     alpha: np.ndarray | None = None
     hull: Hull | None = None  # the hull integrated (its added-mass law enters the account)
+    # a shape-dependent added mass: +1/2 (dm_a/dt) U^2 (W, step averages); None for a constant X_AM
+    added_mass_flux_power: np.ndarray | None = None
+    kinetic_energy0: float | None = None  # 1/2 M U^2 before the first step (J)
 
     @property
     def duration(self) -> float:
@@ -150,10 +153,14 @@ class ReferenceResult:
             kinetic_energy_change=float(self.kinetic_energy[-1] - self._kinetic_energy0),
             drag_energy=float(np.sum(self.drag_power) * self.dt),
             mass_flux_energy=float(np.sum(self.mass_flux_power) * self.dt),
+            added_mass_flux_energy=(0.0 if self.added_mass_flux_power is None
+                                    else float(np.sum(self.added_mass_flux_power) * self.dt)),
         )
 
     @property
     def _kinetic_energy0(self) -> float:
+        if self.kinetic_energy0 is not None:
+            return self.kinetic_energy0
         return float(energy_model.kinetic_energies(self.u0, self.water_volume0, self.energy_constants)["total"])
 
     def series(self) -> energy_model.RunSeries:
@@ -285,8 +292,13 @@ def simulate_reference(
     constants = en.EnergyConstants.from_prototype(
         p, **({"drag_constant": hull.drag_constant, "added_mass": hull.added_mass}
               if isinstance(hull, SurgeHull) else {}))
+    # a shape-dependent added mass (docs/MODEL.md section 5a): m_a(V) in the kinetic energy and the
+    # balance's +1/2 (dm_a/dt) U^2 (docs/ENERGY.md section 2); None for the constant X_AM
+    shaped = isinstance(hull, SurgeHull) and hull.added_mass_law != "constant"
+    m_a = hull.added_mass_matrix(series["water_volume"])[:, 0, 0] if shaped else None
     powers = en.step_powers(tau, series["flow"], series["water_volume"],
-                            us, constants, u0=u0)
+                            us, constants, u0=u0, added_mass=m_a,
+                            added_mass_rate=rate[:, 0, 0] if shaped else None)
     motor = {}
     if act.loaded_speed == "motor":
         pw = act.loaded_speed_law.motor.powers(series["motor_speed"], series["crank_speed"])
@@ -312,6 +324,10 @@ def simulate_reference(
         drag_power=powers["drag"],
         mass_flux_power=powers["mass_flux"],
         kinetic_energy=powers["ke_total"],
+        added_mass_flux_power=powers["added_mass_flux"] if shaped else None,
+        kinetic_energy0=float(en.kinetic_energies(
+            u0, water_volume0, dataclasses.replace(constants, added_mass=float(
+                hull.added_mass_matrix(np.array([water_volume0]))[0, 0, 0])) if shaped else constants)["total"]),
         water_volume0=water_volume0,
         u0=float(u0),
         energy_constants=constants,
