@@ -13,6 +13,17 @@ transport (whole run, its own distance). Model estimates, not measurements.
                                 [--seconds S]
 
 Writes JSON to FILE (atomically) or to stdout; progress goes to stderr.
+
+The whole account (docs/ENERGY.md section 8), regenerated on purpose:
+
+    python eval/energy_table.py --closure docs/data/energy_closure.json [--speeds 3,5,7.65,10,15,20,25]
+    python eval/energy_table.py --flow-figure docs/media/energy_flow.png
+
+``--closure`` runs the closure grid (crank speeds x prototypes x every loaded_speed, refill and
+added-mass reading x the reference integrator, SoftJet-v0's and SoftJet3D-v0's simulators and
+motor.simulate_crank) and writes its rows and summary as JSON, the rows as CSV beside it, and the
+Markdown table (largest residual per prototype and speed) beside it as .md; ``--flow-figure`` the
+energy-flow figure (three prototypes at 5.96, 7.65 and 15 rad/s, motor reading) with its JSON.
 """
 
 from __future__ import annotations
@@ -27,7 +38,8 @@ from scipy.optimize import brentq
 from tqdm import tqdm
 
 from softjet_env import load_prototype, simulate_reference
-from softjet_env.atomic_files import atomic_write_json
+from softjet_env.atomic_files import atomic_write_json, atomic_write_text
+from softjet_env.paper import energy_flow as ef
 from softjet_env.paper.protocol import paper_frequencies, parse_freqs
 from softjet_env.physics import energy as en
 from softjet_env.physics import motor as mo
@@ -113,15 +125,58 @@ def figures(p, f, c, load, law, seconds, run=None):
     return row
 
 
+CSV_KEYS = ("prototype", "simulator", "crank_speed_rad_per_s", "loaded_speed", "refill", "added_mass", "cycles",
+            "input_J", "relative_residual", "residual_J", "winding_loss_J", "friction_loss_J", "shaft_work_J",
+            "drive_mismatch_J", "cable_work_J", "constraint_work_slack_J", "constraint_work_taut_J",
+            "impulsive_work_J", "elastic_change_J", "column_change_J", "nozzle_loss_J", "jet_out_J", "jet_in_J",
+            "useful_work_J", "wake_J", "drag_J", "mass_flux_J", "added_mass_flux_J", "model_defect_J")
+
+
+def account_outputs(args, names) -> int:
+    """--closure and --flow-figure."""
+    if args.flow_figure:
+        with tqdm(total=len(names) * len(ef.FLOW_SPEEDS), desc="energy flow", file=sys.stderr) as bar:
+            data = ef.flow_accounts(names, ef.FLOW_SPEEDS, seconds=args.seconds, progress=bar.update)
+        for path in ef.plot_energy_flow(data, args.flow_figure):
+            print(f"wrote {path}", file=sys.stderr)
+    if args.closure:
+        speeds = [float(x) for x in args.speeds.split(",") if x.strip()]
+        per = len(ef.READINGS) * (len(ef.SIMULATORS) - 1) + 2
+        with tqdm(total=len(names) * len(speeds) * per, desc="closure grid", file=sys.stderr) as bar:
+            rows = ef.closure_grid(names, speeds, seconds=args.seconds, progress=bar.update)
+        out = {"note": "Energy closure of the whole account per steady cycle (docs/ENERGY.md section 8); "
+                       "relative_residual = |input - every term| / input.",
+               "seconds": args.seconds, "speeds_rad_per_s": speeds, "summary": ef.closure_summary(rows),
+               "rows": rows}
+        path = args.closure
+        atomic_write_json(path, out)
+        base = path[:-5] if path.endswith(".json") else path
+        lines = [",".join(CSV_KEYS)]
+        for r in rows:
+            lines.append(",".join("" if r.get(k) is None else f"{r[k]:.9g}" if isinstance(r.get(k), float)
+                                  else str(r.get(k)) for k in CSV_KEYS))
+        atomic_write_text(base + ".csv", "\n".join(lines) + "\n")
+        atomic_write_text(base + ".md", "\n".join(ef.closure_table(rows)) + "\n")
+        print(json.dumps(out["summary"], indent=1), file=sys.stderr)
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", default=None, help="output file (default: stdout)")
     ap.add_argument("--prototypes", default=",".join(PROTOTYPES))
     ap.add_argument("--grid", default=None, help="profile frequencies START:STOP:STEP or a list (default: the paper's 41)")
     ap.add_argument("--seconds", type=float, default=SECONDS, help="run length (s), default the paper's 25")
+    ap.add_argument("--closure", metavar="FILE.json", default=None,
+                    help="run the closure grid of the whole account instead (JSON, CSV and .md beside)")
+    ap.add_argument("--speeds", default="3,5,7.65,10,15,20,25", help="--closure's crank speeds (rad/s)")
+    ap.add_argument("--flow-figure", metavar="FILE.png", default=None,
+                    help="draw the energy-flow figure instead (JSON beside)")
     args = ap.parse_args(argv)
-    freqs = paper_frequencies() if args.grid is None else parse_freqs(args.grid)
     names = [s.strip() for s in args.prototypes.split(",") if s.strip()]
+    if args.closure or args.flow_figure:
+        return account_outputs(args, names)
+    freqs = paper_frequencies() if args.grid is None else parse_freqs(args.grid)
     law = mo.LoadedSpeedLaw("motor")
     out = {
         "note": "Model estimates (softjet_env, docs/ENERGY.md), not measurements. Mass in the costs: M_th.",

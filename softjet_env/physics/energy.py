@@ -524,6 +524,10 @@ class RunSeries:
     electrical_power: np.ndarray | None = None
     resistive_power: np.ndarray | None = None
     friction_power: np.ndarray | None = None
+    #: how the simulator integrated the hull over a step: "trapezoid" (RK4 or MuJoCo's implicitfast:
+    #: the drag's work is the trapezoid of k |U|^3) or "explicit" (semi-implicit Euler, the 6-DOF
+    #: simulator: the drag at the step's start speed times the step's mean speed)
+    hull_rule: str = "trapezoid"
 
     @property
     def n_steps(self) -> int:
@@ -697,12 +701,23 @@ class EnergyAccount:
         """|residual| / |input| (-)."""
         return abs(self.residual) / abs(self.input) if self.input else math.inf
 
+    @property
+    def gross_input(self) -> float:
+        """Energy entering the account from any source (J): the input plus what the model defects
+        inject (positive constraint or impulsive work, a negative drive mismatch). Under the kinematic
+        readings at fast cranks the flow's jumps inject several times the shaft work."""
+        injected = (max(self.constraint_work_slack, 0.0) + max(self.constraint_work_taut, 0.0)
+                    + max(self.impulsive_work, 0.0) + max(-self.drive_mismatch, 0.0))
+        return abs(self.input) + injected
+
     def to_dict(self) -> dict:
         """JSON-ready: every term (J), the links, the residual and its relative size."""
         d = {f"{k}_J": float(getattr(self, k)) for k in ACCOUNT_TERMS}
         d.update({"duration_s": self.duration, "cycles": self.cycles,
                   "model_defect_J": self.model_defect, "residual_J": self.residual,
-                  "relative_residual": finite_or_none(self.relative_residual)})
+                  "relative_residual": finite_or_none(self.relative_residual),
+                  "gross_input_J": self.gross_input,
+                  "gross_relative_residual": abs(self.residual) / self.gross_input if self.gross_input else None})
         d["links_J"] = {k: float(v) for k, v in self.links.items()}
         return d
 
@@ -805,7 +820,12 @@ def account(prototype, run: RunSeries, *, hull=None, load=None, start: int = 0,
     jet_out = float(np.sum(np.where(out, jet_p[sl], 0.0)) * dt)
     jet_in = float(np.sum(np.where(out, 0.0, jet_p[sl])) * dt)
     useful = float(np.sum(np.asarray(run.thrust)[sl] * u_mean) * dt)
-    drag = float(np.sum(0.5 * hull.drag_constant * (np.abs(u_a) ** 3 + np.abs(u_b) ** 3)) * dt)
+    if run.hull_rule == "explicit":  # v_b = v_a + dt a(v_a): the drag's exact work in the step
+        drag = float(np.sum(hull.drag_constant * u_a * np.abs(u_a) * u_mean) * dt)
+    elif run.hull_rule == "trapezoid":
+        drag = float(np.sum(0.5 * hull.drag_constant * (np.abs(u_a) ** 3 + np.abs(u_b) ** 3)) * dt)
+    else:
+        raise ParameterError("hull_rule", f"must be 'trapezoid' or 'explicit', got {run.hull_rule!r}")
     slack_k = float(np.sum(np.where(taut, 0.0, p_req - p_cable)[sl]) * dt)
     taut_k = float(np.sum(np.where(taut, p_req - p_cable, 0.0)[sl]) * dt)
     bernoulli = 0.5 * rho * q * np.abs(q) * flow  # the steady part of p Q

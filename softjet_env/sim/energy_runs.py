@@ -50,7 +50,10 @@ def record_series(simulator, omega: float, seconds: float, *, control_dt: float 
         results.append(simulator.step(float(omega), k))
         done += k
     motor = act.loaded_speed_law.motor if act.loaded_speed == "motor" else None
-    return RunSeries.from_intervals(results, u0=0.0, water_volume0=water0, motor=motor)
+    series = RunSeries.from_intervals(results, u0=0.0, water_volume0=water0, motor=motor)
+    if isinstance(simulator.hull, FreeHull):  # semi-implicit Euler (sim/free_body.py)
+        series.hull_rule = "explicit"
+    return series
 
 
 __all__ = ["account_hull", "record_series"]
