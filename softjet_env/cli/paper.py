@@ -11,6 +11,14 @@ from . import add_command
 from .model import PROTOTYPE_HELP
 
 
+def energy_flow_path(plot):
+    """The energy-flow figure written beside ``--plot FILE.png``: FILE_energy_flow.png."""
+    from pathlib import Path
+
+    p = Path(plot)
+    return p.with_name(p.stem + "_energy_flow.png")
+
+
 def _cmd_profile(args) -> int:
     from pathlib import Path
 
@@ -23,6 +31,10 @@ def _cmd_profile(args) -> int:
     if args.plot is not None:
         check_output_file(args.plot, key="--plot", suffixes=(".png",))
         check_output_file(Path(args.plot).with_suffix(".json"), key="--plot")  # written beside it
+        if args.energy:  # the energy-flow figure and its JSON, beside the plot
+            flow_png = energy_flow_path(args.plot)
+            check_output_file(flow_png, key="--plot")
+            check_output_file(flow_png.with_suffix(".json"), key="--plot")
     freqs = parse_freqs(args.freqs)  # "" is a mistake, not the default
     prof = profile(args.prototype, freqs, args.seconds, progress=not args.no_progress, energy=args.energy,
                    mean_speed=args.mean_speed)
@@ -33,6 +45,11 @@ def _cmd_profile(args) -> int:
         from ..paper.performance_profile import plot_profile
 
         written = [str(p) for p in plot_profile(prof, args.plot)]
+        if args.energy:
+            from ..paper.energy_flow import FLOW_SPEEDS, flow_accounts, plot_energy_flow
+
+            data = flow_accounts([args.prototype], FLOW_SPEEDS, seconds=max(args.seconds, 12.0))
+            written += [str(p) for p in plot_energy_flow(data, energy_flow_path(args.plot))]
     if args.json:
         d = prof.to_dict()
         out = {
@@ -142,7 +159,9 @@ def register_commands(sub) -> None:
     p.add_argument("--json", action="store_true", help="print frequencies, mean speeds and pulse rates as JSON")
     p.add_argument("--csv", metavar="FILE.csv", help="also write the profile as CSV (default: none)")
     p.add_argument("--energy", action="store_true",
-                   help="also the jet energy, cost of transport (J/kg/m) and propulsive efficiency of each run")
+                   help="also the jet energy, cost of transport (J/kg/m) and propulsive efficiency of each run;"
+                        " with --plot also where the energy goes (FILE_energy_flow.png: the whole account per"
+                        " cycle at 5.96, 7.65 and 15 rad/s, docs/ENERGY.md section 8)")
     p.add_argument("--plot", metavar="FILE.png",
                    help="write the profile against pulse rate as PNG, with its JSON beside it (default: none)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

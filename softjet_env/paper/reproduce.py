@@ -19,6 +19,7 @@ from ..physics.energy import steady_cycles
 from ..physics.reference import simulate_reference
 from ..prototypes.prototype import available_prototypes, load_prototype
 from . import figures
+from .energy_flow import FLOW_FIGURE, FLOW_SPEEDS, flow_accounts, plot_energy_flow
 from .performance_profile import profile_many
 from .protocol import (
     FIG17_CYCLES,
@@ -348,6 +349,10 @@ def reproduce(out_dir="reproduction", *, quick: bool = False, progress: bool = T
     claims = claims_by_reading(freqs, seconds, fig17_seconds or FIG17_SECONDS[mode], progress=progress,
                                columns=columns)
     files["readings"] = fig_readings(out, claims)
+
+    log("energy flow: the whole account per steady cycle at 5.96, 7.65 and 15 rad/s (motor reading)")
+    flow = flow_accounts(published, FLOW_SPEEDS, seconds=12.0 if quick else 25.0)
+    files["energy_flow"], _ = plot_energy_flow(flow, out / FLOW_FIGURE)
 
     fig17 = {
         "crank_speed_rad_per_s": FIG17_OMEGA,

@@ -1,0 +1,155 @@
+"""The whole energy account, battery to wake (docs/ENERGY.md section 8; issue 26 items 1-2).
+
+A coarse grid here (P3 at issue 26's three crank speeds, both drive paths, the shape law, the
+three simulators at one speed); the full grid is eval/energy_table.py --closure.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from softjet_env import load_prototype, simulate_reference
+from softjet_env.paper import energy_flow as ef
+from softjet_env.physics import energy as en
+from softjet_env.physics import motor as mo
+from softjet_env.physics.hull import SurgeHull
+
+
+@pytest.fixture(scope="module")
+def p3():
+    return load_prototype("prototype3")
+
+
+@pytest.fixture(scope="module")
+def load3(p3):
+    return mo.ShellLoad(p3)
+
+
+@pytest.mark.parametrize("loaded_speed", ["ratio", "motor"])
+@pytest.mark.parametrize("omega", [5.96, 7.65, 15.0])
+def test_cycle_account_closes_and_the_stores_return(p3, omega, loaded_speed):
+    r = simulate_reference(p3, omega, 14.0, loaded_speed=loaded_speed)
+    acc = en.cycle_account(p3, r.series())
+    assert acc.cycles >= 4
+    assert acc.relative_residual < 1e-3
+    # over whole cycles from contraction end to contraction end the stores are back (eps = eps_max, Q = 0)
+    assert abs(acc.elastic_change) < 1e-5 * acc.input
+    assert abs(acc.column_change) < 1e-5 * acc.input
+    # the cavity pressure's steady part is Bernoulli on the jet speed: no loss at the nozzle
+    assert abs(acc.nozzle_loss) < 1e-12 * acc.input
+    # the jet's energy out and in, from the run's own jet power
+    assert acc.jet_out + acc.jet_in == pytest.approx(
+        float(np.sum(r.jet_power[_window(r, p3)]) * r.dt), rel=1e-12)
+    if loaded_speed == "motor":  # V i = R i^2 + b (G omega)^2 + tau_c omega, per step exactly
+        assert acc.input == acc.electrical
+        assert acc.links["motor"] == pytest.approx(0.0, abs=1e-12 * acc.input)
+        assert acc.winding_loss > 0 and acc.friction_loss > 0
+    else:  # an ideal crank pays what the cable asks
+        assert acc.drive_mismatch == 0.0 and acc.input == acc.cable_work
+
+
+def _window(r, p):
+    ends = en.contraction_ends(r.series(), mo.ShellLoad(p))
+    ends = ends[ends >= r.t.size // 2]
+    return slice(int(ends[0]), int(ends[-1]))
+
+
+def test_the_refill_takes_its_energy_from_the_elastic_store(p3, load3):
+    """While the cable is slack the shell follows eps_max - V_e s^2; the force model's F_e was built
+    so that the wall needs no force there (F_e + p dV' = 0) wherever F_e > 0: no constraint work."""
+    r = simulate_reference(p3, 7.65, 12.0)
+    s = r.series()
+    slack = ~s.taut & (load3.elastic_force(s.eps) > 0.05)
+    assert slack.sum() > 1000
+    f = load3.elastic_force(s.eps) + load3.dv(s.eps) * load3.pressure(s.eps, s.eps_rate, -2.0 * load3.v_e)
+    assert np.max(np.abs(f[slack])) < 1e-9
+    # and E_e is the integral of F_e: its slope is F_e (central differences)
+    e = np.linspace(1e-3, load3.top - 1e-3, 7)
+    h = 1e-6
+    slope = (load3.elastic_energy(e + h) - load3.elastic_energy(e - h)) / (2 * h)
+    np.testing.assert_allclose(slope, load3.elastic_force(e), rtol=2e-3, atol=1e-4)
+
+
+def test_impulsive_work_is_the_water_columns_jump_at_each_tightening(p3, load3):
+    """Above f_sync the cable tightens on a shell still refilling: the flow jumps from the refill's
+    to the crank's at (alpha*, eps*), and the water column's energy 1/2 rho L_eff C_f Q^2 / A_nz
+    jumps with it, paid by no force of the model."""
+    r = simulate_reference(p3, 15.0, 12.0)
+    s = r.series()
+    acc = en.cycle_account(p3, s)
+    ends = en.contraction_ends(s, load3)
+    ends = ends[ends >= s.n_steps // 2]
+    tight = np.nonzero(s.taut[1:] & ~s.taut[:-1])[0] + 1
+    tight = tight[(tight > ends[0]) & (tight < ends[-1])]
+    assert tight.size == acc.cycles
+
+    def column(q):
+        c_f = np.where(q > 0, p3.c_f_out, p3.c_f_in)
+        return 0.5 * 1000.0 * load3.l_eff * c_f * q * q / p3.nozzle_area
+
+    eps = s.eps[tight]
+    q_refill = load3.dv(eps) * -2.0 * np.sqrt(load3.v_e * (load3.top - eps))
+    q_crank = load3.dv(eps) * load3.crank_profile(s.alpha[tight])[1] * s.crank_speed[tight]
+    expected = float(np.sum(column(q_crank) - column(q_refill)))
+    assert acc.impulsive_work == pytest.approx(expected, rel=2e-2)
+    assert acc.impulsive_work > 0.1 * acc.input  # a model defect worth naming
+
+
+def test_simulate_crank_path_closes(p3, load3):
+    run = mo.simulate_crank(p3, 7.65, 12.0, 5e-4, load=load3)
+    acc = en.cycle_account(p3, en.crank_series(run, load3), load=load3)
+    assert acc.relative_residual < 1e-3
+    assert acc.input == acc.electrical > acc.shaft_work > 0.0
+    assert acc.useful_work == 0.0 and acc.wake == pytest.approx(acc.jet_out + acc.jet_in)
+
+
+@pytest.mark.parametrize("name", ["prototype1", "prototype3"])
+def test_shape_added_mass_balance_closes(name):
+    """Issue 26: the shape law's balance was off by 0.96 % (P1) and 1.95 % (P3): the kinetic energy
+    kept X_AM and the balance lacked +1/2 (dm_a/dt) U^2 (docs/ENERGY.md section 2)."""
+    p = load_prototype(name)
+    hull = SurgeHull.from_prototype(p, added_mass_law="shape")
+    r = simulate_reference(p, 7.65, 25.0, hull=hull)
+    b = r.energy_balance()
+    assert b.relative_residual < 1e-4
+    assert b.added_mass_flux_energy != 0.0
+    # the term is the step sum of 1/2 (dm_a/dt) U^2 from the hull's own rate
+    rate = hull.added_mass_rate(r.water_volume, r.flow)[:, 0, 0]
+    u_a = np.concatenate([[0.0], r.U[:-1]])
+    hand = float(np.sum(0.25 * rate * (u_a ** 2 + r.U ** 2)) * r.dt)
+    assert b.added_mass_flux_energy == pytest.approx(hand, rel=1e-12)
+    assert en.cycle_account(p, r.series(), hull=hull).relative_residual < 1e-3
+
+
+@pytest.mark.parametrize("simulator", ["mujoco", "softjet3d"])
+def test_simulators_close(p3, simulator):
+    row = ef.closure_case(p3, simulator, 7.65, loaded_speed="motor", seconds=12.0)
+    assert row["cycles"] >= 4
+    assert row["relative_residual"] < 1e-3
+    ref = ef.closure_case(p3, "reference", 7.65, loaded_speed="motor", seconds=12.0)
+    # the same actuator: the drive side is the reference's to rounding
+    assert row["electrical_J"] == pytest.approx(ref["electrical_J"], rel=1e-12)
+    assert row["useful_work_J"] == pytest.approx(ref["useful_work_J"], rel=5e-3)
+
+
+def test_account_over_a_control_interval_and_bad_windows(p3):
+    r = simulate_reference(p3, 7.65, 2.0)
+    s = r.series()
+    a = en.account(p3, s, start=0, stop=50)  # the first control interval
+    assert a.duration == pytest.approx(0.05)
+    assert math.isfinite(a.residual)
+    with pytest.raises(ValueError, match="start"):
+        en.account(p3, s, start=10, stop=10)
+
+
+def test_energy_flow_figure(p3, tmp_path):
+    data = ef.flow_accounts([p3], (7.65,), seconds=12.0)
+    png, js = ef.plot_energy_flow(data, tmp_path / "flow.png")
+    assert png.stat().st_size > 1000
+    d = json.loads(js.read_text())
+    per = d["prototypes"]["prototype3"]["7.65"]["per_cycle_J"]
+    assert sum(v for k, v in per.items() if k != "input") == pytest.approx(per["input"], rel=1e-3)
