@@ -17,8 +17,6 @@ from __future__ import annotations
 import itertools
 from pathlib import Path
 
-import numpy as np
-
 from ..atomic_files import atomic_savefig, atomic_write_json
 from ..errors import ParameterError
 from ..physics import energy as en
@@ -176,6 +174,9 @@ def closure_case(prototype, simulator: str, omega: float, *, loaded_speed: str =
         return row
     row.update(acc.to_dict())
     inp = acc.input
+    if inp == 0.0:  # nothing entered (a stalled or idle crank): no relative figures
+        row.update(relative_residual=None, relative_defects=None)
+        return row
     row["relative_residual"] = acc.relative_residual
     row["relative_defects"] = {
         "drive_mismatch": acc.drive_mismatch / inp, "constraint_work_slack": acc.constraint_work_slack / inp,
