@@ -237,6 +237,11 @@ def test_profile_cli_energy_json_and_plot(tmp_path, capsys):
     assert cot[0] == pytest.approx(d["jet_energy_J"][0] / (d["mass_kg"] * _distance(png, 0)), rel=1e-9)
     assert 0.0 < min(d["propulsive_efficiency"]) and max(d["propulsive_efficiency"]) < 1.0
     assert png.stat().st_size > 1000 and json.loads(png.with_suffix(".json").read_text())["energy"]["mass_kg"] == 0.336
+    # --energy --plot also draws where the energy goes (docs/ENERGY.md section 8), its JSON beside
+    flow = json.loads((tmp_path / "p3_energy_flow.json").read_text())["prototypes"]["prototype3"]
+    assert (tmp_path / "p3_energy_flow.png").stat().st_size > 1000 and list(flow) == ["5.96", "7.65", "15"]
+    for case in flow.values():
+        assert case["relative_residual"] < 1e-3
 
 
 def _distance(png, i):

@@ -12,6 +12,7 @@ import json
 import math
 
 import numpy as np
+import pytest
 
 from softjet_env.paper import figures
 from softjet_env.paper.figures import FIGURE_FILES
@@ -48,6 +49,12 @@ def test_reproduce_writes_figures_and_a_report_whose_verdicts_follow_from_its_nu
         assert data
     report = json.loads((out / "report.json").read_text(), parse_constant=_reject)
     md = (out / "REPORT.md").read_text()
+    # where the energy goes: the whole account per cycle, each bar adding up to its input
+    flow = json.loads((out / "energy_flow.json").read_text(), parse_constant=_reject)
+    for cases in flow["prototypes"].values():
+        for per in (c["per_cycle_J"] for c in cases.values()):
+            assert sum(v for k, v in per.items() if k != "input") == pytest.approx(per["input"], rel=1e-3)
+    assert "](energy_flow.png)" in md
     for name in FIGURE_FILES.values():
         assert f"]({name})" in md
     assert report["profile_protocol"]["frequencies_pps"] == FREQS

@@ -351,7 +351,7 @@ def reproduce(out_dir="reproduction", *, quick: bool = False, progress: bool = T
     files["readings"] = fig_readings(out, claims)
 
     log("energy flow: the whole account per steady cycle at 5.96, 7.65 and 15 rad/s (motor reading)")
-    flow = flow_accounts(published, FLOW_SPEEDS, seconds=12.0 if quick else 25.0)
+    flow = flow_accounts(published, FLOW_SPEEDS, seconds=10.0 if quick else 25.0)
     files["energy_flow"], _ = plot_energy_flow(flow, out / FLOW_FIGURE)
 
     fig17 = {
@@ -464,6 +464,13 @@ def render_markdown(report: dict) -> str:
         "", f"![Figs 18-20]({fig['validation']})", "",
         "### Performance profile (Fig 21)",
         "", f"![Fig 21]({fig['profile']})", "",
+    ]
+    if "energy_flow" in fig:  # not in the paper: where the energy goes (docs/ENERGY.md section 8)
+        lines += ["### Where the energy goes (not in the paper)", "",
+                  "The whole energy account per steady cycle under the motor reading, at 5.96, 7.65 and"
+                  " 15 rad/s (model estimates, docs/ENERGY.md section 8).", "",
+                  f"![Energy flow]({fig['energy_flow']})", ""]
+    lines += [
         "The plotted data of every figure is in the JSON file of the same name.", "",
     ]
     return "\n".join(lines)
