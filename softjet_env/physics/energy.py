@@ -524,10 +524,9 @@ class RunSeries:
     electrical_power: np.ndarray | None = None
     resistive_power: np.ndarray | None = None
     friction_power: np.ndarray | None = None
-    #: how the simulator integrated the hull over a step: "trapezoid" (RK4 or MuJoCo's implicitfast:
-    #: the drag's work is the trapezoid of k |U|^3) or "explicit" (semi-implicit Euler, the 6-DOF
-    #: simulator: the drag at the step's start speed times the step's mean speed)
-    hull_rule: str = "trapezoid"
+    #: a 6-DOF hull's own per-step terms (sim/energy_runs.py ``free_hull_powers``: ``useful``,
+    #: ``drag``, ``other``, ``rate`` (W), ``ke_a``, ``ke_b``, ``jump`` (J)); None: the surge hull's
+    hull_powers: dict | None = None
 
     @property
     def n_steps(self) -> int:
@@ -597,9 +596,10 @@ def crank_series(run, load) -> RunSeries:
 #: The account's terms (J), in the order of docs/ENERGY.md section 8's chain.
 ACCOUNT_TERMS = (
     "input", "electrical", "winding_loss", "friction_loss", "shaft_work", "drive_mismatch", "cable_work",
-    "constraint_work_slack", "constraint_work_taut", "impulsive_work", "elastic_change", "pressure_work",
+    "constraint_work_slack", "constraint_work_taut", "impulsive_work", "elastic_change", "event_sampling",
+    "pressure_work",
     "column_change", "nozzle_loss", "jet_out", "jet_in", "useful_work", "wake", "kinetic_body",
-    "kinetic_water", "kinetic_added", "drag", "mass_flux", "added_mass_flux",
+    "kinetic_water", "kinetic_added", "drag", "mass_flux", "added_mass_flux", "other_hull",
 )
 
 
@@ -610,7 +610,8 @@ class EnergyAccount:
 
     * motor: ``electrical`` = ``winding_loss`` + ``friction_loss`` + ``shaft_work``
     * drive: ``shaft_work`` = ``cable_work`` + ``drive_mismatch``
-    * wall: ``cable_work`` + ``constraint_work`` = ``elastic_change`` + ``pressure_work``
+    * wall: ``cable_work`` + ``constraint_work`` = ``elastic_change`` + ``event_sampling`` +
+      ``pressure_work``
     * water: ``pressure_work`` + ``impulsive_work`` = ``jet_out`` + ``jet_in`` + ``column_change``
       + ``nozzle_loss``
     * jet: ``jet_out`` + ``jet_in`` = ``useful_work`` + ``wake``
@@ -624,7 +625,9 @@ class EnergyAccount:
     ``constraint_work_taut`` (the "cannot push" phase: the shell follows the crank while the force
     model would need a pushing cable), ``impulsive_work`` (the flow's jumps, the water column's
     kinetic energy changed in no time), and ``drive_mismatch`` (shaft work not passed to the
-    cable: the motor reading's constant half-turn speed). ``residual`` is what no term holds.
+    cable: the motor reading's constant half-turn speed). ``event_sampling`` is the simulators' own
+    discretisation at the crank events (the step's held midpoint rate against the shell's continuous
+    contraction, O(dt), docs/MODEL.md section 3). ``residual`` is what no term holds.
     """
 
     input: float
@@ -638,6 +641,7 @@ class EnergyAccount:
     constraint_work_taut: float
     impulsive_work: float
     elastic_change: float
+    event_sampling: float
     pressure_work: float
     column_change: float
     nozzle_loss: float
@@ -651,6 +655,8 @@ class EnergyAccount:
     drag: float
     mass_flux: float
     added_mass_flux: float
+    #: a 6-DOF hull only: minus the work of gravity, buoyancy and the Coriolis and gyroscopic terms
+    other_hull: float = 0.0
     duration: float = 0.0
     cycles: int = 0
 
@@ -671,9 +677,11 @@ class EnergyAccount:
             "winding_loss": self.winding_loss, "friction_loss": self.friction_loss,
             "drive_mismatch": self.drive_mismatch, "constraint_work": -self.constraint_work,
             "impulsive_work": -self.impulsive_work, "elastic_change": self.elastic_change,
+            "event_sampling": self.event_sampling,
             "column_change": self.column_change, "nozzle_loss": self.nozzle_loss, "wake": self.wake,
             "kinetic_change": self.kinetic_body + self.kinetic_water + self.kinetic_added,
             "drag": self.drag, "mass_flux": self.mass_flux, "added_mass_flux": self.added_mass_flux,
+            "other_hull": self.other_hull,
         }
 
     @property
@@ -685,10 +693,11 @@ class EnergyAccount:
             "motor": (self.electrical - self.winding_loss - self.friction_loss - self.shaft_work
                       if self.electrical else 0.0),
             "drive": self.shaft_work - self.cable_work - self.drive_mismatch,
-            "wall": self.cable_work + self.constraint_work - self.elastic_change - self.pressure_work,
+            "wall": (self.cable_work + self.constraint_work - self.elastic_change - self.event_sampling
+                     - self.pressure_work),
             "water": (self.pressure_work + self.impulsive_work - self.jet_out - self.jet_in
                       - self.column_change - self.nozzle_loss),
-            "hull": self.useful_work - ke - self.drag - self.mass_flux - self.added_mass_flux,
+            "hull": self.useful_work - ke - self.drag - self.mass_flux - self.added_mass_flux - self.other_hull,
         }
 
     @property
@@ -738,6 +747,28 @@ def _crank_acceleration(w, taut, dt) -> np.ndarray:
     both = ok[1:] & ok[:-1]
     out[1:-1] = np.where(both, (w[2:] - w[:-2]) / (2.0 * dt), 0.0)
     return out
+
+
+def _step_boundaries(eps, rate, acc, dt) -> np.ndarray:
+    """The contraction (m) at the n + 1 boundaries of n steps from their midpoint samples: each
+    side's second-order extrapolation (eps +- rate dt/2 + acc dt^2/8); where the two disagree the
+    rate jumped between the midpoints (a crank event), and the boundary takes the side the event
+    has not reached yet, the event's time from the crossing of the two sides' lines. The window's
+    ends come from its first and last steps. Returns (boundaries (n + 1,), the event steps (n,) bool:
+    those next to a boundary where the sides disagree)."""
+    half = 0.5 * dt
+    after = eps + rate * half + acc * half * half / 2.0  # the end of each step, from its midpoint
+    before = eps - rate * half + acc * half * half / 2.0  # its start
+    left, right = after[:-1], before[1:]
+    agree = np.abs(left - right) <= 4.0 * np.abs(acc[:-1] - acc[1:]) * half * half + 1e-12
+    d_rate = rate[:-1] - rate[1:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = np.where(d_rate != 0.0, (eps[1:] - eps[:-1] - rate[1:] * dt) / d_rate, half)
+    inner = np.where(agree, 0.5 * (left + right), np.where(tau > half, left, right))
+    event = np.zeros(eps.size, dtype=bool)  # the steps on either side of a disagreeing boundary
+    event[:-1] |= ~agree
+    event[1:] |= ~agree
+    return np.concatenate([before[:1], inner, after[-1:]]), event
 
 
 def contraction_ends(run: RunSeries, load) -> np.ndarray:
@@ -796,8 +827,12 @@ def account(prototype, run: RunSeries, *, hull=None, load=None, start: int = 0,
     q_after = flow[sl] + 0.5 * dt * flow_rate[sl]
     q_before = flow[sl] - 0.5 * dt * flow_rate[sl]
     impulsive = float(np.sum(col(q_before[1:]) - col(q_after[:-1])))
-    eps_start = eps[start] - 0.5 * dt * rate[start]
-    eps_end = eps[stop - 1] + 0.5 * dt * rate[stop - 1]
+    bounds, event = _step_boundaries(eps[sl], rate[sl], acc[sl], dt)
+    e_bounds = load.elastic_energy(bounds)
+    # the simulators hold each step's midpoint rate over the step: in the two steps around a crank
+    # event (a jump of the rate) F_e eps_rate dt is not the elastic store's change over the step;
+    # elsewhere the difference is the midpoint rule's O(dt^2), left in the residual
+    sampling = float(np.sum(np.where(event, load.elastic_force(eps[sl]) * rate[sl] * dt - np.diff(e_bounds), 0.0)))
     # the hull: U continuous (trapezoid of the end speeds), thrust, flow and masses held per step
     u = np.asarray(run.speed, dtype=float)
     u_a = np.concatenate([[run.u0], u[:-1]])[sl]
@@ -820,15 +855,25 @@ def account(prototype, run: RunSeries, *, hull=None, load=None, start: int = 0,
     jet_out = float(np.sum(np.where(out, jet_p[sl], 0.0)) * dt)
     jet_in = float(np.sum(np.where(out, 0.0, jet_p[sl])) * dt)
     useful = float(np.sum(np.asarray(run.thrust)[sl] * u_mean) * dt)
-    if run.hull_rule == "explicit":  # v_b = v_a + dt a(v_a): the drag's exact work in the step
-        drag = float(np.sum(hull.drag_constant * u_a * np.abs(u_a) * u_mean) * dt)
-    elif run.hull_rule == "trapezoid":
-        drag = float(np.sum(0.5 * hull.drag_constant * (np.abs(u_a) ** 3 + np.abs(u_b) ** 3)) * dt)
-    else:
-        raise ParameterError("hull_rule", f"must be 'trapezoid' or 'explicit', got {run.hull_rule!r}")
+    drag = float(np.sum(0.5 * hull.drag_constant * (np.abs(u_a) ** 3 + np.abs(u_b) ** 3)) * dt)
     slack_k = float(np.sum(np.where(taut, 0.0, p_req - p_cable)[sl]) * dt)
     taut_k = float(np.sum(np.where(taut, p_req - p_cable, 0.0)[sl]) * dt)
     bernoulli = 0.5 * rho * q * np.abs(q) * flow  # the steady part of p Q
+    hull_terms = dict(
+        useful_work=useful, drag=drag,
+        kinetic_body=0.5 * hull.mass * (ub * ub - ua * ua),
+        kinetic_water=0.5 * rho * (vol[stop - 1] * ub * ub - v0 * ua * ua),
+        kinetic_added=0.5 * float(m_a[1] * ub * ub - m_a[0] * ua * ua),
+        mass_flux=float(np.sum(0.5 * rho * flow[sl] * u2_mean) * dt),
+        added_mass_flux=float(np.sum(0.5 * am_rate * u2_mean) * dt), other_hull=0.0)
+    if run.hull_powers is not None:  # a 6-DOF hull: its own terms (sim/energy_runs.py)
+        h = run.hull_powers
+        hull_terms = dict(
+            useful_work=float(np.sum(h["useful"][sl]) * dt), drag=float(np.sum(h["drag"][sl]) * dt),
+            kinetic_body=float(h["ke_b"][stop - 1] - h["ke_a"][start]), kinetic_water=0.0, kinetic_added=0.0,
+            mass_flux=-float(np.sum(h["jump"][start + 1:stop])), added_mass_flux=float(np.sum(h["rate"][sl]) * dt),
+            other_hull=float(np.sum(h["other"][sl]) * dt))
+    useful = hull_terms["useful_work"]
     return EnergyAccount(
         input=electrical if run.electrical_power is not None else shaft,
         electrical=electrical,
@@ -840,20 +885,15 @@ def account(prototype, run: RunSeries, *, hull=None, load=None, start: int = 0,
         constraint_work_slack=slack_k,
         constraint_work_taut=taut_k,
         impulsive_work=impulsive,
-        elastic_change=float(load.elastic_energy(eps_end) - load.elastic_energy(eps_start)),
+        elastic_change=float(e_bounds[-1] - e_bounds[0]),
+        event_sampling=sampling,
         pressure_work=float(np.sum((pressure * flow)[sl]) * dt),
         column_change=float(col(q_after[-1]) - col(q_before[0])),
         nozzle_loss=float(np.sum((bernoulli - jet_p)[sl]) * dt),
         jet_out=jet_out,
         jet_in=jet_in,
-        useful_work=useful,
         wake=jet_out + jet_in - useful,
-        kinetic_body=0.5 * hull.mass * (ub * ub - ua * ua),
-        kinetic_water=0.5 * rho * (vol[stop - 1] * ub * ub - v0 * ua * ua),
-        kinetic_added=0.5 * float(m_a[1] * ub * ub - m_a[0] * ua * ua),
-        drag=drag,
-        mass_flux=float(np.sum(0.5 * rho * flow[sl] * u2_mean) * dt),
-        added_mass_flux=float(np.sum(0.5 * am_rate * u2_mean) * dt),
+        **hull_terms,
         duration=(stop - start) * dt,
     )
 

@@ -383,6 +383,10 @@ class _FreeBodyBase:
         self.external_moment = np.zeros((self.n, 3))  # body-frame moment about O (N m)
         self.last: IntervalResult | None = None
         self.last_nozzle: np.ndarray | None = None
+        #: None, or a list to which :meth:`FreeBodyPhysics.step` appends each physics step's
+        #: rotation, velocities before and after, mass matrix and forces (sim/energy_runs.py's 6-DOF
+        #: energy account; docs/ENERGY.md section 8)
+        self.energy_log: list | None = None
 
     def _step_inputs(self, omega_command, n_steps, nozzle_command):
         if int(n_steps) != n_steps or n_steps < 1:
@@ -523,6 +527,7 @@ class FreeBodyPhysics(_FreeBodyBase):
         w_one = wind[0].tolist()
         half_dt = 0.5 * self.physics_dt
         speeds = np.empty(n_steps)
+        log = self.energy_log  # None, or a list that collects each step's state and forces
         for j in range(n_steps):
             bm[b] = massl[j]
             bi[b] = inertial[j]
@@ -534,8 +539,13 @@ class FreeBodyPhysics(_FreeBodyBase):
             mujoco.mj_step1(model, data)
             _added_mass_force_one(model, data, xflat.tolist(), qvel.tolist(), bias.tolist(), passive.tolist(),
                                   fl[j], ml[j], bl[j], a_one, w_one, rate, half_dt, y, x, qfrc)
+            if log is not None:  # the step's state and forces for the 6-DOF energy account
+                log.append([xflat.copy(), qvel.copy(), data.M[self._dense], bias.copy(), passive.copy(),
+                            fl[j], ml[j], bl[j], list(a_one), rate, None])
             mujoco.mj_step2(model, data)
             speeds[j] = qvel[0]
+            if log is not None:
+                log[-1][-1] = qvel.copy()
         # the world-x velocity of O at every step's end (m/s): the surge speed of a hull that keeps
         # its initial heading (nozzle angle 0), for the energy account (physics/energy.py)
         res.hull_speed = speeds[:, None]
