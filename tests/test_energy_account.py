@@ -6,6 +6,7 @@ three simulators at one speed); the full grid is eval/energy_table.py --closure.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -17,6 +18,8 @@ from softjet_env.paper import energy_flow as ef
 from softjet_env.physics import energy as en
 from softjet_env.physics import motor as mo
 from softjet_env.physics.hull import SurgeHull
+from softjet_env.sim.energy_runs import account_hull, record_series
+from softjet_env.sim.free_body import FreeBodyPhysics
 
 
 @pytest.fixture(scope="module")
@@ -125,15 +128,40 @@ def test_shape_added_mass_balance_closes(name):
     assert en.cycle_account(p, r.series(), hull=hull).relative_residual < 1e-3
 
 
-@pytest.mark.parametrize("simulator", ["mujoco", "softjet3d"])
-def test_simulators_close(p3, simulator):
-    row = ef.closure_case(p3, simulator, 7.65, loaded_speed="motor", seconds=12.0)
-    assert row["cycles"] >= 4
-    assert row["relative_residual"] < 1e-3
-    ref = ef.closure_case(p3, "reference", 7.65, loaded_speed="motor", seconds=12.0)
-    # the same actuator: the drive side is the reference's to rounding
-    assert row["electrical_J"] == pytest.approx(ref["electrical_J"], rel=1e-12)
-    assert row["useful_work_J"] == pytest.approx(ref["useful_work_J"], rel=5e-3)
+@pytest.fixture(scope="module")
+def run3d(p3):
+    """SoftJet3D-v0's simulator under the motor reading, 10 s at 7.65 rad/s, with its hull."""
+    sim = FreeBodyPhysics(p3, loaded_speed="motor")
+    return record_series(sim, 7.65, 10.0), account_hull(sim), sim
+
+
+def test_the_6dof_hull_side_is_mujocos_own_step(p3, run3d):
+    """Each step's K(v_b) - K(v_a) equals dt F . v_mean with every force the simulator and MuJoCo
+    apply (an independent sum of the recorded forces), so the 6-DOF hull line closes to rounding;
+    the off-axis terms (gravity, buoyancy, Coriolis, gyroscopic) are small."""
+    s, hull, sim = run3d
+    h = s.hull_powers
+    assert np.max(np.abs(h["closure"])) < 1e-12 * np.max(h["ke_b"])
+    assert sim.energy_log is None  # the recorder is off again
+    acc = en.cycle_account(p3, s, hull=hull)
+    assert abs(acc.links["hull"]) < 1e-9 * acc.useful_work
+    assert abs(acc.other_hull) < 1e-3 * acc.useful_work
+    # the surge hull's terms of the same run: the 6-DOF hull is nearly a surge hull at nozzle angle 0
+    surge = en.cycle_account(p3, dataclasses.replace(s, hull_powers=None), hull=hull)
+    assert surge.drag == pytest.approx(acc.drag, rel=2e-2)
+
+
+def test_simulators_close(p3, run3d):
+    """SoftJet-v0's and SoftJet3D-v0's simulators against the reference integrator (motor reading)."""
+    ref = ef.closure_case(p3, "reference", 7.65, loaded_speed="motor", seconds=10.0)
+    rows = [ef.closure_case(p3, "mujoco", 7.65, loaded_speed="motor", seconds=10.0),
+            en.cycle_account(p3, run3d[0], hull=run3d[1]).to_dict()]
+    for row in rows:
+        assert row["cycles"] >= 4
+        assert row["relative_residual"] < 1e-3
+        # the same actuator: the drive side is the reference's to rounding
+        assert row["electrical_J"] == pytest.approx(ref["electrical_J"], rel=1e-12)
+        assert row["useful_work_J"] == pytest.approx(ref["useful_work_J"], rel=5e-3)
 
 
 def test_account_over_a_control_interval_and_bad_windows(p3):
@@ -147,7 +175,7 @@ def test_account_over_a_control_interval_and_bad_windows(p3):
 
 
 def test_energy_flow_figure(p3, tmp_path):
-    data = ef.flow_accounts([p3], (7.65,), seconds=12.0)
+    data = ef.flow_accounts([p3], (7.65,), seconds=8.0)
     png, js = ef.plot_energy_flow(data, tmp_path / "flow.png")
     assert png.stat().st_size > 1000
     d = json.loads(js.read_text())

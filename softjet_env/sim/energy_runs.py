@@ -48,34 +48,40 @@ def free_hull_powers(log, dt: float) -> dict[str, np.ndarray]:
     ``ke_a``/``ke_b`` K at the step's start and end (J), ``jump`` K_j(v_a) - K_{j-1}(v_b) into step j
     (J, 0 for the first), ``closure`` the step's identity residual (J; rounding).
     """
-    n = len(log)
-    out = {k: np.zeros(n) for k in ("useful", "drag", "other", "rate", "ke_a", "ke_b", "jump", "closure")}
-    prev = None
-    for j, (xmat, v_a, mass, bias, passive, f_body, m_body, buoy, a_lin, rate, v_b) in enumerate(log):
-        R = np.asarray(xmat, dtype=float).reshape(3, 3)
-        M = np.array(mass, dtype=float)
-        M[:3, :3] += R @ np.diag(a_lin) @ R.T
-        v_mean = 0.5 * (v_a + v_b)
-        om = v_a[3:]
-        v_r = R.T @ v_a[:3]
-        thrust = np.concatenate([R @ np.asarray(f_body), np.asarray(m_body)])
-        gyro = np.concatenate([R @ (np.asarray(a_lin) * np.cross(om, v_r)), np.zeros(3)])
-        force = np.asarray(passive) - np.asarray(bias) + gyro
-        force[2] += buoy
-        rate_f = np.zeros(6)
-        if rate is not None:  # -d v_r at the step's mean velocity (the solved half-step part included)
-            rate_f[:3] = R @ (-np.asarray(rate) * (R.T @ v_mean[:3]))
-        out["useful"][j] = thrust @ v_mean
-        out["drag"][j] = -(np.asarray(passive) @ v_mean)
-        out["other"][j] = -((force - np.asarray(passive)) @ v_mean)
-        out["rate"][j] = -(rate_f @ v_mean)
-        ke_a, ke_b = 0.5 * v_a @ M @ v_a, 0.5 * v_b @ M @ v_b
-        out["ke_a"][j], out["ke_b"][j] = ke_a, ke_b
-        out["closure"][j] = ke_b - ke_a - dt * ((thrust + force + rate_f) @ v_mean)
-        if prev is not None:
-            out["jump"][j] = ke_a - prev
-        prev = ke_b
-    return out
+    if not log:
+        raise ParameterError("log", "holds no step")
+    cols = list(zip(*log, strict=True))
+    R = np.asarray(cols[0], dtype=float).reshape(-1, 3, 3)
+    v_a, M = np.asarray(cols[1], dtype=float), np.array(cols[2], dtype=float)
+    bias, passive = np.asarray(cols[3], dtype=float), np.asarray(cols[4], dtype=float)
+    f_body, m_body = np.asarray(cols[5], dtype=float), np.asarray(cols[6], dtype=float)
+    buoy, a_lin, v_b = np.asarray(cols[7], dtype=float), np.asarray(cols[8], dtype=float), np.asarray(cols[10], dtype=float)
+    M[:, :3, :3] += np.einsum("nij,nj,nkj->nik", R, a_lin, R)  # + R diag(a) R^T
+    v_mean = 0.5 * (v_a + v_b)
+    rot = np.einsum  # (world = R body, body = R^T world)
+    v_r = rot("nji,nj->ni", R, v_a[:, :3])
+    thrust = np.concatenate([rot("nij,nj->ni", R, f_body), m_body], axis=1)
+    gyro = np.zeros_like(v_a)
+    gyro[:, :3] = rot("nij,nj->ni", R, a_lin * np.cross(v_a[:, 3:], v_r))
+    force = passive - bias + gyro
+    force[:, 2] += buoy
+    rate_f = np.zeros_like(v_a)
+    if cols[9][0] is not None:  # -d v_r at the step's mean velocity (the solved half-step part included)
+        d = np.asarray(cols[9], dtype=float)
+        rate_f[:, :3] = rot("nij,nj->ni", R, -d * rot("nji,nj->ni", R, v_mean[:, :3]))
+
+    def dot(a, b):
+        return np.einsum("ni,ni->n", a, b)
+
+    ke_a = 0.5 * np.einsum("ni,nij,nj->n", v_a, M, v_a)
+    ke_b = 0.5 * np.einsum("ni,nij,nj->n", v_b, M, v_b)
+    jump = np.zeros_like(ke_a)
+    jump[1:] = ke_a[1:] - ke_b[:-1]
+    return {
+        "useful": dot(thrust, v_mean), "drag": -dot(passive, v_mean), "other": -dot(force - passive, v_mean),
+        "rate": -dot(rate_f, v_mean), "ke_a": ke_a, "ke_b": ke_b, "jump": jump,
+        "closure": ke_b - ke_a - dt * dot(thrust + force + rate_f, v_mean),
+    }
 
 
 def record_series(simulator, omega: float, seconds: float, *, control_dt: float = 0.05) -> RunSeries:
