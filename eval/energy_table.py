@@ -16,7 +16,7 @@ Writes JSON to FILE (atomically) or to stdout; progress goes to stderr.
 
 The whole account (docs/ENERGY.md section 8), regenerated on purpose:
 
-    python eval/energy_table.py --closure docs/data/energy_closure.json [--speeds 3,5,7.65,10,15,20,25]
+    python eval/energy_table.py --closure docs/data/energy_closure.json [--speeds 3,5.96,7.65,10,15,20,25]
     python eval/energy_table.py --flow-figure docs/media/energy_flow.png
 
 ``--closure`` runs the closure grid (crank speeds x prototypes x every loaded_speed, refill and
@@ -169,7 +169,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=SECONDS, help="run length (s), default the paper's 25")
     ap.add_argument("--closure", metavar="FILE.json", default=None,
                     help="run the closure grid of the whole account instead (JSON, CSV and .md beside)")
-    ap.add_argument("--speeds", default="3,5,7.65,10,15,20,25", help="--closure's crank speeds (rad/s)")
+    ap.add_argument("--speeds", default="3,5.96,7.65,10,15,20,25", help="--closure's crank speeds (rad/s)")
     ap.add_argument("--flow-figure", metavar="FILE.png", default=None,
                     help="draw the energy-flow figure instead (JSON beside)")
     args = ap.parse_args(argv)

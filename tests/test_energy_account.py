@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 
 import numpy as np
 import pytest
@@ -164,14 +163,24 @@ def test_simulators_close(p3, run3d):
         assert row["useful_work_J"] == pytest.approx(ref["useful_work_J"], rel=5e-3)
 
 
-def test_account_over_a_control_interval_and_bad_windows(p3):
-    r = simulate_reference(p3, 7.65, 2.0)
+def test_account_per_control_interval_adds_up_and_bad_windows(p3):
+    r = simulate_reference(p3, 7.65, 3.0, loaded_speed="motor")
     s = r.series()
-    a = en.account(p3, s, start=0, stop=50)  # the first control interval
-    assert a.duration == pytest.approx(0.05)
-    assert math.isfinite(a.residual)
+    parts = en.interval_accounts(p3, s, 50)  # 50 ms control intervals
+    assert len(parts) == 60 and parts[0].duration == pytest.approx(0.05)
+    whole = en.account(p3, s)
+    for key in ("electrical", "winding_loss", "shaft_work", "cable_work", "jet_out", "jet_in",
+                "useful_work", "drag", "mass_flux", "pressure_work", "constraint_work_slack"):
+        assert sum(getattr(a, key) for a in parts) == pytest.approx(getattr(whole, key), rel=1e-12, abs=1e-15)
+    # the stores telescope: the intervals' changes add up to the run's (the boundaries' two sides
+    # differ only by the flow's jumps, which the impulsive work holds)
+    assert sum(a.kinetic_body + a.kinetic_water + a.kinetic_added for a in parts) == pytest.approx(
+        whole.kinetic_body + whole.kinetic_water + whole.kinetic_added, rel=1e-9)
+    assert max(abs(a.residual) for a in parts) < 1e-3 * whole.input
     with pytest.raises(ValueError, match="start"):
         en.account(p3, s, start=10, stop=10)
+    with pytest.raises(ValueError, match="steps_per_interval"):
+        en.interval_accounts(p3, s, 0)
 
 
 def test_energy_flow_figure(p3, tmp_path):

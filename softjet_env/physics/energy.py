@@ -468,8 +468,16 @@ def _positive_dt(dt) -> float:
 
 
 __all__ = [
+    "ACCOUNT_TERMS",
+    "EnergyAccount",
     "G_STANDARD",
+    "RunSeries",
+    "account",
+    "contraction_ends",
+    "crank_series",
+    "cycle_account",
     "cruise_reward",
+    "interval_accounts",
     "EnergyBalance",
     "EnergyConstants",
     "WindowEnergy",
@@ -896,6 +904,19 @@ def account(prototype, run: RunSeries, *, hull=None, load=None, start: int = 0,
         **hull_terms,
         duration=(stop - start) * dt,
     )
+
+
+def interval_accounts(prototype, run: RunSeries, steps_per_interval: int, *, hull=None,
+                      load=None) -> list[EnergyAccount]:
+    """One :func:`account` per control interval of ``steps_per_interval`` physics steps (the
+    last may be shorter), in order."""
+    k = int(steps_per_interval)
+    if k < 1:
+        raise ParameterError("steps_per_interval", f"must be an integer >= 1, got {steps_per_interval!r}")
+    load = ShellLoad(prototype) if load is None else load
+    hull = SurgeHull.from_prototype(prototype) if hull is None else hull
+    return [account(prototype, run, hull=hull, load=load, start=i, stop=min(i + k, run.n_steps))
+            for i in range(0, run.n_steps, k)]
 
 
 def cycle_account(prototype, run: RunSeries, *, hull=None, load=None, start: int | None = None) -> EnergyAccount | None:
