@@ -21,8 +21,8 @@ The whole account (docs/ENERGY.md section 8), regenerated on purpose:
 
 ``--closure`` runs the closure grid (crank speeds x prototypes x every loaded_speed, refill and
 added-mass reading x the reference integrator, SoftJet-v0's and SoftJet3D-v0's simulators and
-motor.simulate_crank) and writes its rows and summary as JSON, the rows as CSV beside it, and the
-Markdown table (largest residual per prototype and speed) beside it as .md; ``--flow-figure`` the
+motor.simulate_crank) and writes its summary and table as JSON, every row as CSV beside it, and the
+Markdown table (largest closure per prototype and speed) beside it as .md; ``--flow-figure`` the
 energy-flow figure (three prototypes at 5.96, 7.65 and 15 rad/s, motor reading) with its JSON.
 """
 
@@ -129,7 +129,8 @@ CSV_KEYS = ("prototype", "simulator", "crank_speed_rad_per_s", "loaded_speed", "
             "input_J", "relative_residual", "residual_J", "winding_loss_J", "friction_loss_J", "shaft_work_J",
             "drive_mismatch_J", "cable_work_J", "constraint_work_slack_J", "constraint_work_taut_J",
             "impulsive_work_J", "elastic_change_J", "column_change_J", "nozzle_loss_J", "jet_out_J", "jet_in_J",
-            "useful_work_J", "wake_J", "drag_J", "mass_flux_J", "added_mass_flux_J", "model_defect_J")
+            "useful_work_J", "wake_J", "drag_J", "mass_flux_J", "added_mass_flux_J", "other_hull_J",
+            "event_sampling_J", "model_defect_J", "gross_input_J", "gross_relative_residual")
 
 
 def account_outputs(args, names) -> int:
@@ -145,12 +146,15 @@ def account_outputs(args, names) -> int:
         with tqdm(total=len(names) * len(speeds) * per, desc="closure grid", file=sys.stderr) as bar:
             rows = ef.closure_grid(names, speeds, seconds=args.seconds, progress=bar.update)
         out = {"note": "Energy closure of the whole account per steady cycle (docs/ENERGY.md section 8); "
-                       "relative_residual = |input - every term| / input.",
-               "seconds": args.seconds, "speeds_rad_per_s": speeds, "summary": ef.closure_summary(rows),
-               "rows": rows}
+                       "relative_residual = |input - every term| / input; gross_relative_residual over the "
+                       "input plus what the model defects inject; the closure measure (paper/energy_flow.py "
+                       "closure_of) is the first under the motor reading, the second otherwise.",
+               "seconds": args.seconds, "speeds_rad_per_s": speeds, "summary": ef.closure_summary(rows)}
         path = args.closure
-        atomic_write_json(path, out)
         base = path[:-5] if path.endswith(".json") else path
+        out["rows_csv"] = base.rsplit("/", 1)[-1] + ".csv"  # every row, full precision, beside it
+        out["table"] = ef.closure_table(rows)
+        atomic_write_json(path, out)
         lines = [",".join(CSV_KEYS)]
         for r in rows:
             lines.append(",".join("" if r.get(k) is None else f"{r[k]:.9g}" if isinstance(r.get(k), float)

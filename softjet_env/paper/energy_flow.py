@@ -204,40 +204,74 @@ def closure_grid(prototypes, speeds, *, simulators=SIMULATORS, readings=READINGS
     return rows
 
 
+def closure_of(row: dict) -> float | None:
+    """A row's closure measure: |residual| over the electrical input under the motor reading (the
+    battery is in the account); over the gross input otherwise (the shaft work plus what the model
+    defects inject: under the kinematic readings at fast cranks the flow's jumps supply most of the
+    jet's energy and the shaft work can be 0). None without whole cycles."""
+    if not row.get("cycles"):
+        return None
+    if row["loaded_speed"] == "motor":
+        return row["relative_residual"]
+    return row["gross_relative_residual"]
+
+
+def _defect_of(row: dict) -> float:
+    """The model defect over the gross input (-)."""
+    return row["model_defect_J"] / row["gross_input_J"]
+
+
+_KEYS = ("prototype", "simulator", "crank_speed_rad_per_s", "loaded_speed", "refill", "added_mass")
+
+
 def closure_summary(rows: list[dict]) -> dict:
-    """The largest relative residual over ``rows`` (and its case), and the largest model defect."""
-    ok = [r for r in rows if r.get("relative_residual") is not None]
+    """The largest closure measure (:func:`closure_of`) over ``rows`` and its case, the largest
+    residual over the electrical input (motor reading) and over the shaft work (kinematic
+    readings, where it is not 0), and the largest model defect over the gross input."""
+    ok = [r for r in rows if closure_of(r) is not None]
+    out: dict = {"cases": len(rows), "cases_with_cycles": len(ok)}
     if not ok:
-        return {"cases": len(rows), "closed_cases": 0}
-    worst = max(ok, key=lambda r: r["relative_residual"])
-    defect = max(ok, key=lambda r: abs(r["relative_defects"]["model_defect"]))
-    keys = ("prototype", "simulator", "crank_speed_rad_per_s", "loaded_speed", "refill", "added_mass")
-    return {"cases": len(rows), "closed_cases": len(ok),
-            "max_relative_residual": worst["relative_residual"], "worst_case": {k: worst[k] for k in keys},
-            "max_model_defect": defect["relative_defects"]["model_defect"],
-            "max_model_defect_case": {k: defect[k] for k in keys}}
+        return out
+    worst = max(ok, key=closure_of)
+    out.update(max_closure=closure_of(worst), max_closure_case={k: worst[k] for k in _KEYS})
+    motor = [r for r in ok if r["loaded_speed"] == "motor"]
+    if motor:
+        m = max(motor, key=lambda r: r["relative_residual"])
+        out.update(max_residual_over_electrical=m["relative_residual"],
+                   max_residual_over_electrical_case={k: m[k] for k in _KEYS})
+    shaft = [r for r in ok if r["loaded_speed"] != "motor" and r.get("relative_residual") is not None]
+    if shaft:
+        k = max(shaft, key=lambda r: r["relative_residual"])
+        out.update(max_residual_over_shaft_work=k["relative_residual"],
+                   max_residual_over_shaft_work_case={key: k[key] for key in _KEYS},
+                   its_shaft_work_over_jet_energy=k["input_J"] / (k["jet_out_J"] + k["jet_in_J"]))
+    out["zero_shaft_work_cases"] = sum(1 for r in ok if r["loaded_speed"] != "motor" and r["input_J"] == 0.0)
+    d = max(ok, key=lambda r: abs(_defect_of(r)))
+    out.update(max_model_defect_over_gross_input=_defect_of(d), max_model_defect_case={k: d[k] for k in _KEYS})
+    out["max_event_sampling_over_gross_input"] = max(abs(r["event_sampling_J"]) / r["gross_input_J"] for r in ok)
+    return out
 
 
 def closure_table(rows: list[dict]) -> list[str]:
-    """Markdown: the largest |residual| / input per prototype x crank speed, over the readings, one
-    column per simulator."""
+    """Markdown: the largest closure measure (:func:`closure_of`) per prototype x crank speed over
+    the readings, one column per simulator, and the largest model defect over the gross input."""
     sims = [s for s in SIMULATORS if any(r["simulator"] == s for r in rows)]
     protos = list(dict.fromkeys(r["prototype"] for r in rows))
     speeds = sorted({r["crank_speed_rad_per_s"] for r in rows})
-    lines = ["| P | omega (rad/s) | " + " | ".join(sims) + " | largest model defect / input |",
+    lines = ["| P | omega (rad/s) | " + " | ".join(sims) + " | largest model defect / gross input |",
              "|---|---|" + "---|" * len(sims) + "---|"]
     for p in protos:
         for w in speeds:
             cells, defects = [], []
             for s in sims:
                 sel = [r for r in rows if r["prototype"] == p and r["crank_speed_rad_per_s"] == w
-                       and r["simulator"] == s and r.get("relative_residual") is not None]
-                cells.append(f"{max(r['relative_residual'] for r in sel):.1e}" if sel else "-")
-                defects += [r["relative_defects"]["model_defect"] for r in sel]
+                       and r["simulator"] == s and closure_of(r) is not None]
+                cells.append(f"{max(closure_of(r) for r in sel):.1e}" if sel else "-")
+                defects += [_defect_of(r) for r in sel]
             d = max(defects, key=abs) if defects else None
             lines.append(f"| {p} | {w:g} | " + " | ".join(cells) + f" | {'-' if d is None else f'{d:+.3f}'} |")
     return lines
 
 
 __all__ = ["FLOW_FIGURE", "FLOW_SPEEDS", "READINGS", "SIMULATORS", "closure_case", "closure_grid",
-           "closure_summary", "closure_table", "flow_accounts", "plot_energy_flow"]
+           "closure_of", "closure_summary", "closure_table", "flow_accounts", "plot_energy_flow"]
