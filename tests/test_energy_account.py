@@ -190,3 +190,22 @@ def test_energy_flow_figure(p3, tmp_path):
     d = json.loads(js.read_text())
     per = d["prototypes"]["prototype3"]["7.65"]["per_cycle_J"]
     assert sum(v for k, v in per.items() if k != "input") == pytest.approx(per["input"], rel=1e-3)
+
+
+def test_a_fast_kinematic_crank_does_no_cable_work_and_the_jumps_pay_the_jet():
+    """P1 at 25 rad/s under C_tau: the tightening's jump gives the water column more energy than
+    the stroke needs, so the taut cable never has to pull (F_req <= 0: "cannot push" all along) and
+    the shaft work is 0; the account still closes over its gross input (the energy the kinematics
+    injects), and the closure measure says so."""
+    p1 = load_prototype("prototype1")
+    row = ef.closure_case(p1, "reference", 25.0, seconds=10.0)
+    assert row["cycles"] >= 10
+    assert row["input_J"] == 0.0 and row["cable_work_J"] == 0.0 and row["relative_residual"] is None
+    assert row["impulsive_work_J"] > row["jet_out_J"]  # the jumps give more than the jet carries out
+    assert row["constraint_work_taut_J"] < 0.0
+    assert ef.closure_of(row) == row["gross_relative_residual"] < 1e-3
+    motor = ef.closure_case(p1, "reference", 25.0, loaded_speed="motor", seconds=10.0)
+    assert ef.closure_of(motor) == motor["relative_residual"] < 1e-3
+    summary = ef.closure_summary([row, motor])
+    assert summary["zero_shaft_work_cases"] == 1
+    assert summary["max_residual_over_electrical"] == motor["relative_residual"]
