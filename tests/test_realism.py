@@ -377,3 +377,18 @@ def test_reading_some_vehicles_leaves_the_others_streams_alone():
     dl(np.ones(3), index=[0])
     out, expect = dl(np.full(3, 2.0)), ref(np.full(3, 2.0))
     assert np.array_equal(out[1:], expect[1:]) and out[0] != expect[0]
+
+
+def test_sensor_noise_of_a_vehicle_depends_on_its_seed_only():
+    specs = load_realism("default").sensor_specs(0.05)
+    truth = {"specific_force": np.zeros((3, 3)), "angular_rate": np.zeros((3, 3)), "depth": np.zeros(3),
+             "yaw": np.zeros(3), "crank_angle": np.zeros(3), "load": np.zeros(3)}
+    big, one = SensorSuite(specs, 3, vehicle_seeds(40, 3)), SensorSuite(specs, 1, [42])
+    big.reset()
+    one.reset()
+    for k in range(80):  # beyond one block of draws
+        t = 0.05 * k
+        y3 = big.read(truth, t)
+        y1 = one.read({key: v[:1] for key, v in truth.items()}, t)
+        assert np.array_equal(y3[2], y1[0])
+    assert not np.array_equal(y3[0], y3[2])
