@@ -59,6 +59,11 @@ def test_randomization_files_go_where_they_can_be_drawn():
     env.reset(seed=0)
     lo, hi = ranges["c_d"]
     assert lo <= env.unwrapped.coefficients["c_d"] <= hi
+    vec = gym.make_vec("SoftJet-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                       domain_randomization="coefficients")
+    vec.reset(seed=0)
+    drawn = vec.unwrapped.core.coefficients["c_d"]
+    assert np.all((drawn >= lo) & (drawn <= hi)) and np.unique(drawn).size == 3  # one draw per vehicle
     with pytest.raises(ParameterError, match="randomization.hull.mass_g: the environments' domain_randomization"
                                              " cannot draw it"):
         gym.make("SoftJet-v0", domain_randomization="vehicles")
