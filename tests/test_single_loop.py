@@ -245,15 +245,20 @@ _NASTY = textwrap.dedent("""
             mujoco.mj_resetData(sim.model, sim.data)
             sim.data.qpos[0], sim.data.qvel[0] = qpos, qvel
         d0 = float(fast.model.dof_damping[0])
-        thrust, m0, h = np.full(3, f), np.full(3, mass), np.full(3, half)
-        got = loop.shape(thrust, m0, h, d0) if half else loop.constant(thrust, m0)
+        # (n_steps, 1) arrays, as an interval's inputs hold them
+        thrust, m0, h, got = np.full((3, 1), f), np.full((3, 1), mass), np.full((3, 1), half), np.empty((3, 1))
+        if half:
+            loop.shape(thrust, m0, h, d0, got)
+        else:
+            loop.constant(thrust, m0, got)
+        got = got[:, 0]
         want = []
         m, d = ref.model, ref.data
         for k in range(3):  # the Python loop's writes, through the binding
-            m.dof_M0[0] = m0[k]
-            d.qfrc_applied[0] = thrust[k] + h[k] * d.qvel[0] if half else thrust[k]
+            m.dof_M0[0] = m0[k, 0]
+            d.qfrc_applied[0] = thrust[k, 0] + h[k, 0] * d.qvel[0] if half else thrust[k, 0]
             if half:
-                m.dof_damping[0] = d0 - h[k]
+                m.dof_damping[0] = d0 - h[k, 0]
             mujoco.mj_step(m, d)
             want.append(d.qvel[0])
         m.dof_damping[0] = d0

@@ -134,6 +134,9 @@ class Actuator:
         self._half_turn = None
         if self._motor:
             self.loaded_speed_law = LoadedSpeedLaw("motor", motor=prototype_motor(prototype))
+        # the readings as the kernel's flags, fixed for the actuator's life
+        self._flags = ((kernel.RATCHET if self._ratchet else 0) | (kernel.HELD if self._held else 0)
+                       | (kernel.DROP if self._drop else 0))
         self.prototype = prototype
         self.n = int(n)
         self._pconst = None  # the prototype's tables and constants for the kernel
@@ -337,12 +340,10 @@ class Actuator:
         taut = np.empty((n_steps + 1, n), dtype=bool)
         st = np.empty((kernel.STATE_ROWS, n))
         mode, pulses = np.empty(n, dtype=np.int8), np.empty(n, dtype=np.int64)
-        flags = ((kernel.RATCHET if self._ratchet else 0) | (kernel.HELD if self._held else 0)
-                 | (kernel.DROP if self._drop else 0))
         status = kernel.interval(tq, decay, omd, t_safe, self.motor_time_constant, w_c, self.motor_speed,
                                  self.alpha, self.mode, self.release_eps, self.time_since_release,
                                  self.pulses, self.idle_time, self.time, self._top, self.v_e, c_tau,
-                                 tables, pc, t_end, flags, blk, taut, st, mode, pulses)
+                                 tables, pc, t_end, self._flags, blk, taut, st, mode, pulses)
         if status:  # pragma: no cover - the bound counts every event a revolution can have
             raise ParameterError("n_steps", "more crank events in one interval than its revolutions allow")
         k = kernel

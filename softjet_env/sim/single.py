@@ -108,24 +108,25 @@ if compiled.available():
 
     @compiled.njit
     def _steps_constant(fn, m, d, m0, qfrc, qvel, thrust, mass, speeds):  # pragma: no cover - compiled
-        # hull_mapping.write_step of the constant law (no rate term), step for step
-        for i in range(thrust.size):
-            m0[0] = mass[i]
-            qfrc[0] = thrust[i]
+        # hull_mapping.write_step of the constant law (no rate term), step for step; the interval's
+        # arrays are (n_steps, 1), as surge_inputs and IntervalResult hold them (no views to make)
+        for i in range(thrust.shape[0]):
+            m0[0] = mass[i, 0]
+            qfrc[0] = thrust[i, 0]
             _call_pp(fn, m, d)
-            speeds[i] = qvel[0]
+            speeds[i, 0] = qvel[0]
 
     @compiled.njit
     def _steps_shape(fn, m, d, m0, qfrc, qvel, damping, thrust, mass, half, d0,
                      speeds):  # pragma: no cover - compiled
         # hull_mapping.write_step with the rate term, step for step
-        for i in range(thrust.size):
-            m0[0] = mass[i]
-            c = half[i]
-            qfrc[0] = thrust[i] + c * qvel[0]
+        for i in range(thrust.shape[0]):
+            m0[0] = mass[i, 0]
+            c = half[i, 0]
+            qfrc[0] = thrust[i, 0] + c * qvel[0]
             damping[0] = d0 - c
             _call_pp(fn, m, d)
-            speeds[i] = qvel[0]
+            speeds[i, 0] = qvel[0]
         damping[0] = d0
 
 
@@ -145,7 +146,7 @@ def _mj_step_address() -> int | None:
                 fn.restype = None
                 # compile (or load from numba's cache) both kernels now, on zero steps, so that a
                 # failure turns the loop off here and not in the middle of an interval
-                empty, one = np.empty(0), np.zeros(1)
+                empty, one = np.empty((0, 1)), np.zeros(1)
                 fn_address = ctypes.cast(fn, ctypes.c_void_p).value
                 _steps_constant(fn_address, 0, 0, one, one, one, empty, empty, empty)
                 _steps_shape(fn_address, 0, 0, one, one, one, one, empty, empty, empty, 0.0, empty)
@@ -190,19 +191,17 @@ class _CompiledLoop:
             return None
         return cls(model, data, address)
 
-    def constant(self, thrust: np.ndarray, mass: np.ndarray) -> np.ndarray:
-        """Step with dof_M0 = ``mass`` (kg) and force ``thrust`` (N) per step; U (m/s) at each end."""
-        speeds = np.empty(thrust.size)
+    def constant(self, thrust: np.ndarray, mass: np.ndarray, speeds: np.ndarray) -> None:
+        """Step with dof_M0 = ``mass`` (kg) and force ``thrust`` (N) per step, (n_steps, 1) arrays;
+        U (m/s) at each step's end into ``speeds`` (n_steps, 1)."""
         _steps_constant(*self._args, thrust, mass, speeds)
-        return speeds
 
-    def shape(self, thrust: np.ndarray, mass: np.ndarray, half: np.ndarray, d0: float) -> np.ndarray:
+    def shape(self, thrust: np.ndarray, mass: np.ndarray, half: np.ndarray, d0: float,
+              speeds: np.ndarray) -> None:
         """The shape added-mass law's steps: also the force ``half`` U and the damping d0 - ``half``
         (kg/s) per step (MujocoSimulator.step), the damping d0 restored after."""
-        speeds = np.empty(thrust.size)
         a = self._args
         _steps_shape(*a[:6], self._damping, thrust, mass, half, d0, speeds)
-        return speeds
 
 
 def skip_unused_stages(model: mujoco.MjModel) -> mujoco.MjModel:
@@ -376,23 +375,22 @@ class MujocoSimulator:
         # the compiled loop where numba is installed and switched on, else the Python loop (the
         # reference): both write the same per-step inputs, step for step
         loop = self._compiled_loop() if self.use_compiled_loop and compiled.enabled() else None
+        # U at every step's end, for the energy accounting (tau U, k |U|^3)
+        speeds = np.empty((n_steps, 1))
         if loop is not None and inputs.half is None:
-            speeds = loop.constant(inputs.thrust[:, 0], inputs.m0[:, 0])
+            loop.constant(inputs.thrust, inputs.m0, speeds)
         elif loop is not None:
-            speeds = loop.shape(inputs.thrust[:, 0], inputs.m0[:, 0], inputs.half[:, 0], inputs.d0)
+            loop.shape(inputs.thrust, inputs.m0, inputs.half, inputs.d0, speeds)
         else:
             m, d = self.model, self.data
             m0, qf, damping, qv = self._dof_m0, self._qfrc, m.dof_damping, self._qvel
-            speeds = np.empty(n_steps)
             for j in range(n_steps):
                 write_step(inputs, j, m0, qf, damping, qv)
                 mujoco.mj_step(m, d)
-                speeds[j] = qv[0]
+                speeds[j] = qv
             end_interval(inputs, damping)
         self._body_mass[self.hull_body] = inputs.body_mass_end[0]
-        # U at every step's end, for the energy accounting (tau U, k |U|^3): one read of a float
-        # per physics step (about 1 % of the step's cost, eval/bench_step.py).
-        res.hull_speed = np.asarray(speeds, dtype=float)[:, None]
+        res.hull_speed = speeds
         self.last = res
         return res
 
