@@ -175,7 +175,7 @@ class SurgeHull:
         """Ellipsoid semi-axes (m): half the shell length along x, R_1 across."""
         return (0.5 * self.length, self.radius, self.radius)
 
-    @property
+    @functools.cached_property  # (a constant of the frozen hull, read at every control step)
     def stokes_damping(self) -> float:
         """MuJoCo's viscous (Stokes) surge resistance 6 pi r_D mu (N s/m), r_D the mean semi-axis.
 

@@ -73,7 +73,8 @@ def surge_inputs(hull: SurgeHull, armature, res: IntervalResult) -> SurgeInputs:
         m0 = dof_m0(mass, armature * scale)
         half = np.ascontiguousarray(-0.5 * added_mass_rate_of(armature, slope, res.flow))
     d0 = stokes_compensation(hull)
-    return SurgeInputs(m0=np.ascontiguousarray(m0), thrust=np.ascontiguousarray(res.thrust), half=half,
+    # m0 is a fresh array of its own (C-contiguous); the thrust is a block of the actuator's output
+    return SurgeInputs(m0=m0, thrust=np.ascontiguousarray(res.thrust), half=half,
                        d0=d0, damping=None if half is None else d0 - half, body_mass_end=mass[-1])
 
 
