@@ -23,6 +23,7 @@ import resource
 import threading
 import time
 
+import numpy as np
 from mujoco.batch import Batch
 
 from softjet_env.atomic_files import atomic_write_json
@@ -41,22 +42,36 @@ def _cpu() -> float:
     return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def raw_floor(n: int, steps: int, chunk: int = 250) -> float:
+def raw_floor(n: int, steps: int, chunk: int = 250, per_step_mass: bool = False) -> float:
     """Wall time (s) of raw mujoco.batch stepping ``n`` hulls of each prototype for ``steps`` physics
-    steps (``chunk`` per call, as the sweep), one thread per prototype: the sweep's physics alone."""
+    steps (``chunk`` per call, as the sweep), one thread per prototype: the sweep's physics alone.
+
+    ``per_step_mass``: one substep per call instead, with the per-vehicle ``dof_M0`` (expanded) and
+    ``qfrc_applied`` written before each, as BatchSimulator must step (the water mass changes at
+    every physics step): the floor of any sweep on ``mujoco.batch``, still without the shell model.
+    """
     batches = []
     for name in PROTOTYPES:
-        b = Batch(compile_model(load_prototype(name), 1e-3), n, nthread=1)
+        model = compile_model(load_prototype(name), 1e-3)
+        b = Batch(model, n, nthread=1)
         b.bind("qfrc_applied")[:, 0] = 0.05
-        batches.append(b)
+        batches.append((b, float(model.dof_M0[0])))
 
-    def run(b):
+    def run(b, mass):
+        if per_step_mass:
+            qf, m0 = b.bind("qfrc_applied")[:, 0], b.expand("dof_M0")[:, 0]
+            masses = np.full(n, mass)
+            for _ in range(steps):
+                m0[:] = masses
+                qf[:] = 0.05
+                b.step()
+            return
         for _ in range(steps // chunk):
             b.step(nstep=chunk)
         if steps % chunk:
             b.step(nstep=steps % chunk)
 
-    threads = [threading.Thread(target=run, args=(b,)) for b in batches]
+    threads = [threading.Thread(target=run, args=bm) for bm in batches]
     t0 = time.perf_counter()
     for t in threads:
         t.start()
@@ -76,7 +91,7 @@ def main(argv=None) -> dict:
                     help="also write the result to this JSON file (default: stdout only)")
     args = ap.parse_args(argv)
     freqs = paper_frequencies()
-    walls, cpus, floors = [], [], []
+    walls, cpus, floors, mass_floors = [], [], [], []
     steps = int(round(args.seconds / 1e-3))
     for _ in range(max(1, args.repeat)):  # sweep and floor alternate, so that both see the same load
         c0 = _cpu()
@@ -86,9 +101,11 @@ def main(argv=None) -> dict:
         walls.append(time.perf_counter() - t0)
         cpus.append(_cpu() - c0)
         floors.append(raw_floor(freqs.size, steps))
+        mass_floors.append(raw_floor(freqs.size, steps, per_step_mass=True))
     runs = len(PROTOTYPES) * freqs.size
     best = min(walls)
     floor = min(floors)
+    mass_floor = min(mass_floors)
     print(f"Fig 21 sweep: {runs} runs x {args.seconds:g} s ({steps} physics steps of 1 ms each),"
           f" {os.cpu_count()} CPUs")
     for w, c in zip(walls, cpus, strict=True):
@@ -96,8 +113,10 @@ def main(argv=None) -> dict:
               f" CPU time {c:.2f} s (this process and any children)")
     print(f"  raw mujoco.batch, same vehicles and steps, no shell model: best {floor:.2f} s"
           f" (of {', '.join(f'{f:.2f}' for f in floors)})")
+    print(f"  raw mujoco.batch, one substep per call with the per-step mass written: best {mass_floor:.2f} s"
+          f" (of {', '.join(f'{f:.2f}' for f in mass_floors)})")
     print(f"best {best:.2f} s: {'PASS' if best < TARGET_S else 'FAIL'} (target < {TARGET_S:g} s);"
-          f" sweep / raw physics = {best / floor:.2f}")
+          f" sweep / raw physics = {best / floor:.2f}; sweep / per-step-mass floor = {best / mass_floor:.2f}")
     try:
         load = os.getloadavg()
     except OSError:  # pragma: no cover
@@ -109,6 +128,8 @@ def main(argv=None) -> dict:
         "wall_times_s": walls, "cpu_times_s": cpus, "load_average_1min": load[0], "best_wall_time_s": best, "target_s": TARGET_S, "passed": best < TARGET_S,
         "raw_batch_wall_times_s": floors, "best_raw_batch_wall_time_s": floor,
         "sweep_over_raw_physics": best / floor,
+        "raw_batch_per_step_mass_wall_times_s": mass_floors, "best_raw_batch_per_step_mass_wall_time_s": mass_floor,
+        "sweep_over_per_step_mass_floor": best / mass_floor,
         "cpus": os.cpu_count(), "platform": platform.platform(),
         "argmax_frequency_pps": {p.prototype: p.argmax_frequency for p in profs},
     }

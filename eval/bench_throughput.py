@@ -8,6 +8,10 @@
 (b2) the same raw stepping on the model the simulators step (softjet_env.sim.single.compile_model:
     MuJoCo's unused collision and constraint stages skipped, bit for bit the same trajectory);
     (a)/(b2) compares like with like, (a)/(b) stays comparable with earlier versions;
+(b1) raw stepping of the pruned model as the simulator must step it: ONE substep per call, with
+    the per-vehicle ``dof_M0`` (expanded) and ``qfrc_applied`` written before each (the water
+    mass changes at every physics step, docs/SCALING.md "Speed"), no shell model: the ceiling of
+    any backend on ``mujoco.batch``; (a)/(b1) is what the shell model and the environment cost;
 (d) stable-baselines3's SubprocVecEnv of SoftJet-v0 with 2 worker processes (one environment per
     worker, as SubprocVecEnv runs them), whose throughput does not depend on N.
 
@@ -70,6 +74,24 @@ def bench_raw_batch(n: int, budget: int, prototype: str, frame_skip: int = 50, p
     return steps * frame_skip * n / (time.perf_counter() - t0)
 
 
+def bench_raw_one_substep(n: int, budget: int, prototype: str, frame_skip: int = 50) -> float:
+    """(b1): the pruned model, one substep per ``Batch.step`` call with ``dof_M0`` and
+    ``qfrc_applied`` written for all N before each, as BatchSimulator steps; physics steps/s."""
+    model, _ = hull_only_model(softjet_env.load_prototype(prototype))
+    skip_unused_stages(model)
+    b = Batch(model, n, nthread=os.cpu_count() or 1)
+    qf, m0 = b.bind("qfrc_applied")[:, 0], b.expand("dof_M0")[:, 0]
+    mass = np.full(n, float(model.dof_M0[0]))
+    steps = _budget(n, budget)
+    b.step()
+    t0 = time.perf_counter()
+    for _ in range(steps * frame_skip):
+        m0[:] = mass
+        qf[:] = 0.05
+        b.step()
+    return steps * frame_skip * n / (time.perf_counter() - t0)
+
+
 def bench_python_loop(n: int, budget: int, prototype: str) -> float:
     envs = [gym.make("SoftJet-v0", prototype=prototype) for _ in range(n)]
     for i, e in enumerate(envs):
@@ -116,21 +138,26 @@ def main(argv=None) -> dict:
     d_rate = max(bench_subproc(args.loop_budget, args.prototype) for _ in range(args.repeats))
     rows = []
     for n in sizes:
-        a = b = b2 = c = 0.0
+        a = b = b1 = b2 = c = 0.0
         for _ in range(args.repeats):  # interleaved repeats, best of each
             a = max(a, bench_batched(n, args.budget, args.prototype))
             b = max(b, bench_raw_batch(n, args.budget, args.prototype))
             b2 = max(b2, bench_raw_batch(n, args.budget, args.prototype, pruned=True))
+            b1 = max(b1, bench_raw_one_substep(n, args.budget, args.prototype))
             c = max(c, bench_python_loop(n, min(args.loop_budget, 50 * n * 40), args.prototype))
-        rows.append({"N": n, "batched": a, "raw_batch": b, "raw_batch_pruned": b2, "python_loop": c,
+        rows.append({"N": n, "batched": a, "raw_batch": b, "raw_batch_pruned": b2, "raw_batch_one_substep": b1,
+                     "python_loop": c, "batched_over_one_substep": a / b1, "one_substep_over_raw": b1 / b,
                      "subproc_2_workers": d_rate, "batched_over_raw": a / b, "batched_over_raw_pruned": a / b2, "batched_over_subproc": a / d_rate,
                      "batched_over_python_loop": a / c})
-    print(f"{'N':>6} {'(a) batched':>14} {'(b) raw batch':>14} {'(b2) pruned':>13} {'(c) py loop':>13}"
-          f" {'(d) subproc':>13} {'a/b':>7} {'a/b2':>7} {'a/d':>7} {'a/c':>7}   physics steps/s")
+    print(f"{'N':>6} {'(a) batched':>14} {'(b) raw batch':>14} {'(b2) pruned':>13} {'(b1) 1/call':>13}"
+          f" {'(c) py loop':>13} {'(d) subproc':>13} {'a/b':>7} {'a/b2':>7} {'b1/b':>7} {'a/b1':>7}"
+          f" {'a/d':>7} {'a/c':>7}   physics steps/s")
     for r in rows:
         print(f"{r['N']:>6} {r['batched']:>14.4g} {r['raw_batch']:>14.4g} {r['raw_batch_pruned']:>13.4g}"
-              f" {r['python_loop']:>13.4g} {r['subproc_2_workers']:>13.4g} {r['batched_over_raw']:>7.3f}"
-              f" {r['batched_over_raw_pruned']:>7.3f} {r['batched_over_subproc']:>7.1f}"
+              f" {r['raw_batch_one_substep']:>13.4g} {r['python_loop']:>13.4g} {r['subproc_2_workers']:>13.4g}"
+              f" {r['batched_over_raw']:>7.3f} {r['batched_over_raw_pruned']:>7.3f}"
+              f" {r['one_substep_over_raw']:>7.3f} {r['batched_over_one_substep']:>7.3f}"
+              f" {r['batched_over_subproc']:>7.1f}"
               f" {r['batched_over_python_loop']:>7.1f}")
     for r in rows:
         target = {1024: 0.85, 64: 0.6}.get(r["N"])

@@ -33,7 +33,8 @@ def test_bench_throughput_batched_and_raw(tmp_path):
     mod = _load("bench_throughput")
     a = mod.bench_batched(8, 8 * 50 * 3, "prototype3")
     b = mod.bench_raw_batch(8, 8 * 50 * 3, "prototype3")
-    assert a > 0 and b > 0 and math.isfinite(a / b)
+    b1 = mod.bench_raw_one_substep(8, 8 * 50 * 3, "prototype3")
+    assert a > 0 and b > 0 and b1 > 0 and math.isfinite(a / b) and math.isfinite(a / b1)
 
 
 def test_bench_profile_prints_and_writes_json_only_when_asked(tmp_path, monkeypatch, capsys):
@@ -47,6 +48,7 @@ def test_bench_profile_prints_and_writes_json_only_when_asked(tmp_path, monkeypa
     assert json.loads(printed[printed.index("{"):])["runs"] == r["runs"] == 123
     assert r["physics_steps_per_run"] == 50 and math.isfinite(r["best_wall_time_s"])
     assert r["best_raw_batch_wall_time_s"] > 0 and r["sweep_over_raw_physics"] == r["best_wall_time_s"] / r["best_raw_batch_wall_time_s"]
+    assert r["sweep_over_per_step_mass_floor"] == r["best_wall_time_s"] / r["best_raw_batch_per_step_mass_wall_time_s"]
     mod.main(["--seconds", "0.05", "--workers", "1", "--json", "b.json"])
     assert json.loads((tmp_path / "b.json").read_text())["seconds_per_run"] == 0.05
     assert sorted(p.name for p in tmp_path.iterdir()) == ["b.json"]
