@@ -21,7 +21,7 @@ from softjet_env.verification.cases import CaseResult, pendulum_period
 QUICK_CASES = {
     "acceleration_x", "acceleration_y", "acceleration_z", "munk_moment", "lamb_coefficients", "lamb_closed_form",
     "neutral_buoyancy", "pitch_period", "terminal_velocity", "ideal_fluid_energy", "ideal_fluid_impulse",
-    "ideal_fluid_order", "pulsed_jet_efficiency", "energy_closure", "shrinking_added_mass", "shrinking_rocket",
+    "ideal_fluid_order", "pulsed_jet_efficiency", "energy_closure", "energy_account", "shrinking_added_mass", "shrinking_rocket",
     "shrinking_rocket_vs_vacuum", "fig13_rig_area", "fig13_cables", "stroke_ratio", "eq9_reference",
 }
 CASE_KEYS = {"name", "checks", "source", "unit", "expected", "measured", "error", "tolerance", "relative",
@@ -84,7 +84,7 @@ def test_the_two_columns_against_numbers_computed_here(quick_run):
     assert by_name["pitch_period"]["native"]["note"].startswith("no buoyancy")
     assert by_name["eq9_reference"]["native"] is None
     assert by_name["shrinking_added_mass"]["checks"].endswith("(M + m_a swings by 7.1%)")  # the term matters
-    assert by_name["energy_closure"]["native"] is None and by_name["pulsed_jet_efficiency"]["native"] is None
+    assert by_name["energy_closure"]["native"] is None and by_name["energy_account"]["native"] is None and by_name["pulsed_jet_efficiency"]["native"] is None
     assert by_name["lamb_coefficients"]["native"]["passed"] is True  # MuJoCo's virtual masses are Lamb's
     # the shrinking rocket: plain MuJoCo is the rocket in vacuum, q ln(M0 / M1), written out here
     p3 = load_prototype("prototype3")

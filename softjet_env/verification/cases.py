@@ -628,6 +628,22 @@ def energy_closure(quick: bool) -> CaseResult:
         "the energy equation of eq 9 (docs/ENERGY.md section 7)", "-", 0.0, residual, residual, 1e-3, False, None)
 
 
+def energy_account(quick: bool) -> CaseResult:
+    """The whole account from the battery to the wake (docs/ENERGY.md section 8) over the steady
+    cycles of P3 at 1.13 pps under the motor reading: electrical input minus every named term
+    (losses, stores, model-defect terms, jet, hull, drag, wake) over the electrical input."""
+    p = load_prototype("prototype3")
+    duration = 10.0 if quick else 25.0
+    run = simulate_reference(p, float(p.omega_for_pulse_rate(1.13)), duration, DT, loaded_speed="motor")
+    acc = energy.cycle_account(p, run.series())
+    measured = float(acc.relative_residual)
+    return CaseResult(
+        "energy_account", f"P3 at 1.13 pps, motor reading, {acc.cycles} steady cycles: |electrical input"
+        " - every named term| / electrical input",
+        "the energy account of docs/ENERGY.md section 8 (conservation of energy)", "-", 0.0, measured,
+        measured, 1e-3, False, None)
+
+
 def square_cycle(constants: energy.EnergyConstants, q_out: float, u: float, n_out: int = 300, n_in: int = 500,
                  cycles: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Flow (m^3/s), thrust (N) and speed (m/s) per step of a steady pulsed jet at constant hull
@@ -667,7 +683,7 @@ CASES: tuple[Callable[[bool], CaseResult], ...] = (
     _acceleration_case(0), _acceleration_case(1), _acceleration_case(2),
     munk_moment, lamb_table, lamb_closed_form, neutral_buoyancy, pitch_period, terminal_velocity,
     ideal_fluid_energy, ideal_fluid_impulse, ideal_fluid_order, pulsed_jet_efficiency,
-    energy_closure, shrinking_added_mass, shrinking_rocket, shrinking_rocket_vs_vacuum, *PAPER_CASES,
+    energy_closure, energy_account, shrinking_added_mass, shrinking_rocket, shrinking_rocket_vs_vacuum, *PAPER_CASES,
     eq9_reference,
 )
 
