@@ -15,8 +15,8 @@ coefficients with ``set_coefficients``. It minimizes
 over the chosen coefficients, by bounded least squares (``scipy.optimize.least_squares``, the
 Jacobian by central differences, all 2p + 1 points in one batch) or by CMA-ES (the ``cma``
 package, one batch per generation). sigma_c is a channel's noise: given, or estimated from the
-residuals (a first pass with sigma_c = the channel's spread, then sigma_c^2 = S_c / (m_c (1 - p/m))
-and a second pass). The intervals are cov = s^2 (J^T J)^-1 at the optimum (the Fisher
+residuals (a first pass with sigma_c from the data's second differences, sqrt(mean(d2^2) / 6),
+then sigma_c^2 = S_c / (m_c (1 - p/m)) and a second pass). The intervals are cov = s^2 (J^T J)^-1 at the optimum (the Fisher
 information of the weighted residuals; :func:`softjet_env.fitting.jacobian_intervals`), s^2 the
 weighted residuals' variance, or 1 when every channel's sigma is given.
 
@@ -411,16 +411,26 @@ class Identifier:
             if not (isinstance(s, (int, float)) and s > 0 and math.isfinite(s)):
                 raise ParameterError(f"--sigma {c}", f"must be > 0 ({CHANNELS[kind][c]}), got {s!r}")
         self.fixed_sigma = given
-        # first pass: each channel weighted by its spread (so no unit dominates)
-        self.sigma = {c: given.get(c, self._spread(c)) for c in self.channels}
+        # first pass: each channel weighted by a noise estimate from its second differences
+        self.sigma = {c: given.get(c, self._first_sigma(c)) for c in self.channels}
         m = sum(tr.size for tr in self.traces)
         if m <= len(self.names):
             raise ParameterError("traces", f"need more measured values ({m}) than fitted coefficients ({len(self.names)})")
         self.m = m
 
-    def _spread(self, c: str) -> float:
-        v = np.concatenate([tr.measured[c][np.isfinite(tr.measured[c])] for tr in self.traces if c in tr.measured])
-        s = float(np.std(v)) if v.size > 1 else 0.0
+    def _first_sigma(self, c: str) -> float:
+        """A first noise estimate of channel ``c`` from the data alone: the second differences of
+        consecutive samples, whose variance is 6 sigma^2 for white noise on a signal smooth at the
+        sampling rate (an upper bound otherwise). Not the signal's spread: a channel that barely
+        moves (a level vehicle's pitch) would then outweigh one that carries the fit (x)."""
+        d2 = []
+        for tr in self.traces:
+            if c in tr.measured:
+                v = tr.measured[c]
+                ok = np.isfinite(v[2:]) & np.isfinite(v[1:-1]) & np.isfinite(v[:-2])
+                d2.append((v[2:] - 2.0 * v[1:-1] + v[:-2])[ok])
+        d = np.concatenate(d2) if d2 else np.zeros(0)
+        s = float(np.sqrt(np.mean(d * d) / 6.0)) if d.size else 0.0
         return s if s > 0 else 1.0
 
     def raw(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
