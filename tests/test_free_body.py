@@ -31,10 +31,10 @@ def test_surge_only_matches_the_one_dof_reference(name):
     sim = FreeBodyPhysics(p, hull=FreeHull.from_prototype(p, cb_offset=0.0))
     _run(sim, 25.0)
     ref = simulate_reference(p, OMEGA, 25.0)
-    assert sim.time == pytest.approx(25.0, abs=1e-9)
-    assert sim.position[0] / sim.time == pytest.approx(ref.mean_speed, rel=1e-4)
-    assert np.max(np.abs(sim.position[1:])) < 1e-6
-    assert np.max(np.abs(sim.euler)) < 1e-4
+    assert sim.time[0] == pytest.approx(25.0, abs=1e-9)
+    assert sim.position[0, 0] / sim.time[0] == pytest.approx(ref.mean_speed, rel=1e-4)
+    assert np.max(np.abs(sim.position[0][1:])) < 1e-6
+    assert np.max(np.abs(sim.euler[0])) < 1e-4
 
 
 # Measured with the default thrust line through the centre of mass: P1 +0.003 %, P2 +0.004 %,
@@ -45,9 +45,9 @@ def test_free_fixed_nozzle_swims_along_its_heading(name):
     sim = FreeBodyPhysics(p)  # default hull: h = 5 mm, thrust line through r_G, fixed nozzle, gravity on
     _run(sim, 25.0)
     ref = simulate_reference(p, OMEGA, 25.0)
-    assert sim.position[0] == pytest.approx(ref.x[-1], rel=0.02)
-    assert abs(sim.position[1]) < 1e-6  # symmetric about the vertical plane: no sideways drift
-    assert abs(sim.position[2]) < 0.05  # no climb or dive of note (P3: -0.036 m)
+    assert sim.position[0, 0] == pytest.approx(ref.x[-1], rel=0.02)
+    assert abs(sim.position[0, 1]) < 1e-6  # symmetric about the vertical plane: no sideways drift
+    assert abs(sim.position[0, 2]) < 0.05  # no climb or dive of note (P3: -0.036 m)
 
 
 def test_thrust_line_above_the_centre_of_mass_pitches_the_pulses():
@@ -60,21 +60,21 @@ def test_thrust_line_above_the_centre_of_mass_pitches_the_pulses():
     h = FreeHull.from_prototype(p).cb_offset
     axis = FreeBodyPhysics(p, hull=FreeHull.from_prototype(p, thrust_line_height=h))
     _run(axis, 25.0)
-    assert axis.position[0] / ref.x[-1] - 1.0 < -0.05
-    assert axis.position[2] > 0.1
+    assert axis.position[0, 0] / ref.x[-1] - 1.0 < -0.05
+    assert axis.position[0, 2] > 0.1
     hull = FreeHull.from_prototype(p)
     mass, m11 = float(hull.mass(p.v_max)), hull.added_mass[0]
     centred = FreeBodyPhysics(p, hull=FreeHull.from_prototype(p, thrust_line_height=h * m11 / (mass + m11)))
     _run(centred, 25.0)
-    assert centred.position[0] == pytest.approx(ref.x[-1], rel=2e-3)
-    assert abs(centred.position[2]) < 0.01
+    assert centred.position[0, 0] == pytest.approx(ref.x[-1], rel=2e-3)
+    assert abs(centred.position[0, 2]) < 0.01
 
 
 # -- body-frame added mass --------------------------------------------------------------------
 def _one_step_acceleration(sim, force_body):
     sim.external_force[:] = force_body
     sim.step(0.0, 1)
-    return sim.body_velocity / sim.physics_dt  # Euler: v_1 = dt a_0 from rest
+    return sim.body_velocity[0] / sim.physics_dt  # Euler: v_1 = dt a_0 from rest
 
 
 @pytest.mark.parametrize("yaw", [0.0, math.pi / 2, 0.7])
@@ -139,11 +139,11 @@ def test_energy_conservation_and_munk_moment():
     izz = float(hull.inertia(p.v_max)[2]) + hull.added_mass[5]
     assert e0 == pytest.approx(0.5 * ((mass + m11) * u * u + (mass + m22) * v * v), rel=1e-12)
     sim.step(0.0, 1)
-    r_dot = sim.angular_velocity[2] / DT
+    r_dot = sim.angular_velocity[0, 2] / DT
     assert r_dot == pytest.approx((m11 - m22) * u * v / izz, rel=1e-9)
     assert r_dot < 0  # turns the nose away from the flow: toward broadside
     _run(sim, 10.0 - DT, omega=0.0, interval=100)
-    assert abs(sim.angular_velocity[2]) > 0.05  # it did turn
+    assert abs(sim.angular_velocity[0, 2]) > 0.05  # it did turn
     drift = sim.kinetic_energy() / e0 - 1.0
     assert abs(drift) < 1e-3
     # the drift is the first-order integrator's: it doubles with the step (no model error)
@@ -178,8 +178,8 @@ def test_metacentric_pitch_period():
         t, pitch = [], []
         for _ in range(int(4.5 * period / (10 * DT))):
             sim.step(0.0, 10)
-            t.append(sim.time)
-            pitch.append(sim.euler[1])
+            t.append(sim.time[0])
+            pitch.append(sim.euler[0, 1])
         t, pitch = np.array(t), np.array(pitch)
         down = np.nonzero((pitch[:-1] > 0) & (pitch[1:] <= 0))[0]
         crossings = t[down] + (t[down + 1] - t[down]) * pitch[down] / (pitch[down] - pitch[down + 1])
@@ -241,7 +241,7 @@ def test_yawed_nozzle_turns_steadily_by_its_sign():
         yaw = []
         for _ in range(240):  # 12 s
             sim.step(OMEGA, 50, (0.0, delta))
-            yaw.append(sim.euler[2])
+            yaw.append(sim.euler[0, 2])
         yaw = np.unwrap(np.array(yaw))
         early = (yaw[159] - yaw[79]) / 4.0  # rad/s over 4-8 s
         late = (yaw[239] - yaw[159]) / 4.0  # rad/s over 8-12 s
@@ -341,10 +341,10 @@ def test_uniform_current_is_a_change_of_frame():
         cmd = (0.1 * math.sin(k), -0.2 * math.cos(k))
         still.step(OMEGA, 50, cmd)
         moving.step(OMEGA, 50, cmd)
-    np.testing.assert_allclose(moving.position - w * moving.time, still.position, atol=1e-9)
+    np.testing.assert_allclose(moving.position[0] - w * moving.time[0], still.position[0], atol=1e-9)
     np.testing.assert_allclose(moving.data.qpos[3:7], still.data.qpos[3:7], atol=1e-9)
-    np.testing.assert_allclose(moving.velocity - w, still.velocity, atol=1e-9)
-    assert np.linalg.norm(still.position) > 0.05  # it swam
+    np.testing.assert_allclose(moving.velocity[0] - w, still.velocity[0], atol=1e-9)
+    assert np.linalg.norm(still.position[0]) > 0.05  # it swam
 
 
 def test_batch_partial_reset_restarts_only_those_vehicles():

@@ -363,7 +363,7 @@ def test_cruise3d_reports_its_progress_term():
     env = gym.make("SoftJet3D-v0", prototype="prototype3", task="cruise").unwrapped
     env.reset(seed=0)
     for _ in range(20):  # 1 s at full crank speed
-        p0 = env.core.simulator.position.copy()
+        p0 = env.core.simulator.position[0]
         _, r, _, _, info = env.step(np.array([1.0, 0.0, 0.0], dtype=np.float32))
     progress = (info["position"][0] - p0[0]) / (0.1 * env.control_dt)  # heading +x at reset
     assert progress > 0.1
@@ -445,7 +445,7 @@ def test_free_body_refuses_a_negative_or_infinite_surge_added_mass():
     for bad in (-0.1, float("inf"), float("nan")):
         with pytest.raises(ParameterError) as err:
             sim.set_coefficients(added_mass=bad)
-        assert str(err.value).startswith("added_mass: m11 must be finite and >= 0 kg, got")
+        assert str(err.value).startswith("added_mass: must be finite and >= 0 kg, got")
     sim.set_coefficients(added_mass=0.0)  # no added mass is allowed
     assert sim.added_mass_m11.tolist() == [0.0]
 

@@ -125,8 +125,8 @@ def test_free_body_surge_limit_with_the_shape_law():
     hull = FreeHull.from_prototype(p, cb_offset=0.0, added_mass_law="shape")
     sim = FreeBodyPhysics(p, hull=hull)
     _run(sim, 25.0)
-    assert sim.position[0] / sim.time == pytest.approx(ref.mean_speed, rel=1e-4)
-    assert np.max(np.abs(sim.position[1:])) < 1e-6
+    assert sim.position[0, 0] / sim.time[0] == pytest.approx(ref.mean_speed, rel=1e-4)
+    assert np.max(np.abs(sim.position[0][1:])) < 1e-6
     steer = FreeHull.from_prototype(p, steerable_nozzle=True, added_mass_law="shape")
     batch = FreeBodyBatch(p, 2, hull=steer, nthread=1)
     singles = [FreeBodyPhysics(p, hull=steer) for _ in range(2)]

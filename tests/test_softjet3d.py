@@ -89,7 +89,7 @@ def test_waypoint_reward_formula_and_the_controller_reaches_goals():
             bonuses += 1
             assert d1 < 0.15
         # the observation is the goal vector in body axes
-        np.testing.assert_allclose(obs[18:21], env.simulator.rotation.T @ (info["goal"] - info["position"]),
+        np.testing.assert_allclose(obs[18:21], env.simulator.rotation[0].T @ (info["goal"] - info["position"]),
                                    atol=1e-6)
         prev_a = a.astype(float)
         if term or trunc:
@@ -427,7 +427,7 @@ def test_markers_are_the_jet_arrow_and_the_goals_with_their_reach_radius():
     sim = env.core.simulator
     mine = env.markers()
     assert info["thrust"] > 0.0
-    expected = vehicle_markers(info["position"], sim.rotation, info["nozzle_angles"], hull, info["thrust"], task, 0)
+    expected = vehicle_markers(info["position"], sim.rotation[0], info["nozzle_angles"], hull, info["thrust"], task, 0)
     assert len(mine) == len(expected)
     for m, e in zip(mine, expected, strict=True):
         for key in ("pos", "size", "rgba"):

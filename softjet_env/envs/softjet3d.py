@@ -189,7 +189,6 @@ class Core3D:
         self.config = config
         self.prototype = config.loaded_prototype
         self.simulator = make_free_simulator(config, num_envs, nthread=nthread, batched=batched)
-        self.batched = hasattr(self.simulator, "batch")
         self.num_envs = n = self.simulator.n
         self.task = TASKS3D[config.task](config, n)
         self.randomization = config.randomization
@@ -241,16 +240,12 @@ class Core3D:
             alpha0 = rng.uniform(0.0, s * math.pi) if s > 0 else 0.0
             u0 = rng.uniform(-0.1 * s, 0.1 * s) if s > 0 else 0.0
             params = self.task.draw(rng)
-            sel = [int(i)] if self.batched else None
-            sim.set_coefficients(sel, c_s=draws["c_s"], v_e=draws["v_e"], c_tau=draws["c_tau"], c_d=draws["c_d"],
+            sim.set_coefficients([int(i)], c_s=draws["c_s"], v_e=draws["v_e"], c_tau=draws["c_tau"], c_d=draws["c_d"],
                                  added_mass=draws["x_am"], motor_time_constant=draws["motor_time_constant"])
             for k, v in draws.items():
                 self.coefficients[k][i] = v
             start = dict(alpha0=alpha0, position=self.start, velocity=(u0, 0.0, 0.0))
-            if self.batched:
-                sim.reset([int(i)], **start)
-            else:
-                sim.reset(**start)
+            sim.reset([int(i)], **start)
             self.task.reset(int(i), params, self.start, np.eye(3))
         self.steps[ids] = 0
         self.prev_action[ids] = (-1.0, 0.0, 0.0)
@@ -291,8 +286,7 @@ class Core3D:
         omega, nozzle = self.commands(a)
         sim = self.simulator
         p0 = sim.qpos[:, :3].copy()
-        res = sim.step(omega if self.batched else float(omega[0]), self.frame_skip,
-                       nozzle if self.batched else nozzle[0])
+        res = sim.step(omega, self.frame_skip, nozzle)
         p1, R1, _ = self._state()
         self.steps += 1
         self.command = omega
@@ -558,7 +552,7 @@ class SoftJet3DEnv(CoreEnvAdapter):
     def markers(self) -> list[dict[str, Any]]:
         """Rendering markers of the vehicle (:func:`vehicle_markers`)."""
         sim = self.simulator
-        return vehicle_markers(sim.position, sim.rotation, sim.servo.angles[0], sim.hull,
+        return vehicle_markers(sim.position[0], sim.rotation[0], sim.servo.angles[0], sim.hull,
                                float(self.core.last_thrust_mean[0]), self.task, 0)
 
 

@@ -13,14 +13,12 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ..errors import ParameterError
-from ..physics.actuator import Actuator, IntervalResult
+from ..physics.actuator import IntervalResult
 from ..physics.hull import SurgeHull
 from ..prototypes.prototype import Prototype
 from .batch_state import BatchBackend, default_threads
 from .hull_mapping import blunt_drag, dof_m0, end_interval, surge_inputs, write_step
-from .mjcf import FLUID_BLUNT, route_mujoco_warnings
-from .protocol import ShellState
+from .mjcf import FLUID_BLUNT
 from .single import BAD_STATE_WARNINGS, compile_model
 
 
@@ -32,16 +30,9 @@ class BatchSimulator(BatchBackend):
                  motor_time_constant=0.05, nthread: int | None = None, reengagement: str | None = None,
                  refill: str | None = None, loaded_speed: str | None = None,
                  speed_drop: float | None = None, added_mass_law: str = "constant"):
-        if int(n) < 1:
-            raise ParameterError("num_envs", f"must be >= 1, got {n!r}")
-        self.prototype = prototype
-        self.n = int(n)
-        # The paper's readings for the actuator (docs/MODEL.md, section 3); None: the prototype's.
-        self.readings = {"reengagement": reengagement, "refill": refill, "loaded_speed": loaded_speed,
-                         "speed_drop": speed_drop}
-        self.physics_dt = float(physics_dt)
-        self._motor_time_constant0 = motor_time_constant
-        route_mujoco_warnings()
+        self.setup_vehicles(prototype, n, physics_dt, motor_time_constant,
+                            dict(reengagement=reengagement, refill=refill, loaded_speed=loaded_speed,
+                                 speed_drop=speed_drop), prototype.c_d, prototype.added_mass)
         self.model = compile_model(prototype, physics_dt)
         b = self.bind_batch(nthread)
         self.hull_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "hull")
@@ -58,31 +49,14 @@ class BatchSimulator(BatchBackend):
         self._fluid_field = None
         # per-vehicle damping only for the shape law's implicit half of -U dm_a/dt
         self._damping = b.expand("dof_damping") if added_mass_law != "constant" else None
-        self.actuator = Actuator(prototype, self.n, motor_time_constant=motor_time_constant, **self.readings)
-        self.shell = ShellState(self.actuator, prototype)
         self.hull = SurgeHull.from_prototype(prototype, added_mass_law=added_mass_law)
-        self.c_d = np.full(self.n, prototype.c_d)
-        self.added_mass = np.full(self.n, prototype.added_mass)
 
-    def set_coefficients(self, index=None, *, c_s=None, v_e=None, c_tau=None, c_d=None,
-                         added_mass=None, motor_time_constant=None) -> None:
-        """Per-vehicle coefficients (SI units) for all vehicles or those in ``index``."""
-        sel = slice(None) if index is None else np.asarray(index)
-        self.actuator.set_coefficients(c_s=c_s, v_e=v_e, c_tau=c_tau,
-                                       motor_time_constant=motor_time_constant, index=index)
-        count = self.n if index is None else np.arange(self.n)[sel].size
-        if c_d is not None:
-            c_d = np.broadcast_to(np.asarray(c_d, float), (count,))
-            if not np.all(np.isfinite(c_d) & (c_d > 0)):
-                raise ParameterError("c_d", "drag coefficients must be finite and > 0")
-            self.c_d[sel] = c_d
-            self._fluid[sel, self.hull_geom, FLUID_BLUNT] = blunt_drag(c_d)
-        if added_mass is not None:
-            x = np.broadcast_to(np.asarray(added_mass, float), (count,))
-            if not np.all(np.isfinite(x) & (x >= 0)):
-                raise ParameterError("added_mass", "added masses must be finite and >= 0 kg")
-            self.added_mass[sel] = x
-            self._armature[sel, 0] = x
+    def apply_hull_coefficients(self, sel, *, drag: bool, added_mass: bool) -> None:
+        """The drag into the per-vehicle fluid model (C_d / 2), X_AM into the per-vehicle armature."""
+        if drag:
+            self._fluid[sel, self.hull_geom, FLUID_BLUNT] = blunt_drag(self.c_d[sel])
+        if added_mass:
+            self._armature[sel, 0] = self.added_mass[sel]
 
     @property
     def _fluid(self) -> np.ndarray:
@@ -149,17 +123,14 @@ class BatchSimulator(BatchBackend):
         self._bad |= (self.batch.warning[:, BAD_STATE_WARNINGS, 1] > 0).any(axis=1)
         return res
 
-    # -- snapshots (pickling, deepcopy): sim/batch_state.py, plus these fields ---------------------
+    # -- snapshots (pickling, deepcopy): sim/backend_base.py, plus these fields ---------------------
     def init_arguments(self) -> tuple[tuple, dict]:
         return ((self.prototype, self.n),
                 dict(physics_dt=self.physics_dt, motor_time_constant=self._motor_time_constant0,
                      nthread=self.nthread, added_mass_law=self.hull.added_mass_law, **self.readings))
 
     def extra_state(self) -> dict:
-        return {"added_mass": self.added_mass.copy(), "body_mass": self._body_mass[:, self.hull_body].copy()}
-
-    def extra_coefficients(self, state: dict) -> dict:
-        return {"added_mass": state["added_mass"]}
+        return {"body_mass": self._body_mass[:, self.hull_body].copy()}
 
     def restore_extra(self, state: dict) -> None:
         self.set_mass(state["body_mass"])

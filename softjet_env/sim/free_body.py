@@ -41,13 +41,13 @@ import numpy as np
 
 from .. import limits
 from ..errors import ParameterError
-from ..physics.actuator import Actuator, IntervalResult
+from ..physics.actuator import IntervalResult
 from ..physics.free_hull import ANGULAR_DRAG_COEFFICIENT, GRAVITY, FreeHull, NozzleServo
 from ..prototypes.prototype import RHO_WATER, Prototype
+from .backend_base import SingleData
 from .batch_state import BatchBackend
 from .hull_mapping import blunt_drag, free_inputs
-from .mjcf import FLUID_BLUNT, route_mujoco_warnings
-from .protocol import ShellState
+from .mjcf import FLUID_BLUNT
 from .single import BAD_STATE_WARNINGS
 
 # geom_fluid: [flag, 5 coefficients, 3 virtual masses, 3 virtual inertias], the last six per unit
@@ -350,34 +350,27 @@ def _added_mass_force_one(model, data, R, qvel, bias, passive, f_body, m_body, b
 
 
 class _FreeBodyBase:
-    """What the single and batched simulators share: hull, actuator, servo, per-step inputs."""
+    """What the single and batched simulators share: hull, actuator, servo, per-step inputs, the
+    per-vehicle coefficients' mapping, the snapshot fields and the (N, ...) state accessors."""
 
     def _setup(self, prototype, n, physics_dt, motor_time_constant, hull, drag, gravity, current, readings):
-        self.prototype = prototype
-        self.n = int(n)
-        self.physics_dt = float(physics_dt)
-        self.hull = FreeHull.from_prototype(prototype) if hull is None else hull
+        hull = FreeHull.from_prototype(prototype) if hull is None else hull
+        self.setup_vehicles(prototype, n, physics_dt, motor_time_constant, readings, hull.c_d, hull.added_mass[0])
+        self.hull = hull
         self.gravity = bool(gravity)
         self.drag = bool(drag)
         self.current = np.array(limits.check_current("current", current))
-        route_mujoco_warnings()  # not MuJoCo's MUJOCO_LOG.TXT in the current folder
         self.model = compile_free_model(prototype, self.hull, physics_dt, drag=drag, gravity=gravity,
                                         current=self.current)
         self.hull_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "hull")
         self.nozzle_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "nozzle")
         self.hull_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "hull")
         self._dense = _dense_index(self.model)
-        # The paper's readings for the actuator (docs/MODEL.md, section 3); None: the prototype's.
-        self.readings = readings
-        self._motor_time_constant0 = motor_time_constant
-        self.actuator = Actuator(prototype, self.n, motor_time_constant=motor_time_constant, **self.readings)
-        self.shell = ShellState(self.actuator, prototype)
         h = self.hull
         self.servo = NozzleServo(self.n, limit=h.nozzle_limit, time_constant=h.nozzle_time_constant,
                                  steerable=h.steerable_nozzle)
         # per vehicle: domain randomization changes m11 (set_coefficients)
         self._a_lin = np.tile(np.asarray(h.added_mass[:3], dtype=float), (self.n, 1))
-        self.c_d = np.full(self.n, h.c_d)
         self._wind = np.broadcast_to(self.current, (self.n, 3))
         self.external_force = np.zeros((self.n, 3))   # body-frame force at O (N), e.g. for tests
         self.external_moment = np.zeros((self.n, 3))  # body-frame moment about O (N m)
@@ -406,44 +399,100 @@ class _FreeBodyBase:
         att = _vector3("attitude", attitude)
         return vel, ang, pos, euler_to_quat(*att)
 
-    # -- per-vehicle coefficients (domain randomization) ----------------------------------------
-    def _fluid_rows(self, sel):
-        """geom_fluid rows of the hull geom for vehicles ``sel`` (writable)."""
+    # -- per-vehicle coefficients (domain randomization; set_coefficients: sim/backend_base.py) --
+    def hull_fields(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Writable views of the hull's per-vehicle model fields: body mass (N,) (kg), body inertia
+        (N, 3) (kg m^2), the hull geom's geom_fluid row (N, 12)."""
         raise NotImplementedError
 
-    def set_coefficients(self, index=None, *, c_s=None, v_e=None, c_tau=None, c_d=None,
-                         added_mass=None, motor_time_constant=None) -> None:
-        """Change per-vehicle coefficients (SI units) between episodes, as the 1-DOF simulators.
-
-        ``added_mass`` is the surge added mass m11 (kg): it changes the translational added-mass
-        term and the fluid model's virtual mass along x together, so the velocity-dependent terms
-        (Munk moment) stay consistent; ``c_d`` the drag coefficient (MuJoCo's blunt drag C_d / 2).
-        """
-        sel = slice(None) if index is None else np.asarray(index, dtype=np.int64).reshape(-1)
-        count = np.arange(self.n)[sel].size
-        self.actuator.set_coefficients(c_s=c_s, v_e=v_e, c_tau=c_tau,
-                                       motor_time_constant=motor_time_constant, index=sel)
-        if c_d is not None:
-            c_d = np.broadcast_to(np.asarray(c_d, dtype=float), (count,))
-            if not np.all(np.isfinite(c_d) & (c_d > 0)):
-                raise ParameterError("c_d", f"drag coefficients must be finite and > 0, got {c_d!r}")
-            self.c_d[sel] = c_d
-            if self.drag:
-                self._set_fluid(sel, FLUID_BLUNT, blunt_drag(c_d))
-        if added_mass is not None:
-            m11 = np.broadcast_to(np.asarray(added_mass, dtype=float), (count,))
-            if not np.all(np.isfinite(m11) & (m11 >= 0)):
-                raise ParameterError("added_mass", f"m11 must be finite and >= 0 kg, got {m11!r}")
+    def apply_hull_coefficients(self, sel, *, drag: bool, added_mass: bool) -> None:
+        """``c_d``: MuJoCo's blunt drag C_d / 2 (with drag on); ``added_mass``: the surge added mass
+        m11 (kg), in the translational added-mass term and the fluid model's virtual mass along x
+        together, so the velocity-dependent terms (Munk moment) stay consistent."""
+        fluid = self.hull_fields()[2]
+        if drag and self.drag:
+            fluid[sel, FLUID_BLUNT] = blunt_drag(self.c_d[sel])
+        if added_mass:
+            m11 = self.added_mass[sel]
             self._a_lin[sel, 0] = m11
-            self._set_fluid(sel, _FLUID_VIRTUAL.start, m11 / RHO_WATER)
+            fluid[sel, _FLUID_VIRTUAL.start] = m11 / RHO_WATER
 
     @property
     def added_mass_m11(self) -> np.ndarray:
         """Surge added mass m11 (kg) per vehicle."""
         return self._a_lin[:, 0].copy()
 
+    # -- snapshots (pickling, deepcopy): sim/backend_base.py, plus these fields ---------------------
+    def init_arguments(self) -> tuple[tuple, dict]:
+        kw = dict(physics_dt=self.physics_dt, motor_time_constant=self._motor_time_constant0, hull=self.hull,
+                  drag=self.drag, gravity=self.gravity, current=tuple(self.current.tolist()), **self.readings)
+        if hasattr(self, "batch"):
+            return (self.prototype, self.n), dict(kw, nthread=self.nthread)
+        return (self.prototype,), kw
 
-class FreeBodyPhysics(_FreeBodyBase):
+    def extra_state(self) -> dict:
+        mass, inertia, fluid = self.hull_fields()
+        return {
+            "a_lin": self._a_lin.copy(), "fluid": fluid.copy(), "body_mass": mass.copy(),
+            "body_inertia": inertia.copy(), "nozzle_angles": self.servo.angles.copy(),
+            "external_force": self.external_force.copy(), "external_moment": self.external_moment.copy(),
+            "last": self.last, "last_nozzle": self.last_nozzle,
+        }
+
+    def restore_extra(self, state: dict) -> None:
+        mass, inertia, fluid = self.hull_fields()
+        self._a_lin[:] = state["a_lin"]
+        fluid[:] = state["fluid"]  # the drag and the virtual masses as they were
+        mass[:] = state["body_mass"]
+        inertia[:] = state["body_inertia"]
+        self.servo.angles[:] = state["nozzle_angles"]
+        self.external_force[:] = state["external_force"]
+        self.external_moment[:] = state["external_moment"]
+        self.last, self.last_nozzle = state["last"], state["last_nozzle"]
+
+    # -- state, (N, ...) arrays (SI units) --------------------------------------------------------
+    @property
+    def position(self) -> np.ndarray:
+        """(N, 3) position of O (m), world frame."""
+        return self.qpos[:, :3].copy()
+
+    @property
+    def quaternion(self) -> np.ndarray:
+        """(N, 4) attitude quaternions (w, x, y, z), body to world."""
+        return self.qpos[:, 3:7].copy()
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """(N, 3, 3) body-to-world rotation matrices."""
+        return quat_to_mat(self.qpos[:, 3:7])
+
+    @property
+    def euler(self) -> np.ndarray:
+        """(N, 3) (roll, pitch, yaw) (rad), z-y-x."""
+        return mat_to_euler(self.rotation)
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """(N, 3) velocity of O (m/s), world frame."""
+        return self.qvel[:, :3].copy()
+
+    @property
+    def body_velocity(self) -> np.ndarray:
+        """(N, 3) velocity of O (m/s) in body axes."""
+        return np.einsum("nji,nj->ni", self.rotation, self.qvel[:, :3])
+
+    @property
+    def angular_velocity(self) -> np.ndarray:
+        """(N, 3) angular velocity (rad/s) in body axes."""
+        return self.qvel[:, 3:6].copy()
+
+    @property
+    def nozzle_angles(self) -> np.ndarray:
+        """(N, 2) nozzle (pitch, yaw) now (rad)."""
+        return self.servo.angles.copy()
+
+
+class FreeBodyPhysics(_FreeBodyBase, SingleData):
     """One vehicle free in six DOF: the MuJoCo free hull plus the shell actuator and nozzle servo.
 
     Parameters (SI): ``hull`` a :class:`FreeHull` (default: the prototype's defaults); ``drag``
@@ -451,6 +500,7 @@ class FreeBodyPhysics(_FreeBodyBase):
     off gravity and buoyancy together; ``current`` the water's uniform velocity (m/s, world);
     ``reengagement``, ``refill``, ``loaded_speed``, ``speed_drop`` the paper's readings for the
     actuator (docs/MODEL.md, section 3; None: the prototype's), as the 1-DOF simulators take them.
+    The :class:`~softjet_env.sim.protocol.FreeBodySimulator` protocol with N = 1: (1, ...) arrays.
     """
 
     def __init__(self, prototype: Prototype, *, physics_dt: float = 1e-3, motor_time_constant: float = 0.05,
@@ -462,10 +512,13 @@ class FreeBodyPhysics(_FreeBodyBase):
         self.data = mujoco.MjData(self.model)
         self.reset()
 
-    def reset(self, *, alpha0: float = 0.0, position=(0.0, 0.0, 0.0), attitude=(0.0, 0.0, 0.0),
+    def reset(self, index=None, *, alpha0=0.0, position=(0.0, 0.0, 0.0), attitude=(0.0, 0.0, 0.0),
               velocity=(0.0, 0.0, 0.0), angular_velocity=(0.0, 0.0, 0.0)) -> None:
-        """Crank at ``alpha0`` (the shell held at eps_c(alpha0)), nozzle centred; ``attitude`` (roll, pitch, yaw) in rad, ``velocity``
-        (m/s) and ``angular_velocity`` (rad/s) in body axes."""
+        """Crank at ``alpha0`` (rad; scalar or (1,); the shell held at eps_c(alpha0)), nozzle
+        centred; ``position`` (m, world), ``attitude`` (roll, pitch, yaw) in rad, ``velocity``
+        (m/s) and ``angular_velocity`` (rad/s) in body axes; ``index`` None or vehicle 0."""
+        if self.selection(index)[1] == 0:
+            return
         vel, ang, pos, quat = self._check_reset(velocity, angular_velocity, position, attitude)
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:3] = pos
@@ -480,8 +533,10 @@ class FreeBodyPhysics(_FreeBodyBase):
         self.last = None
         mujoco.mj_forward(self.model, self.data)
 
-    def _set_fluid(self, sel, column, value) -> None:
-        self.model.geom_fluid[self.hull_geom, column] = float(np.asarray(value).reshape(-1)[0])
+    def hull_fields(self):
+        hb, g = self.hull_body, self.hull_geom
+        m = self.model
+        return m.body_mass[hb:hb + 1], m.body_inertia[hb:hb + 1], m.geom_fluid[g:g + 1]
 
     @property
     def qpos(self) -> np.ndarray:
@@ -539,55 +594,16 @@ class FreeBodyPhysics(_FreeBodyBase):
         self.update_visuals()
         return res
 
-    # -- state ----------------------------------------------------------------------------------
     @property
-    def time(self) -> float:
-        return float(self.data.time)
-
-    @property
-    def position(self) -> np.ndarray:
-        """Position of O (m), world frame."""
-        return self.data.qpos[:3].copy()
-
-    @property
-    def quaternion(self) -> np.ndarray:
-        return self.data.qpos[3:7].copy()
-
-    @property
-    def rotation(self) -> np.ndarray:
-        """Body-to-world rotation matrix."""
-        return quat_to_mat(self.data.qpos[3:7])
-
-    @property
-    def euler(self) -> np.ndarray:
-        """(roll, pitch, yaw) (rad), z-y-x."""
-        return mat_to_euler(self.rotation)
-
-    @property
-    def velocity(self) -> np.ndarray:
-        """Velocity of O (m/s), world frame."""
-        return self.data.qvel[:3].copy()
-
-    @property
-    def body_velocity(self) -> np.ndarray:
-        """Velocity of O (m/s) in body axes."""
-        return self.rotation.T @ self.data.qvel[:3]
-
-    @property
-    def angular_velocity(self) -> np.ndarray:
-        """Angular velocity (rad/s) in body axes."""
-        return self.data.qvel[3:6].copy()
-
-    @property
-    def nozzle_angles(self) -> np.ndarray:
-        """Nozzle (pitch, yaw) now (rad)."""
-        return self.servo.angles[0].copy()
+    def time(self) -> np.ndarray:
+        """(1,) simulated time since the reset (s)."""
+        return np.array([self.data.time])
 
     def kinetic_energy(self) -> float:
         """Kinetic energy of body plus added mass (J): 1/2 nu^T (M_RB + A) nu at O, body axes."""
         mujoco.mj_forward(self.model, self.data)  # M at the current state
         M = self.data.M[self._dense].copy()
-        R = self.rotation
+        R = self.rotation[0]
         qv = self.data.qvel
         nu = np.concatenate([R.T @ (qv[:3] - self.current), qv[3:6]])
         # M (with armature) in (world v, body omega); T^T M T puts it in body axes
@@ -605,7 +621,7 @@ class FreeBodyPhysics(_FreeBodyBase):
         self.model.body_quat[self.nozzle_body] = euler_to_quat(0.0, float(pitch), float(yaw))
 
 
-class FreeBodyBatch(BatchBackend, _FreeBodyBase):
+class FreeBodyBatch(_FreeBodyBase, BatchBackend):
     """N vehicles free in six DOF on ``mujoco.batch``, the arithmetic of :class:`FreeBodyPhysics`
     (its keywords, plus ``nthread``). Pickling and deepcopy go through :meth:`get_state` /
     :meth:`set_state`, as :class:`~softjet_env.sim.batched.BatchSimulator`'s (``mujoco.batch``
@@ -615,8 +631,6 @@ class FreeBodyBatch(BatchBackend, _FreeBodyBase):
                  hull: FreeHull | None = None, drag: bool = True, gravity: bool = True,
                  current=(0.0, 0.0, 0.0), nthread: int | None = None, reengagement: str | None = None,
                  refill: str | None = None, loaded_speed: str | None = None, speed_drop: float | None = None):
-        if int(n) < 1:
-            raise ParameterError("num_envs", f"must be >= 1, got {n!r}")
         self._setup(prototype, n, physics_dt, motor_time_constant, hull, drag, gravity, current,
                     dict(reengagement=reengagement, refill=refill, loaded_speed=loaded_speed, speed_drop=speed_drop))
         b = self.bind_batch(nthread)
@@ -629,36 +643,14 @@ class FreeBodyBatch(BatchBackend, _FreeBodyBase):
         self._fluid = b.expand("geom_fluid")
         self.reset()
 
-    def _set_fluid(self, sel, column, value) -> None:
-        self._fluid[sel, self.hull_geom, column] = value
-
-    # -- snapshots (pickling, deepcopy): sim/batch_state.py, plus these fields ---------------------
-    def init_arguments(self) -> tuple[tuple, dict]:
-        return ((self.prototype, self.n),
-                dict(physics_dt=self.physics_dt, motor_time_constant=self._motor_time_constant0, hull=self.hull,
-                     drag=self.drag, gravity=self.gravity, current=tuple(self.current.tolist()),
-                     nthread=self.nthread, **self.readings))
-
-    def extra_state(self) -> dict:
+    def hull_fields(self):
         hb = self.hull_body
-        return {
-            "a_lin": self._a_lin.copy(), "fluid": self._fluid[:, self.hull_geom].copy(),
-            "body_mass": self._body_mass[:, hb].copy(), "body_inertia": self._body_inertia[:, hb].copy(),
-            "nozzle_angles": self.servo.angles.copy(),
-            "external_force": self.external_force.copy(), "external_moment": self.external_moment.copy(),
-            "last": self.last, "last_nozzle": self.last_nozzle,
-        }
+        return self._body_mass[:, hb], self._body_inertia[:, hb], self._fluid[:, self.hull_geom]
 
-    def restore_extra(self, state: dict) -> None:
-        hb = self.hull_body
-        self._a_lin[:] = state["a_lin"]
-        self._fluid[:, self.hull_geom] = state["fluid"]  # the drag and the virtual masses as they were
-        self._body_mass[:, hb] = state["body_mass"]
-        self._body_inertia[:, hb] = state["body_inertia"]
-        self.servo.angles[:] = state["nozzle_angles"]
-        self.external_force[:] = state["external_force"]
-        self.external_moment[:] = state["external_moment"]
-        self.last, self.last_nozzle = state["last"], state["last_nozzle"]
+    @property
+    def time(self) -> np.ndarray:
+        """(N,) simulated times since each vehicle's reset (s)."""
+        return self._time.copy()
 
     @property
     def unstable(self) -> np.ndarray:
@@ -718,26 +710,6 @@ class FreeBodyBatch(BatchBackend, _FreeBodyBase):
         self.last = res
         self.last_nozzle = angles
         return res
-
-    @property
-    def position(self) -> np.ndarray:
-        return self.qpos[:, :3].copy()
-
-    @property
-    def rotation(self) -> np.ndarray:
-        return quat_to_mat(self.qpos[:, 3:7])
-
-    @property
-    def euler(self) -> np.ndarray:
-        return mat_to_euler(self.rotation)
-
-    @property
-    def velocity(self) -> np.ndarray:
-        return self.qvel[:, :3].copy()
-
-    @property
-    def angular_velocity(self) -> np.ndarray:
-        return self.qvel[:, 3:6].copy()
 
 
 __all__ = ["build_free_mjcf", "compile_free_model", "FreeBodyPhysics", "FreeBodyBatch",

@@ -144,4 +144,55 @@ class Simulator(Protocol):
         """Restore a :meth:`get_state` snapshot into a simulator of the same prototype and N."""
 
 
-__all__ = ["COEFFICIENTS", "ShellState", "Simulator"]
+@runtime_checkable
+class FreeBodySimulator(Protocol):
+    """N hulls free in six DOF with their shells and nozzle servos (docs/MODEL_6DOF.md): the
+    surge protocol's always-N surface over the free joint's state. Every state is an (N, ...)
+    array, for N = 1 too (FreeBodyPhysics and FreeBodyBatch, sim/free_body.py)."""
+
+    n: int
+    prototype: Prototype
+    physics_dt: float       # s
+    shell: ShellState
+    model: Any              # one vehicle's mujoco.MjModel
+    hull: Any               # the physics.free_hull.FreeHull
+    servo: Any              # the physics.free_hull.NozzleServo of the N nozzles; ``angles`` (N, 2) rad
+
+    @property
+    def qpos(self) -> np.ndarray:
+        """(N, 7) the free joint's positions (m) and quaternions (w, x, y, z), world frame."""
+
+    @property
+    def qvel(self) -> np.ndarray:
+        """(N, 6) world linear velocity of O (m/s), body angular velocity (rad/s)."""
+
+    @property
+    def time(self) -> np.ndarray:
+        """(N,) simulated times since each vehicle's reset (s)."""
+
+    @property
+    def unstable(self) -> np.ndarray:
+        """(N,) bool: a MuJoCo bad-state warning since the reset or a non-finite state."""
+
+    def reset(self, index=None, *, alpha0=0.0, position=(0.0, 0.0, 0.0), attitude=(0.0, 0.0, 0.0),
+              velocity=(0.0, 0.0, 0.0), angular_velocity=(0.0, 0.0, 0.0)) -> None:
+        """Restart vehicles ``index`` (default all): crank at ``alpha0`` (rad, scalar or one per
+        selected vehicle), at ``position`` (m), ``attitude`` (roll, pitch, yaw, rad), body-axes
+        ``velocity`` (m/s) and ``angular_velocity`` (rad/s), the nozzle centred."""
+
+    def step(self, omega_command, n_steps: int, nozzle_command=None) -> IntervalResult:
+        """Advance every vehicle ``n_steps`` physics steps: crank commands (rad/s, scalar or (N,)),
+        nozzle (pitch, yaw) commands (rad, (2,) or (N, 2)); per-step outputs (n_steps, N)."""
+
+    def set_coefficients(self, index=None, *, c_s=None, v_e=None, c_tau=None, c_d=None,
+                         added_mass=None, motor_time_constant=None) -> None:
+        """As :meth:`Simulator.set_coefficients`; ``added_mass`` is m11 (kg)."""
+
+    def get_state(self) -> dict[str, Any]:
+        """Everything needed to continue bit for bit."""
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a :meth:`get_state` snapshot."""
+
+
+__all__ = ["COEFFICIENTS", "FreeBodySimulator", "ShellState", "Simulator"]

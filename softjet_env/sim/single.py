@@ -21,12 +21,12 @@ import numpy as np
 
 from .. import compiled
 from ..errors import ParameterError
-from ..physics.actuator import Actuator, IntervalResult
+from ..physics.actuator import IntervalResult
 from ..physics.hull import SurgeHull
 from ..prototypes.prototype import Prototype
+from .backend_base import SingleData
 from .hull_mapping import blunt_drag, dof_m0, end_interval, surge_inputs, write_step
-from .mjcf import FLUID_BLUNT, build_mjcf, hull_only_model, route_mujoco_warnings
-from .protocol import ShellState
+from .mjcf import FLUID_BLUNT, build_mjcf, hull_only_model
 
 #: MuJoCo warnings that mean the state is no longer trustworthy (with autoreset disabled MuJoCo
 #: keeps integrating after them instead of resetting the data); every backend checks them.
@@ -242,7 +242,7 @@ def _one(name: str, value, index) -> float:
     return float(arr[0])
 
 
-class MujocoSimulator:
+class MujocoSimulator(SingleData):
     """One vehicle: the MuJoCo hull plus the shell actuator (the :class:`~softjet_env.sim.protocol.Simulator`
     protocol with N = 1). It knows nothing of rewards or spaces."""
 
@@ -256,21 +256,15 @@ class MujocoSimulator:
                  motor_time_constant: float = 0.05, reengagement: str | None = None,
                  refill: str | None = None, loaded_speed: str | None = None,
                  speed_drop: float | None = None, added_mass_law: str = "constant"):
-        self.prototype = prototype
-        # The paper's readings for the actuator (docs/MODEL.md, section 3); None: the prototype's.
-        self.readings = {"reengagement": reengagement, "refill": refill, "loaded_speed": loaded_speed,
-                         "speed_drop": speed_drop}
-        self.physics_dt = float(physics_dt)
-        self._motor_time_constant0 = motor_time_constant
-        route_mujoco_warnings()
+        self.setup_vehicles(prototype, 1, physics_dt, motor_time_constant,
+                            dict(reengagement=reengagement, refill=refill, loaded_speed=loaded_speed,
+                                 speed_drop=speed_drop), prototype.c_d, prototype.added_mass)
         self.model = compile_model(prototype, physics_dt)
         self.data = mujoco.MjData(self.model)
         self.hull_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "hull")
         self.hull_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "hull")
         self.shell_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "shell")
         self._shell_size0 = self.model.geom_size[self.shell_geom].copy()
-        self.actuator = Actuator(prototype, 1, motor_time_constant=motor_time_constant, **self.readings)
-        self.shell = ShellState(self.actuator, prototype)
         self.hull = SurgeHull.from_prototype(prototype, added_mass_law=added_mass_law)
         self._bind()
         self.last: IntervalResult | None = None
@@ -304,26 +298,14 @@ class MujocoSimulator:
         on = self.use_compiled_loop and compiled.enabled() and self._compiled_loop() is not None
         return "compiled" if on else "python"
 
-    # -- coefficients ---------------------------------------------------------------------------
-    def set_coefficients(self, index=None, *, c_s=None, v_e=None, c_tau=None, c_d=None,
-                         added_mass=None, motor_time_constant=None) -> None:
-        """Change the model's coefficients (SI units) between episodes; scalars or (1,) arrays."""
-        one = {k: None if v is None else _one(k, v, index) for k, v in
-               (("c_s", c_s), ("v_e", v_e), ("c_tau", c_tau), ("c_d", c_d), ("added_mass", added_mass),
-                ("motor_time_constant", motor_time_constant))}
-        self.actuator.set_coefficients(c_s=one["c_s"], v_e=one["v_e"], c_tau=one["c_tau"],
-                                       motor_time_constant=one["motor_time_constant"])
-        if one["c_d"] is not None or one["added_mass"] is not None:
-            c_d = self.hull.c_d if one["c_d"] is None else one["c_d"]
-            x_am = self.hull.added_mass if one["added_mass"] is None else one["added_mass"]
-            if not (c_d > 0 and math.isfinite(c_d)):
-                raise ParameterError("c_d", f"must be > 0, got {c_d!r}")
-            if not (x_am >= 0 and math.isfinite(x_am)):
-                raise ParameterError("added_mass", f"must be >= 0 kg, got {x_am!r}")
-            self.hull = SurgeHull.from_prototype(self.prototype, c_d=c_d, added_mass=x_am,
-                                                 added_mass_law=self.hull.added_mass_law)
-            self.model.geom_fluid[self.hull_geom, FLUID_BLUNT] = blunt_drag(self.hull.c_d)
-            self.model.dof_armature[0] = self.hull.added_mass
+    # -- coefficients (set_coefficients: sim/backend_base.py) ------------------------------------
+    def apply_hull_coefficients(self, sel, *, drag: bool, added_mass: bool) -> None:
+        """The hull with the new C_d and X_AM, its blunt drag (C_d / 2) and armature in the model."""
+        self.hull = SurgeHull.from_prototype(self.prototype, c_d=float(self.c_d[0]),
+                                             added_mass=float(self.added_mass[0]),
+                                             added_mass_law=self.hull.added_mass_law)
+        self.model.geom_fluid[self.hull_geom, FLUID_BLUNT] = blunt_drag(self.hull.c_d)
+        self.model.dof_armature[0] = self.hull.added_mass
 
     # -- state ----------------------------------------------------------------------------------
     def reset(self, index=None, *, alpha0=0.0, u0=0.0) -> None:
@@ -396,46 +378,23 @@ class MujocoSimulator:
         self.last = res
         return res
 
-    # -- snapshots (pickling, deepcopy) ----------------------------------------------------------
-    def get_state(self) -> dict:
-        act = self.actuator
-        return {
-            "qpos": self.data.qpos.copy(), "qvel": self.data.qvel.copy(),
-            "time": np.array([self.data.time]), "warning": self._warning_number.copy(),
-            "actuator": act.get_state(), "shell": self.shell.get_state(),
-            "c_s": act.c_s.copy(), "v_e": act.v_e.copy(), "c_tau": act.c_tau.copy(),
-            "motor_time_constant": act.motor_time_constant.copy(),
-            "c_d": np.array([self.hull.c_d]), "added_mass": np.array([self.hull.added_mass]),
-            "body_mass": np.array([self.model.body_mass[self.hull_body]]),
-        }
+    # -- snapshots (pickling, deepcopy): sim/backend_base.py, plus these fields ---------------------
+    def init_arguments(self) -> tuple[tuple, dict]:
+        return ((self.prototype,),
+                dict(physics_dt=self.physics_dt, motor_time_constant=self._motor_time_constant0,
+                     added_mass_law=self.hull.added_mass_law, **self.readings))
 
-    def set_state(self, state: dict) -> None:
-        self.set_coefficients(c_s=state["c_s"], v_e=state["v_e"], c_tau=state["c_tau"],
-                              motor_time_constant=state["motor_time_constant"],
-                              c_d=state["c_d"], added_mass=state["added_mass"])
-        mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[:] = state["qpos"]
-        self.data.qvel[:] = state["qvel"]
-        self.data.time = float(state["time"][0])
-        for w, number in zip(self._warning, state["warning"], strict=True):
-            w.number = int(number)
-        self.actuator.set_state(state["actuator"])
-        self.shell.set_state(state["shell"])
+    def extra_state(self) -> dict:
+        return {"body_mass": np.array([self.model.body_mass[self.hull_body]])}
+
+    def restore_extra(self, state: dict) -> None:
         self.set_mass(float(state["body_mass"][0]))
-        mujoco.mj_forward(self.model, self.data)
-        self.update_visuals()
 
     def __getstate__(self):
-        return {"prototype": self.prototype, "physics_dt": self.physics_dt,
-                "motor_time_constant": self._motor_time_constant0, "readings": self.readings,
-                "added_mass_law": self.hull.added_mass_law, "state": self.get_state(),
-                "use_compiled_loop": self.use_compiled_loop}
+        return {**super().__getstate__(), "use_compiled_loop": self.use_compiled_loop}
 
     def __setstate__(self, snap):
-        self.__init__(snap["prototype"], physics_dt=snap["physics_dt"],
-                      motor_time_constant=snap["motor_time_constant"], **snap.get("readings", {}),
-                      added_mass_law=snap.get("added_mass_law", "constant"))
-        self.set_state(snap["state"])
+        super().__setstate__(snap)
         self.use_compiled_loop = bool(snap.get("use_compiled_loop", True))
 
     # -- rendering ------------------------------------------------------------------------------

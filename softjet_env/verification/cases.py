@@ -167,7 +167,7 @@ def _acceleration_case(axis: int) -> Callable[[bool], CaseResult]:
         sim = FreeBodyPhysics(p, hull=hull)
         sim.external_force[:] = force
         sim.step(0.0, 1)
-        measured = float(sim.body_velocity[axis] / DT)  # Euler from rest: v_1 = dt a_0
+        measured = float(sim.body_velocity[0, axis] / DT)  # Euler from rest: v_1 = dt a_0
         expected = F / (mass + m_a)
         model = native_model(p, hull)
         data = _reset_native(model)
@@ -191,7 +191,7 @@ def _crank_still(sim, model, data, blocks: int, ours, native, block: int = 50):
     for _ in range(blocks):
         sim.step(0.0, block)
         mujoco.mj_step(model, data, nstep=block)
-        t.append(sim.time)
+        t.append(sim.time[0])
         y.append(float(ours(sim)))
         yn.append(float(native(data)))
     return t, y, yn
@@ -204,7 +204,7 @@ def neutral_buoyancy(quick: bool) -> CaseResult:
     seconds = 2.0
     model = native_model(p, hull)
     t, z, zn = _crank_still(FreeBodyPhysics(p, hull=hull), model, _reset_native(model),
-                            int(round(seconds / DT)) // 50, lambda sim: sim.position[2], lambda d: d.qpos[2])
+                            int(round(seconds / DT)) // 50, lambda sim: sim.position[0, 2], lambda d: d.qpos[2])
     return CaseResult(
         "neutral_buoyancy", f"depth change after {seconds:g} s at rest (buoyancy rho g (V_s + V) = M g)",
         "Archimedes; V_s = M_th / rho (docs/MODEL_6DOF.md)", "m", 0.0, z[-1], z[-1], 1e-9, False,
@@ -228,7 +228,7 @@ def terminal_velocity(quick: bool) -> CaseResult:
     seconds = 12.0 * tau
     model = native_model(p, hull0)
     t, w, wn = _crank_still(FreeBodyPhysics(p, hull=hull), model, _reset_native(model),
-                            int(seconds / (50 * DT)), lambda sim: sim.velocity[2], lambda d: d.qvel[2])
+                            int(seconds / (50 * DT)), lambda sim: sim.velocity[0, 2], lambda d: d.qvel[2])
     return CaseResult(
         "terminal_velocity", "sinking speed of a hull 10% heavy: sqrt(W_net / (rho C_blunt pi a b))",
         "quadratic drag, C_blunt = C_d / 2 on the projected area pi a b (docs/VERIFICATION.md 3)", "m/s",
@@ -266,7 +266,7 @@ def pitch_period(quick: bool) -> CaseResult:
     t, pitch = np.empty(n), np.empty(n)
     for k in range(n):
         sim.step(0.0, 10)
-        t[k], pitch[k] = sim.time, sim.euler[1]
+        t[k], pitch[k] = sim.time[0], sim.euler[0, 1]
     measured = float(np.mean(np.diff(_down_crossings(t, pitch))))
     model = native_model(p, hull, drag=False)
     data = _reset_native(model, pitch=theta0)
@@ -316,7 +316,7 @@ def munk_moment(quick: bool) -> CaseResult:
     sim = FreeBodyPhysics(p, hull=hull, drag=False, gravity=False)
     sim.reset(velocity=(u, v, 0.0))
     sim.step(0.0, 1)
-    measured = float(sim.angular_velocity[2] / DT)
+    measured = float(sim.angular_velocity[0, 2] / DT)
     model = native_model(p, hull, drag=False, gravity=False)
     data = _reset_native(model, velocity=(u, v, 0.0))
     mujoco.mj_step(model, data)
@@ -410,13 +410,13 @@ def _ideal_fluid_runs(quick: bool) -> dict:
         sim = FreeBodyPhysics(p, hull=hull, drag=False, gravity=False, physics_dt=dt)
         sim.reset(velocity=vel)
         e0 = sim.kinetic_energy()
-        state = lambda s=sim: _impulses(s.rotation, s.position, s.body_velocity, s.angular_velocity,  # noqa: E731
+        state = lambda s=sim: _impulses(s.rotation[0], s.position[0], s.body_velocity[0], s.angular_velocity[0],  # noqa: E731
                                         rigid, hull.added_mass)
         lin0, ang0 = state()
         t, e = [], []
         for _ in range(int(round(seconds / (100 * dt)))):
             sim.step(0.0, 100)
-            t.append(sim.time)
+            t.append(sim.time[0])
             e.append(sim.kinetic_energy() / e0 - 1.0)
         out[dt] = dict(t=t, e=e, impulse=drift(lin0, ang0, *state()))
     model = native_model(p, hull, drag=False, gravity=False)
