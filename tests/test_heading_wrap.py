@@ -8,6 +8,7 @@ crosses +-pi and for commanded headings on either side of the cut.
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import gymnasium as gym
 import numpy as np
@@ -15,7 +16,7 @@ import pytest
 
 import softjet_env  # noqa: F401  (registers the environments)
 from softjet_env.envs.softjet3d import SoftJet3DConfig
-from softjet_env.envs.tasks3d import Heading3D, Step3D
+from softjet_env.envs.tasks3d import Heading3D, StepSummary
 from softjet_env.rl.heading_controller import HeadingController
 
 NEAR_CUT = math.pi - 0.3  # rad: a commanded heading 0.3 rad short of the cut
@@ -55,15 +56,16 @@ def test_heading_error_observation_and_reward_across_the_cut(target):
     eh, ed = task.errors(p, R)
     np.testing.assert_allclose(eh, expected, rtol=0, atol=1e-12)
     np.testing.assert_allclose(ed, -0.03, rtol=1e-9)  # z* - depth
-    heading_entry, depth_entry = task.columns(p, R)
+    heading_entry, depth_entry = task.columns(SimpleNamespace(p=p, R=R), {}, np)
     np.testing.assert_allclose(heading_entry, expected / math.pi, rtol=0, atol=1e-12)
     np.testing.assert_allclose(depth_entry, -0.3, rtol=1e-9)  # / 0.1 m
     a = np.zeros((n, 3))
-    reward, terms, done = task.reward(Step3D(p, p, R, 0.05, a, a))  # no progress, no command change
+    reward, terms = task.reward(StepSummary(dx=np.zeros(n), control_dt=0.05, action=a, previous_action=a,
+                                            p0=p, p1=p, R1=R))  # no progress, no command change
     np.testing.assert_allclose(terms["reward_heading_error"], -np.abs(expected) / math.pi, rtol=0, atol=1e-12)
     np.testing.assert_allclose(terms["reward_depth_error"], -0.3, rtol=1e-9)
     np.testing.assert_allclose(reward, -np.abs(expected) / math.pi - 0.3, rtol=0, atol=1e-12)
-    assert not done.any()
+    assert task.finished() is None  # the heading task never completes
     assert np.max(np.abs(expected)) < 1.0  # every heading here is within 1 rad of the target
     half = psi.size // 2
     assert np.max(np.abs(np.diff(eh[:half]))) < 0.03  # continuous through the cut (steps of 0.025)

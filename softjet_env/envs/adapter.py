@@ -1,20 +1,79 @@
-"""What every single-vehicle Gymnasium adapter over an environment core shares (SoftJet-v0,
-SoftJet3D-v0): Gymnasium's MuJoCo conventions (``model``, ``data``, ``dt``), the episode's drawn
+"""The single-vehicle Gymnasium adapter over the environment core, for every environment
+(SoftJet-v0, SoftJet3D-v0: each a subclass naming its options' class and documenting itself):
+construction from keywords, reset and step (the core's float fast path where the vehicle has
+one), Gymnasium's MuJoCo conventions (``model``, ``data``, ``dt``), the episode's drawn
 coefficients, headless rendering and pickling without the GL context."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 
 from ..errors import ParameterError
-from .rendering import make_renderer
+from .config import EnvConfig
+from .core import EnvCore, check_reset_options
+from .rendering import check_camera, make_renderer
 
 
 class CoreEnvAdapter(gym.Env):
-    """Base of the Gymnasium Env adapters; subclasses set ``self.core`` (N = 1), ``control_dt``,
-    ``render_mode``, ``width``, ``height``, ``camera_name`` and ``mujoco_renderer = None``."""
+    """The Gymnasium Env of one vehicle over :class:`~softjet_env.envs.core.EnvCore`; subclasses
+    set :attr:`config_class` (the environment's options) and their docs."""
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
+    #: The environment's options (EnvConfig for SoftJet-v0, SoftJet3DConfig for SoftJet3D-v0).
+    config_class: ClassVar[type[EnvConfig]] = EnvConfig
+
+    def __init__(self, prototype=None, *, config: EnvConfig | None = None, **kwargs: Any):
+        super().__init__()
+        if prototype is not None:  # the one positional option, as before
+            kwargs["prototype"] = prototype
+        if config is None:
+            config = self.config_class.from_kwargs(**kwargs)
+        elif kwargs:
+            config = config.replace(**kwargs)
+        self.config = config
+        self.core = EnvCore(config, num_envs=1)
+        self.metadata = {**type(self).metadata, "task": config.task}
+        self.prototype = config.loaded_prototype
+        self.task = self.core.task
+        self.frame_skip = config.frame_skip
+        self.control_dt = config.control_dt
+        self.physics_dt = config.physics_dt
+        self.crank_speed_range = config.crank_speed_range
+        self.episode_seconds = config.episode_seconds
+        self.max_episode_steps = config.max_episode_steps
+        self.reset_noise_scale = config.reset_noise_scale
+        self.motor_time_constant = config.motor_time_constant
+        self.randomization = config.randomization
+        self.action_space = self.core.single_action_space
+        self.observation_space = self.core.single_observation_space
+        self.render_mode = config.render_mode
+        self.width, self.height, self.camera_name = config.width, config.height, config.camera_name
+        check_camera(self.model, self.camera_name)
+        self.check_renderable()
+        self.mujoco_renderer = None
+
+    # -- core API -------------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        check_reset_options(options)  # no reset options: an unknown key is refused, not ignored
+        super().reset(seed=seed)
+        self.core.rngs[0] = self.np_random  # one generator: the env's, as Gymnasium documents it
+        self.core.reset()
+        if self.render_mode == "human":
+            self.render()
+        return self.core.observations()[0], self.core.info_one(with_terms=False)
+
+    def step(self, action):
+        core = self.core
+        if core.scalar_path:
+            obs, reward, terminated, truncated = core.step_one(action)
+        else:
+            obs, reward, terminated, truncated = core.step(action)
+            obs, reward, terminated, truncated = obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0])
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, truncated, core.info_one()
 
     def check_renderable(self) -> None:
         """A ``render_mode`` needs a backend with one ``MjData`` (``data``); any other is refused at

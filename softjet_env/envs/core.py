@@ -1,33 +1,39 @@
-"""The one environment core of SoftJet-v0, over any simulator (:mod:`softjet_env.sim.protocol`).
+"""The one environment core of SoftJet-v0 and SoftJet3D-v0, over any simulator (:mod:`softjet_env.sim.protocol`).
 
 :class:`EnvCore` holds N vehicles and everything an environment adds to the physics: the action
 mapping and its checks, the observation, the task's reward, the info, resets with domain
 randomization and reset noise, seeding per vehicle, the episode limit and termination on an
-unstable state. It has no auto-reset: the adapters (:mod:`~softjet_env.envs.gym_env` for
-Gymnasium's Env, :mod:`~softjet_env.envs.vector_env` for its VectorEnv, ``softjet_env.rl.sb3_vec_env``
-for stable-baselines3) choose the semantics.
+unstable state or a completed task. An environment is a configuration of it: a vehicle
+(:mod:`~softjet_env.envs.vehicles`: SoftJet-v0's surge hull, SoftJet3D-v0's free body; the kind
+of hull ``config.backend_kind``) and a task of that vehicle (:mod:`~softjet_env.envs.tasks`, one
+registry). It has no auto-reset: the adapters (:mod:`~softjet_env.envs.adapter` for Gymnasium's
+Env, :mod:`~softjet_env.envs.vector_env` for its VectorEnv, ``softjet_env.rl.sb3_vec_env`` for
+stable-baselines3) choose the semantics, the same for both environments.
 
 One control step, from action to observation:
-1. the normalized actions (N,) are checked (real, finite, one per vehicle) and clipped to [-1, 1];
-2. mapped linearly onto ``crank_speed_range``: omega_c = lo + (a + 1) (hi - lo) / 2 (rad/s);
-3. ``simulator.step(omega_c, frame_skip)``: the actuator advances the shells over the interval
-   (eqs 6-8, 10-13) and the hull integrates eq 9 under the per-step thrust and mass;
-4. the energy of the interval (docs/ENERGY.md) from its per-step flow, thrust and hull speed:
+1. the normalized actions (N, width) are checked (real, finite, one set per vehicle) and clipped to
+   [-1, 1]; the vehicle maps them onto its commands: the crank speed
+   omega_c = lo + (a_0 + 1) (hi - lo) / 2 (rad/s) on ``crank_speed_range`` (and the free body's
+   nozzle angles);
+2. ``simulator.step(omega_c, frame_skip, ...)``: the actuator advances the shells over the interval
+   (eqs 6-8, 10-13) and the hull integrates under the per-step thrust and mass;
+3. the energy of the interval (docs/ENERGY.md) from its per-step flow, thrust and surge speed:
    mean jet, useful and drag powers (:func:`interval_energy`), the episode's jet energy so far;
-5. the task scores the step from the progress dx, the action change, its episode parameters and
-   (``efficient_cruise``) the interval's per-step speeds and jet power;
-6. the observation is read from the actuator's and the hull's state (:data:`VEHICLE_OBSERVATION`
-   plus the task's entries); a MuJoCo warning or any non-finite value makes the step ``unstable``:
-   reward 0, ``terminated``, zeros in place of non-finite observation entries;
-7. ``truncated`` once ``max_episode_steps`` control steps have run.
+4. the task scores the step (:class:`~softjet_env.envs.tasks.StepSummary`: the progress, the
+   vehicle's positions, the actions, its episode parameters, the interval's per-step speeds and
+   jet power) and says whether it is complete;
+5. the observation is read from the vehicle's state through its table of entries plus the task's;
+   a MuJoCo warning or any non-finite value makes the step ``unstable``: reward 0,
+   ``terminated``, zeros in place of non-finite observation entries;
+6. ``truncated`` once ``max_episode_steps`` control steps have run.
 
 Vehicle i draws its episode parameters from its own generator, in the order coefficients (domain
 randomization), initial crank angle and speed (reset noise), task parameters; so vehicle i of a
 batch seeded with ``s`` follows a single environment reset with ``s + i``.
 
-For N = 1 the Gymnasium Env calls :meth:`step_one`, the same arithmetic on Python floats (a numpy
-call on a one-element array costs about a microsecond); tests/test_env.py holds it equal to
-:meth:`step`.
+For N = 1 on a vehicle with a scalar path (SoftJet-v0) the Gymnasium Env calls :meth:`step_one`,
+the same tables on Python floats (a numpy call on a one-element array costs about a
+microsecond); tests/test_env.py holds it equal to :meth:`step`.
 """
 
 from __future__ import annotations
@@ -47,10 +53,11 @@ from ..physics.actuator import IntervalResult
 from ..physics.jet import power_of as jet_power_of
 from ..prototypes.prototype import RHO_WATER
 from ..sim import backends
-from ..sim.protocol import ShellState, Simulator
+from ..sim.protocol import Simulator
 from .config import EnvConfig
 from .randomization import nominal_values
-from .tasks import SPEED_SCALE, VEHICLE_OBSERVATION, StepSummary, make_task
+from .tasks import StepSummary, Task, make_task
+from .vehicles import ARRAYS, MOTOR_INFO, SCALARS, VEHICLES, table_function
 
 _REAL_KINDS = "iuf"  # numpy dtype kinds a crank command may have (no bool, complex, str, object)
 
@@ -98,16 +105,6 @@ def as_actions(actions, n: int, width: int = 1, names: str = "crank command") ->
             + (f"; {int(bad.reshape(n, -1).any(axis=1).sum())} vehicle(s) affected" if n > 1 else "")
         )
     return a
-
-
-def shell_columns(shell: ShellState, w_max: float) -> list[np.ndarray]:
-    """The shell and crank observation entries (N,) each, rows 1-6 of :data:`VEHICLE_OBSERVATION`,
-    from the simulator's read-only shell state: eps / eps_max, (d eps/dt) / (eps_max w_max),
-    sin alpha, cos alpha, crank speed / w_max, taut."""
-    eps_scale = shell.eps_max
-    alpha = shell.alpha
-    return [shell.eps / eps_scale, shell.eps_rate / (eps_scale * w_max), np.sin(alpha), np.cos(alpha),
-            shell.crank_speed / w_max, shell.taut.astype(np.float64)]
 
 
 def finite_observation(raw: np.ndarray) -> np.ndarray:
@@ -197,30 +194,37 @@ if compiled.available():
 
 def make_simulator(config: EnvConfig, num_envs: int = 1, *, nthread: int | None = None,
                    batched: bool | None = None) -> Simulator:
-    """The simulator for ``config`` on the backend ``config.backend`` names (sim/backends.py); None:
-    ``"batch"`` where ``batched`` (the vector environments), ``"mujoco"`` where not, else by N."""
+    """The simulator for ``config`` on the backend ``config.backend`` names (sim/backends.py, the
+    kind of hull ``config.backend_kind``); None: ``"batch"`` where ``batched`` (the vector
+    environments), ``"mujoco"`` where not, else by N."""
     backend = config.backend
     if backend is None and batched is not None:
         backend = "batch" if batched else "mujoco"
-    return backends.make_simulator(config.loaded_prototype, num_envs, backend=backend, kind="surge",
+    vehicle = VEHICLES[config.backend_kind](config)
+    return backends.make_simulator(config.loaded_prototype, num_envs, backend=backend, kind=config.backend_kind,
                                    physics_dt=config.physics_dt, motor_time_constant=config.motor_time_constant,
-                                   nthread=nthread, added_mass_law=config.added_mass, **config.readings)
+                                   nthread=nthread, **vehicle.simulator_options(config), **config.readings)
 
 
 class EnvCore:
-    """N SoftJet-v0 vehicles over one simulator; no auto-reset (the adapters choose the semantics)."""
+    """N vehicles of one kind (``config.backend_kind``: SoftJet-v0's surge hull, SoftJet3D-v0's
+    free body, :mod:`softjet_env.envs.vehicles`) and a task over one simulator; no auto-reset
+    (the adapters choose the semantics)."""
 
     def __init__(self, config: EnvConfig, simulator: Simulator | None = None, *, num_envs: int = 1,
                  nthread: int | None = None, batched: bool | None = None):
         self.config = config
         self.prototype = config.loaded_prototype
-        self.task = make_task(config)
+        self.vehicle = vehicle = VEHICLES[config.backend_kind](config)
         self.randomization = config.randomization
         self.simulator = simulator if simulator is not None else make_simulator(
             config, num_envs, nthread=nthread, batched=batched)
         self.num_envs = n = self.simulator.n
-        # MujocoSimulator's scalar form of ``unstable``, for step_one
+        self.task = make_task(config, n)
+        # the single-vehicle fast path (floats) where the vehicle has one and the simulator is
+        # MujocoSimulator (its scalar ``is_unstable``)
         self._is_unstable_one = getattr(self.simulator, "is_unstable", None)
+        self.scalar_path = vehicle.scalar_path and n == 1
         self._info_cache: dict[str, Any] | None = None  # step_one's info, for the info_one after it
         self.frame_skip = config.frame_skip
         self.control_dt = config.control_dt
@@ -230,19 +234,21 @@ class EnvCore:
         self.max_episode_steps = config.max_episode_steps
         self.reset_noise_scale = config.reset_noise_scale
         self.motor_time_constant = config.motor_time_constant
-        self.observation_entries = VEHICLE_OBSERVATION + self.task.observation_entries
-        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self._bind_tables()
+        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(vehicle.action_width,), dtype=np.float32)
         self.single_observation_space = spaces.Box(-np.inf, np.inf, shape=(len(self.observation_entries),),
                                                    dtype=np.float32)
         self.rngs = [seeding.np_random(None)[0] for _ in range(n)]
         self.steps = np.zeros(n, dtype=np.int64)
-        self.prev_action = np.full(n, -1.0)
+        self.prev_action = vehicle.initial_actions(n)
         self.command = np.full(n, self.crank_speed_range[0])
+        self.extra_commands: tuple = ()  # the vehicle's further commands of the last step (nozzle)
         self.params = {k: np.zeros(n) for k in self.task.parameters}
         self.last_thrust_mean = np.zeros(n)
         self.last_thrust = np.zeros(n)
         self.ejected = np.zeros(n)
         self.unstable = np.zeros(n, dtype=bool)
+        self.done = np.zeros(n, dtype=bool)
         self.reward_terms = {k: np.zeros(n) for k in self.task.reward_terms}
         self.coefficients = {k: np.full(n, v) for k, v in
                              nominal_values(self.prototype, self.motor_time_constant).items()}
@@ -256,6 +262,29 @@ class EnvCore:
         self.electrical_power = np.zeros(n)
         self.electrical_energy = np.zeros(n)
         self.energy_constants = self._energy_constants()
+
+    def _bind_tables(self) -> None:
+        """The observation and info tables of this vehicle and task (their functions are looked up
+        again after unpickling: lambdas of the class tables do not pickle)."""
+        vehicle = self.vehicle
+        self.observation_entries = vehicle.observation_entries + self.task.observation_entries
+        electric = self.simulator.shell.loaded_speed == "motor"
+        self.info_entries = vehicle.info_entries + (MOTOR_INFO if electric else ())
+        self._observe = table_function(vehicle.observation_entries, "list")
+        # (the fast path skips the task's calls where it has nothing to add)
+        self._task_observes = bool(self.task.observation_entries)
+        self._task_reports = bool(self.task.parameters) or type(self.task).infos is not Task.infos
+        self._info = table_function(self.info_entries, "dict")
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        for k in ("observation_entries", "info_entries", "_observe", "_info"):
+            state.pop(k, None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._bind_tables()
 
     def _energy_constants(self) -> en.EnergyConstants:
         """The accounting's constants with each vehicle's drawn C_d and X_AM, arrays (N,)."""
@@ -295,7 +324,7 @@ class EnvCore:
         draws = {k: np.full(ids.size, v) for k, v in nominal.items()}
         alpha0 = np.zeros(ids.size)
         u0 = np.zeros(ids.size)
-        params = {k: np.zeros(ids.size) for k in self.task.parameters}
+        task_draws = []
         s = self.reset_noise_scale
         for j, i in enumerate(ids):  # per vehicle, in the documented order of draws
             rng = self.rngs[i]
@@ -305,8 +334,7 @@ class EnvCore:
             if s > 0:
                 alpha0[j] = rng.uniform(0.0, s * math.pi)
                 u0[j] = rng.uniform(-0.1 * s, 0.1 * s)
-            for k, v in self.task.draw(rng).items():
-                params[k][j] = v
+            task_draws.append(self.task.draw(rng))
         sim = self.simulator
         sel = None if ids.size == self.num_envs and index is None else ids
         sim.set_coefficients(sel, c_s=draws["c_s"], v_e=draws["v_e"], c_tau=draws["c_tau"],
@@ -315,16 +343,22 @@ class EnvCore:
         for k in draws:
             self.coefficients[k][ids] = draws[k]
         self.energy_constants = self._energy_constants()
-        for k in params:
-            self.params[k][ids] = params[k]
-        sim.reset(sel, alpha0=alpha0, u0=u0)
+        for k in self.params:
+            self.params[k][ids] = [d[k] for d in task_draws]
+        self.vehicle.reset_simulator(sim, sel, ids, alpha0, u0)
+        p0, R0 = self.vehicle.start_pose()
+        for i, d in zip(ids, task_draws, strict=True):
+            self.task.reset(int(i), d, p0, R0)
         self.steps[ids] = 0
-        self.prev_action[ids] = -1.0
+        self.prev_action[ids] = self.vehicle.initial_actions(1)[0]
         self.command[ids] = self.crank_speed_range[0]
+        self.extra_commands = tuple(np.zeros_like(c) for c in self.extra_commands) if index is None else tuple(
+            _zeroed(c, ids) for c in self.extra_commands)
         self.last_thrust_mean[ids] = 0.0
         self.last_thrust[ids] = 0.0
         self.ejected[ids] = self.prototype.ejected_volume(sim.shell.eps[ids])
         self.unstable[ids] = False
+        self.done[ids] = False
         for v in (self.jet_power, self.useful_power, self.drag_power, self.jet_energy,
                   self.electrical_power, self.electrical_energy):
             v[ids] = 0.0
@@ -333,26 +367,26 @@ class EnvCore:
 
     # -- stepping: N vehicles ------------------------------------------------------------------------
     def check_actions(self, actions) -> np.ndarray:
-        """The actions checked (:func:`as_actions`) and clipped to [-1, 1]."""
-        return np.clip(as_actions(actions, self.num_envs), -1.0, 1.0)
+        """The actions checked (:func:`as_actions`) and clipped to [-1, 1], (N,) or (N, width)."""
+        v = self.vehicle
+        return v.check(np.clip(as_actions(actions, self.num_envs, v.action_width, v.action_names), -1.0, 1.0))
 
     def action_to_crank_speed(self, a):
-        """Crank command (rad/s) of normalized actions ``a`` already clipped to [-1, 1]."""
-        lo, hi = self.crank_speed_range
-        return lo + 0.5 * (a + 1.0) * (hi - lo)
+        """Crank command (rad/s) of normalized crank actions ``a`` already clipped to [-1, 1]."""
+        return self.vehicle.crank_speed(a)
 
     def step(self, actions):
         """One control step of every vehicle: (obs (N, n_obs) float32, rewards, terminated, truncated)."""
         a = self.check_actions(actions)
         self._info_cache = None
-        omega = self.action_to_crank_speed(a)
-        sim = self.simulator
-        x0 = sim.x.copy()
-        u_before = sim.u.copy()
-        res = sim.step(omega, self.frame_skip)
-        x1 = sim.x
+        vehicle, sim = self.vehicle, self.simulator
+        omega, extra = vehicle.commands(a, self.num_envs)
+        before = vehicle.pose(sim)
+        u_before = vehicle.surge_speed(sim)
+        res = sim.step(omega, self.frame_skip, *extra)
         self.steps += 1
         self.command = omega
+        self.extra_commands = extra
         thrust = res.thrust
         self.last_thrust = thrust[-1].copy()
         self.last_thrust_mean = thrust.sum(axis=0) / thrust.shape[0]
@@ -365,60 +399,58 @@ class EnvCore:
             e_el = res.electrical_power.sum(axis=0) * self.physics_dt
             self.electrical_power = e_el / self.control_dt
             self.electrical_energy = self.electrical_energy + e_el
-        reward, terms = self.task.reward(StepSummary(x1 - x0, self.control_dt, a, self.prev_action, self.params,
-                                                     res.hull_speed, u_before, jet, self.physics_dt))
-        raw = self._columns()
+        state = vehicle.state(sim)
+        summary = StepSummary(control_dt=self.control_dt, action=a, previous_action=self.prev_action,
+                              params=self.params, speed=res.hull_speed, u0=u_before, jet_power=jet,
+                              physics_dt=self.physics_dt, interval=res, **vehicle.motion(before, state))
+        reward, terms = self.task.reward(summary)
+        done = self.task.finished()
+        raw = self._columns(state)
         unstable = sim.unstable | ~np.isfinite(raw).all(axis=1)
         self.unstable = unstable
+        self.done = np.zeros(self.num_envs, dtype=bool) if done is None else done & ~unstable
         reward = np.where(unstable, 0.0, reward)
         for k, v in terms.items():
             self.reward_terms[k] = np.where(unstable, 0.0, v)
         self.prev_action = a
         truncated = self.steps >= self.max_episode_steps
-        return finite_observation(raw), reward, unstable.copy(), truncated
+        return finite_observation(raw), reward, unstable | self.done, truncated
 
-    def _columns(self) -> np.ndarray:
+    def _columns(self, state) -> np.ndarray:
         """The observation before the float32 cast and sanitizing, (N, n_obs) float64."""
-        cols = [self.simulator.u / SPEED_SCALE, *shell_columns(self.simulator.shell, self.crank_speed_range[1])]
-        for k, scale in self.task.parameters.items():
-            cols.append(self.params[k] / scale)
+        cols = self._observe(state, ARRAYS)
+        cols += self.task.columns(state, self.params, ARRAYS)
         return np.stack(cols, axis=1)
 
     def observations(self) -> np.ndarray:
         """The current observations (N, n_obs), float32, always finite."""
-        return finite_observation(self._columns())
+        return finite_observation(self._columns(self.vehicle.state(self.simulator)))
+
+    def _bookkeeping(self, s, copy) -> None:
+        """The core's per-vehicle values the info entries read, into state ``s`` (``copy`` maps
+        an (N,) array to what the info holds: a copy, or vehicle 0's Python value)."""
+        s.thrust_mean = copy(self.last_thrust_mean)
+        s.thrust_last = copy(self.last_thrust)
+        s.ejected = copy(self.ejected)
+        s.command = copy(self.command)
+        s.unstable = copy(self.unstable)
+        s.done = copy(self.done)
+        s.jet_power = copy(self.jet_power)
+        s.useful_power = copy(self.useful_power)
+        s.drag_power = copy(self.drag_power)
+        s.jet_energy = copy(self.jet_energy)
+        s.electrical_power = copy(self.electrical_power)
+        s.electrical_energy = copy(self.electrical_energy)
+        s.v_max = self.prototype.v_max
+        s.mass = self.prototype.mass
 
     def infos(self) -> dict[str, np.ndarray]:
-        """Per-vehicle state (SI units) as arrays (N,); see SoftJetEnv's Info section."""
-        shell = self.simulator.shell  # fresh arrays: the info keeps this step's values
-        sim = self.simulator
-        info = {
-            "x_position": sim.x.copy(),
-            "x_velocity": sim.u.copy(),
-            "thrust": self.last_thrust_mean.copy(),
-            "thrust_last": self.last_thrust.copy(),
-            "ejected_volume": self.ejected.copy(),
-            "water_volume": self.prototype.v_max - self.ejected,
-            "shell_contraction": shell.eps,
-            "crank_speed": shell.crank_speed,
-            "crank_command": np.array(self.command, dtype=float),
-            "crank_angle": shell.alpha,
-            "cable_taut": shell.taut,
-            "pulses": shell.pulses,
-            "idle_time": shell.idle_time,
-            "time": np.array(sim.time, dtype=float),
-            "unstable": self.unstable.copy(),
-            "jet_power": self.jet_power.copy(),
-            "useful_power": self.useful_power.copy(),
-            "drag_power": self.drag_power.copy(),
-            "jet_energy": self.jet_energy.copy(),
-            "cost_of_transport": en.cost_of_transport(self.jet_energy, self.prototype.mass, sim.x),
-        }
-        if self._electric:
-            info["electrical_power"] = self.electrical_power.copy()
-            info["electrical_energy"] = self.electrical_energy.copy()
-        for k in self.task.parameters:
-            info[k] = self.params[k].copy()
+        """Per-vehicle state (SI units) as arrays over vehicles; see the env's Info section."""
+        s = self.vehicle.state(self.simulator)  # fresh arrays: the info keeps this step's values
+        self._bookkeeping(s, np.copy)
+        s.nozzle_command = self.extra_commands[0].copy() if self.extra_commands else np.zeros((self.num_envs, 2))
+        info = self._info(s, ARRAYS)
+        info.update(self.task.infos(self.params))
         return info
 
     def step_infos(self) -> dict[str, np.ndarray]:
@@ -430,7 +462,9 @@ class EnvCore:
 
     # -- stepping: one vehicle on floats (the Gymnasium Env's hot path) --------------------------------
     def step_one(self, action):
-        """:meth:`step` for N = 1 on Python floats: (obs (n_obs,) float32, reward, terminated, truncated).
+        """:meth:`step` for N = 1 on Python floats, from the same tables (the vehicle's entries
+        with :data:`~softjet_env.envs.vehicles.SCALARS`): (obs (n_obs,) float32, reward,
+        terminated, truncated). Only where :attr:`scalar_path` (SoftJet-v0's vehicle on one MjData).
 
         The step's info is built from the same floats and kept for the next :meth:`info_one`.
         """
@@ -441,43 +475,46 @@ class EnvCore:
         else:
             a = float(as_actions(action, 1)[0])
         a = 1.0 if a > 1.0 else (-1.0 if a < -1.0 else a)
-        lo, hi = self.crank_speed_range
-        omega = lo + 0.5 * (a + 1.0) * (hi - lo)
-        sim = self.simulator
+        vehicle, sim = self.vehicle, self.simulator
+        omega = vehicle.crank_speed(a)
         x0 = sim.x.item(0)
         u_before = sim.u.item(0)
         res = sim.step(omega, self.frame_skip)
-        x1 = sim.x.item(0)
-        u1 = sim.u.item(0)
+        s = vehicle.state_one(sim)
         steps = self.steps.item(0) + 1
         self.steps[0] = steps
         self.command[0] = omega
         thrust = res.thrust
-        thrust_last = thrust.item(-1)
-        thrust_mean = thrust.sum().item() / thrust.size
-        ejected = res.end_ejected_volume.item()
+        s.thrust_last = thrust_last = thrust.item(-1)
+        s.thrust_mean = thrust_mean = thrust.sum().item() / thrust.size
+        s.ejected = ejected = res.end_ejected_volume.item()
         self.last_thrust[0] = thrust_last
         self.last_thrust_mean[0] = thrust_mean
         self.ejected[0] = ejected
         jet, useful, drag = interval_energy(res, u_before, self.energy_constants)
         jet = jet[:, 0]
         step_energy = jet.sum().item() * self.physics_dt
-        jet_power = step_energy / self.control_dt
-        jet_energy = self.jet_energy.item(0) + step_energy
-        energy = (jet_power, useful.item(0), drag.item(0), jet_energy)
-        self.jet_power[0], self.useful_power[0], self.drag_power[0], self.jet_energy[0] = energy
+        s.jet_power = step_energy / self.control_dt
+        s.jet_energy = self.jet_energy.item(0) + step_energy
+        s.useful_power, s.drag_power = useful.item(0), drag.item(0)
+        self.jet_power[0], self.useful_power[0], self.drag_power[0], self.jet_energy[0] = (
+            s.jet_power, s.useful_power, s.drag_power, s.jet_energy)
         if self._electric:
             e_el = res.electrical_power.sum().item() * self.physics_dt
             self.electrical_power[0] = e_el / self.control_dt
             self.electrical_energy[0] += e_el
         params = {k: v.item(0) for k, v in self.params.items()} if self.params else {}
-        reward, terms = self.task.reward(StepSummary(x1 - x0, self.control_dt, a, self.prev_action.item(0), params,
-                                                     res.hull_speed[:, 0], u_before, jet, self.physics_dt))
-        crank = self._crank_one()
-        raw = self._columns_from(u1, crank, params)
+        reward, terms = self.task.reward(StepSummary(s.x - x0, self.control_dt, a, self.prev_action.item(0), params,
+                                                     res.hull_speed[:, 0], u_before, jet, self.physics_dt,
+                                                     interval=res))
+        raw = self._observe(s, SCALARS)
+        if self._task_observes:
+            raw += self.task.columns(s, params, SCALARS)
         check = self._is_unstable_one
         unstable = (check() if check is not None else bool(sim.unstable[0])) or not all(map(math.isfinite, raw))
         self.unstable[0] = unstable
+        done = self.task.finished()
+        self.done[0] = done = done is not None and bool(done[0]) and not unstable
         if unstable:
             reward = 0.0
             terms = dict.fromkeys(terms, 0.0)
@@ -489,10 +526,11 @@ class EnvCore:
         obs = np.array(raw, dtype=np.float32)
         if unstable and not np.isfinite(obs).all():  # finite float64 beyond float32's range
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
-        info = self._info_from(x1, u1, thrust_mean, thrust_last, ejected, omega, crank, unstable, params, energy)
+        s.command, s.unstable, s.done = omega, unstable, done
+        info = self._info_one(s, params)
         info.update(terms)
         self._info_cache = info
-        return obs, float(reward), unstable, steps >= self.max_episode_steps
+        return obs, float(reward), unstable or done, steps >= self.max_episode_steps
 
     def _crank_one(self) -> tuple[float, float, float, float, float, bool]:
         """Vehicle 0's (alpha rad, eps m, d eps/dt m/s, eps_max m, crank speed rad/s, taut) as floats.
@@ -502,50 +540,19 @@ class EnvCore:
         """
         return self.simulator.shell.one()  # the actuator's rules under its readings
 
-    def _columns_from(self, u, crank, params) -> list[float]:
-        alpha, eps, rate, eps_max, crank_speed, taut = crank
-        w_max = self.crank_speed_range[1]
-        raw = [u / SPEED_SCALE, eps / eps_max, rate / (eps_max * w_max),
-               math.sin(alpha), math.cos(alpha), crank_speed / w_max, 1.0 if taut else 0.0]
-        for k, scale in self.task.parameters.items():
-            raw.append(params[k] / scale)
-        return raw
-
-    def _columns_one(self) -> list[float]:
-        params = {k: v.item(0) for k, v in self.params.items()}
-        return self._columns_from(self.simulator.u.item(0), self._crank_one(), params)
-
-    def _info_from(self, x, u, thrust_mean, thrust_last, ejected, command, crank, unstable, params,
-                   energy) -> dict[str, Any]:
-        pulses, idle_time = self.simulator.shell.counters_one()
-        alpha, eps, _, _, crank_speed, taut = crank
-        info = {
-            "x_position": x,
-            "x_velocity": u,
-            "thrust": thrust_mean,
-            "thrust_last": thrust_last,
-            "ejected_volume": ejected,
-            "water_volume": self.prototype.v_max - ejected,
-            "shell_contraction": eps,
-            "crank_speed": crank_speed,
-            "crank_command": command,
-            "crank_angle": alpha,
-            "cable_taut": taut,
-            "pulses": pulses,
-            "idle_time": idle_time,
-            "time": self.simulator.time.item(0),
-            "unstable": unstable,
-            "jet_power": energy[0],
-            "useful_power": energy[1],
-            "drag_power": energy[2],
-            "jet_energy": energy[3],
-            # energy.cost_of_transport on floats (a numpy call costs ~10 us here; tests hold them equal)
-            "cost_of_transport": energy[3] / (self.prototype.mass * x) if x > 0.0 else math.inf,
-        }
+    def _info_one(self, s, params) -> dict[str, Any]:
+        """Vehicle 0's info from the float state ``s`` (the info table with SCALARS)."""
+        s.pulses, s.idle_time = self.simulator.shell.counters_one()
+        s.time = self.simulator.time.item(0)
+        s.distance = s.x
+        s.v_max = self.prototype.v_max
+        s.mass = self.prototype.mass
         if self._electric:
-            info["electrical_power"] = self.electrical_power.item(0)
-            info["electrical_energy"] = self.electrical_energy.item(0)
-        info.update(params)
+            s.electrical_power = self.electrical_power.item(0)
+            s.electrical_energy = self.electrical_energy.item(0)
+        info = self._info(s, SCALARS)
+        if self._task_reports:
+            info.update(self.task.infos(params))
         return info
 
     def info_one(self, with_terms: bool = True) -> dict[str, Any]:
@@ -553,16 +560,26 @@ class EnvCore:
         cached, self._info_cache = self._info_cache, None
         if cached is not None and with_terms:
             return cached
-        sim = self.simulator
-        info = self._info_from(
-            sim.x.item(0), sim.u.item(0), self.last_thrust_mean.item(0), self.last_thrust.item(0),
-            self.ejected.item(0), self.command.item(0), self._crank_one(), self.unstable.item(0),
-            {k: v.item(0) for k, v in self.params.items()},
-            (self.jet_power.item(0), self.useful_power.item(0), self.drag_power.item(0), self.jet_energy.item(0)))
+        if not self.scalar_path:
+            return _first(self.step_infos() if with_terms else self.infos())
+        s = self.vehicle.state_one(self.simulator)
+        self._bookkeeping(s, lambda v: v.item(0))
+        info = self._info_one(s, {k: v.item(0) for k, v in self.params.items()})
         if with_terms:
             for k, v in self.reward_terms.items():
                 info[k] = v.item(0)
         return info
 
 
-__all__ = ["EnvCore", "as_actions", "check_reset_options", "make_simulator", "shell_columns"]
+def _zeroed(c: np.ndarray, ids) -> np.ndarray:
+    c = c.copy()
+    c[ids] = 0.0
+    return c
+
+
+def _first(info: dict[str, np.ndarray]) -> dict[str, Any]:
+    """Vehicle 0's info: scalars as Python numbers, vectors as arrays."""
+    return {k: (v[0].item() if np.ndim(v[0]) == 0 else v[0].copy()) for k, v in info.items()}
+
+
+__all__ = ["EnvCore", "as_actions", "check_reset_options", "finite_observation", "interval_energy", "make_simulator"]

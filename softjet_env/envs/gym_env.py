@@ -1,19 +1,18 @@
 """The Gymnasium environment SoftJet-v0: choose the crank speed of a soft pulsed-jet vehicle.
 
-A thin adapter: the options are an :class:`~softjet_env.envs.config.EnvConfig`, the logic is the
-:class:`~softjet_env.envs.core.EnvCore` over one :class:`~softjet_env.sim.single.MujocoSimulator`.
+A configuration of the one core: the options are an :class:`~softjet_env.envs.config.EnvConfig`,
+the logic the :class:`~softjet_env.envs.core.EnvCore` of the surge vehicle
+(:class:`~softjet_env.envs.vehicles.SurgeVehicle`) over one
+:class:`~softjet_env.sim.single.MujocoSimulator`, the Gymnasium side the shared adapter
+(:class:`~softjet_env.envs.adapter.CoreEnvAdapter`).
 """
 
 from __future__ import annotations
-
-from typing import Any
 
 import numpy as np
 
 from .adapter import CoreEnvAdapter
 from .config import DEFAULT_CRANK_SPEED_RANGE, EnvConfig
-from .core import EnvCore, check_reset_options
-from .rendering import check_camera
 
 
 class SoftJetEnv(CoreEnvAdapter):
@@ -145,62 +144,16 @@ class SoftJetEnv(CoreEnvAdapter):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
-
-    def __init__(self, prototype=None, *, config: EnvConfig | None = None, **kwargs: Any):
-        super().__init__()
-        if prototype is not None:  # the one positional option, as before
-            kwargs["prototype"] = prototype
-        if config is None:
-            config = EnvConfig.from_kwargs(**kwargs)
-        elif kwargs:
-            config = config.replace(**kwargs)
-        self.config = config
-        self.core = EnvCore(config, num_envs=1)
-        self.metadata = {**type(self).metadata, "task": config.task}
-        self.prototype = config.loaded_prototype
-        self.task = self.core.task
-        self.frame_skip = config.frame_skip
-        self.control_dt = config.control_dt
-        self.physics_dt = config.physics_dt
-        self.crank_speed_range = config.crank_speed_range
-        self.episode_seconds = config.episode_seconds
-        self.max_episode_steps = config.max_episode_steps
-        self.reset_noise_scale = config.reset_noise_scale
-        self.motor_time_constant = config.motor_time_constant
-        self.randomization = config.randomization
-        self.action_space = self.core.single_action_space
-        self.observation_space = self.core.single_observation_space
-        self.render_mode = config.render_mode
-        self.width, self.height, self.camera_name = config.width, config.height, config.camera_name
-        check_camera(self.model, self.camera_name)
-        self.check_renderable()
-        self.mujoco_renderer = None
+    config_class = EnvConfig
 
     @property
     def physics(self):
         return self.core.simulator
 
-    # -- core API -------------------------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        check_reset_options(options)  # no reset options: an unknown key is refused, not ignored
-        super().reset(seed=seed)
-        self.core.rngs[0] = self.np_random  # one generator: the env's, as Gymnasium documents it
-        self.core.reset()
-        if self.render_mode == "human":
-            self.render()
-        return self.core.observations()[0], self.core.info_one(with_terms=False)
-
     def action_to_crank_speed(self, action) -> float:
         """Map a normalized action in [-1, 1] (clipped) to a crank speed (rad/s)."""
         a = float(np.clip(action, -1.0, 1.0))
         return self.core.action_to_crank_speed(a)
-
-    def step(self, action):
-        obs, reward, terminated, truncated = self.core.step_one(action)
-        if self.render_mode == "human":
-            self.render()
-        return obs, reward, terminated, truncated, self.core.info_one()
-
 
 
 __all__ = ["DEFAULT_CRANK_SPEED_RANGE", "SoftJetEnv"]

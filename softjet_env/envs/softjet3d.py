@@ -17,45 +17,18 @@ import math
 from typing import Any, ClassVar
 
 import numpy as np
-from gymnasium import spaces
-from gymnasium.utils import seeding
 
 from .. import limits
 from ..errors import ParameterError
 from ..physics.free_hull import FreeHull
-from ..sim import backends
 from .adapter import CoreEnvAdapter
 from .config import EnvConfig, VectorEnvConfig, check_integer, check_pair
-from .core import EnvCore, as_actions, check_reset_options, finite_observation, shell_columns
-from .randomization import nominal_values
-from .rendering import check_camera
-from .tasks import SPEED_SCALE, ObservationEntry
-from .tasks3d import TASKS3D, Step3D
+from .core import EnvCore, make_simulator
+from .tasks3d import TASKS3D
 from .vector_env import SoftJetVectorEnv
+from .vehicles import VEHICLE_OBSERVATION_3D, FreeVehicle
 
-ACTION_NAMES = "crank command, nozzle pitch command, nozzle yaw command"
-
-#: The vehicle's own observation entries (before the task's).
-VEHICLE_OBSERVATION_3D: tuple[ObservationEntry, ...] = (
-    ObservationEntry("u", "velocity of O, body x (surge)", "/ 0.1", "m/s"),
-    ObservationEntry("v", "velocity of O, body y (sway)", "/ 0.1", "m/s"),
-    ObservationEntry("w", "velocity of O, body z (heave)", "/ 0.1", "m/s"),
-    ObservationEntry("p", "angular velocity, body x (roll rate)", "-", "rad/s"),
-    ObservationEntry("q", "angular velocity, body y (pitch rate)", "-", "rad/s"),
-    ObservationEntry("r", "angular velocity, body z (yaw rate)", "-", "rad/s"),
-    ObservationEntry("gravity_x", "gravity direction in body axes, x", "-", "-"),
-    ObservationEntry("gravity_y", "gravity direction in body axes, y", "-", "-"),
-    ObservationEntry("gravity_z", "gravity direction in body axes, z", "-", "-"),
-    ObservationEntry("depth", "depth of O, -z", "-", "m"),
-    ObservationEntry("shell_contraction", "shell contraction eps", "/ eps_max (C_s 2 l)", "m"),
-    ObservationEntry("shell_contraction_rate", "contraction rate d eps / dt", "/ (eps_max * max crank speed)", "m/s"),
-    ObservationEntry("sin_crank_angle", "sin of the crank angle alpha", "-", "-"),
-    ObservationEntry("cos_crank_angle", "cos of the crank angle alpha", "-", "-"),
-    ObservationEntry("crank_speed", "actual crank speed (C_tau omega if loaded)", "/ max crank speed", "rad/s"),
-    ObservationEntry("cable_taut", "cable taut (1) or slack (0)", "-", "-"),
-    ObservationEntry("nozzle_pitch", "nozzle pitch angle", "/ nozzle limit", "rad"),
-    ObservationEntry("nozzle_yaw", "nozzle yaw angle", "/ nozzle limit", "rad"),
-)
+ACTION_NAMES = FreeVehicle.action_names
 
 
 def _nonneg(key: str, value, unit: str, *, positive: bool = False, upper: float = math.inf) -> float:
@@ -163,199 +136,13 @@ class SoftJet3DVectorConfig(SoftJet3DConfig, VectorEnvConfig):
 
 def make_free_simulator(config: SoftJet3DConfig, num_envs: int = 1, *, nthread: int | None = None,
                         batched: bool | None = None):
-    """The free-body simulator for ``config`` on ``config.backend`` (sim/backends.py, kind "6dof");
-    None: ``"batch"`` where ``batched``, ``"mujoco"`` where not, else by N."""
-    backend = config.backend
-    if backend is None and batched is not None:
-        backend = "batch" if batched else "mujoco"
-    return backends.make_simulator(config.loaded_prototype, num_envs, backend=backend, kind="6dof",
-                                   physics_dt=config.physics_dt, motor_time_constant=config.motor_time_constant,
-                                   hull=config.hull, current=config.current, nthread=nthread, **config.readings)
+    """The free-body simulator for ``config`` (:func:`~softjet_env.envs.core.make_simulator`, kind "6dof")."""
+    return make_simulator(config, num_envs, nthread=nthread, batched=batched)
 
 
-class Core3D:
-    """N SoftJet3D-v0 vehicles over one free-body simulator; no auto-reset (the adapters choose).
-
-    One control step: the actions (N, 3) are checked (:func:`~softjet_env.envs.core.as_actions`)
-    and clipped to [-1, 1]; a[:, 0] maps onto ``crank_speed_range`` as in SoftJet-v0, a[:, 1:3]
-    times the nozzle limit are the servo's (pitch, yaw) commands (rad; zero, whatever the action,
-    for a fixed nozzle); the simulator advances ``frame_skip`` physics steps; the task scores the
-    step; a MuJoCo bad-state warning or a non-finite value makes it ``unstable`` (reward 0,
-    terminated, zeros in place of non-finite observation entries).
-    """
-
-    def __init__(self, config: SoftJet3DConfig, *, num_envs: int = 1, nthread: int | None = None,
-                 batched: bool | None = None):
-        self.config = config
-        self.prototype = config.loaded_prototype
-        self.simulator = make_free_simulator(config, num_envs, nthread=nthread, batched=batched)
-        self.num_envs = n = self.simulator.n
-        self.task = TASKS3D[config.task](config, n)
-        self.randomization = config.randomization
-        self.frame_skip = config.frame_skip
-        self.control_dt = config.control_dt
-        self.crank_speed_range = config.crank_speed_range
-        self.max_episode_steps = config.max_episode_steps
-        self.reset_noise_scale = config.reset_noise_scale
-        self.motor_time_constant = config.motor_time_constant
-        self.steerable = config.hull.steerable_nozzle
-        self.nozzle_limit = config.hull.nozzle_limit
-        self.start = np.array([0.0, 0.0, -config.start_depth])
-        self.observation_entries = VEHICLE_OBSERVATION_3D + self.task.observation_entries
-        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
-        self.single_observation_space = spaces.Box(-np.inf, np.inf, shape=(len(self.observation_entries),),
-                                                   dtype=np.float32)
-        self.rngs = [seeding.np_random(None)[0] for _ in range(n)]
-        self.steps = np.zeros(n, dtype=np.int64)
-        self.prev_action = np.tile([-1.0, 0.0, 0.0], (n, 1))
-        self.command = np.full(n, self.crank_speed_range[0])
-        self.nozzle_command = np.zeros((n, 2))
-        self.last_thrust_mean = np.zeros(n)
-        self.unstable = np.zeros(n, dtype=bool)
-        self.done = np.zeros(n, dtype=bool)
-        self.reward_terms = {k: np.zeros(n) for k in self.task.reward_terms}
-        self.coefficients = {k: np.full(n, v) for k, v in
-                             nominal_values(self.prototype, self.motor_time_constant).items()}
-
-    # -- seeding and episodes (SoftJet-v0's rules) ------------------------------------------------
-    def seed(self, seed: int | None, index=None) -> None:
-        for i in (range(self.num_envs) if index is None else index):
-            self.seed_vehicle(int(i), None if seed is None else int(seed) + int(i))
-
-    def seed_vehicle(self, i: int, seed: int | None) -> None:
-        self.rngs[i] = seeding.np_random(None if seed is None else int(seed))[0]
-
-    def reset(self, index=None) -> None:
-        """New episodes for vehicles ``index`` (all by default); draws per vehicle in the order
-        coefficients, reset noise (crank angle, surge speed), task parameters."""
-        ids = np.arange(self.num_envs) if index is None else np.asarray(index, dtype=np.int64).reshape(-1)
-        sim = self.simulator
-        nominal = nominal_values(self.prototype, self.motor_time_constant)
-        s = self.reset_noise_scale
-        for i in ids:
-            rng = self.rngs[i]
-            draws = dict(nominal)
-            if self.randomization:
-                draws.update(self.randomization.sample(rng))
-            alpha0 = rng.uniform(0.0, s * math.pi) if s > 0 else 0.0
-            u0 = rng.uniform(-0.1 * s, 0.1 * s) if s > 0 else 0.0
-            params = self.task.draw(rng)
-            sim.set_coefficients([int(i)], c_s=draws["c_s"], v_e=draws["v_e"], c_tau=draws["c_tau"], c_d=draws["c_d"],
-                                 added_mass=draws["x_am"], motor_time_constant=draws["motor_time_constant"])
-            for k, v in draws.items():
-                self.coefficients[k][i] = v
-            start = dict(alpha0=alpha0, position=self.start, velocity=(u0, 0.0, 0.0))
-            sim.reset([int(i)], **start)
-            self.task.reset(int(i), params, self.start, np.eye(3))
-        self.steps[ids] = 0
-        self.prev_action[ids] = (-1.0, 0.0, 0.0)
-        self.command[ids] = self.crank_speed_range[0]
-        self.nozzle_command[ids] = 0.0
-        self.last_thrust_mean[ids] = 0.0
-        self.unstable[ids] = False
-        self.done[ids] = False
-        for v in self.reward_terms.values():
-            v[ids] = 0.0
-
-    # -- stepping -----------------------------------------------------------------------------------
-    def check_actions(self, actions) -> np.ndarray:
-        """(N, 3) actions checked and clipped to [-1, 1]; with a fixed nozzle actions 1 and 2 are
-        read as 0, so the task's command-change cost does not charge commands nothing executes."""
-        a = np.clip(as_actions(actions, self.num_envs, 3, ACTION_NAMES), -1.0, 1.0)
-        if not self.steerable:
-            a[:, 1:] = 0.0
-        return a
-
-    def commands(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Crank command (N,) rad/s and nozzle (pitch, yaw) command (N, 2) rad of clipped actions."""
-        lo, hi = self.crank_speed_range
-        omega = lo + 0.5 * (a[:, 0] + 1.0) * (hi - lo)
-        nozzle = a[:, 1:3] * self.nozzle_limit if self.steerable else np.zeros((self.num_envs, 2))
-        return omega, nozzle
-
-    def _state(self):
-        sim = self.simulator
-        from ..sim.free_body import quat_to_mat
-
-        qpos, qvel = sim.qpos, sim.qvel
-        return qpos[:, :3].copy(), quat_to_mat(qpos[:, 3:7]), qvel
-
-    def step(self, actions):
-        """One control step: (obs (N, n_obs) float32, rewards, terminated, truncated)."""
-        a = self.check_actions(actions)
-        omega, nozzle = self.commands(a)
-        sim = self.simulator
-        p0 = sim.qpos[:, :3].copy()
-        res = sim.step(omega, self.frame_skip, nozzle)
-        p1, R1, _ = self._state()
-        self.steps += 1
-        self.command = omega
-        self.nozzle_command = nozzle
-        thrust = np.asarray(res.thrust).reshape(self.frame_skip, -1)
-        self.last_thrust_mean = thrust.mean(axis=0)
-        summary = Step3D(p0, p1, R1, self.control_dt, a, self.prev_action)
-        summary.interval = res  # the per-step flows, for tasks that price the jet (tasks3d.py)
-        reward, terms, done = self.task.reward(summary)
-        raw = self._columns()
-        unstable = sim.unstable | ~np.isfinite(raw).all(axis=1)
-        self.unstable = unstable
-        self.done = done & ~unstable
-        reward = np.where(unstable, 0.0, reward)
-        for k, v in terms.items():
-            self.reward_terms[k] = np.where(unstable, 0.0, v)
-        self.prev_action = a
-        truncated = self.steps >= self.max_episode_steps
-        return finite_observation(raw), reward, unstable | self.done, truncated
-
-    def _columns(self) -> np.ndarray:
-        """The observation before the float32 cast and sanitizing, (N, n_obs) float64."""
-        sim = self.simulator
-        p, R, qvel = self._state()
-        Rt = R.transpose(0, 2, 1)
-        v_body = (Rt @ qvel[:, :3, None])[..., 0]
-        g_body = -Rt[:, :, 2]  # R^T (0, 0, -1)
-        nz = sim.servo.angles / self.nozzle_limit
-        cols = [*(v_body / SPEED_SCALE).T, *qvel[:, 3:6].T, *g_body.T, -p[:, 2],
-                *shell_columns(sim.shell, self.crank_speed_range[1]), nz[:, 0], nz[:, 1],
-                *self.task.columns(p, R)]
-        return np.stack(cols, axis=1)
-
-    def observations(self) -> np.ndarray:
-        return finite_observation(self._columns())
-
-    def infos(self) -> dict[str, np.ndarray]:
-        """Per-vehicle state (SI units) as arrays over vehicles; see SoftJet3DEnv's Info section."""
-        from ..sim.free_body import mat_to_euler
-
-        sim = self.simulator
-        act = sim.shell  # read-only, fresh arrays
-        p, R, qvel = self._state()
-        info = {
-            "position": p,
-            "velocity": qvel[:, :3].copy(),
-            "angular_velocity": qvel[:, 3:6].copy(),
-            "euler": mat_to_euler(R),
-            "nozzle_angles": sim.servo.angles.copy(),
-            "nozzle_command": self.nozzle_command.copy(),
-            "thrust": self.last_thrust_mean.copy(),
-            "water_volume": self.prototype.v_max - self.prototype.ejected_volume(act.eps),
-            "crank_speed": act.crank_speed,
-            "crank_command": np.array(self.command, dtype=float),
-            "pulses": act.pulses,
-            "time": act.time,
-            "unstable": self.unstable.copy(),
-            "task_done": self.done.copy(),
-        }
-        info.update(self.task.infos())
-        return info
-
-    # infos() plus the last step's reward terms: SoftJet-v0's core's, one implementation
-    step_infos = EnvCore.step_infos
-
-
-def _one(info: dict[str, np.ndarray]) -> dict[str, Any]:
-    """Vehicle 0's info: scalars as Python numbers, vectors as arrays."""
-    return {k: (v[0].item() if np.ndim(v[0]) == 0 else v[0].copy()) for k, v in info.items()}
+#: SoftJet3D-v0's core is the one environment core (envs/core.py) on the free vehicle; the name stays
+#: for callers that build it directly.
+Core3D = EnvCore
 
 
 class SoftJet3DEnv(CoreEnvAdapter):
@@ -509,45 +296,7 @@ class SoftJet3DEnv(CoreEnvAdapter):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
-
-    def __init__(self, prototype=None, *, config: SoftJet3DConfig | None = None, **kwargs: Any):
-        super().__init__()
-        if prototype is not None:
-            kwargs["prototype"] = prototype
-        if config is None:
-            config = SoftJet3DConfig.from_kwargs(**kwargs)
-        elif kwargs:
-            config = config.replace(**kwargs)
-        self.config = config
-        self.core = Core3D(config, num_envs=1)
-        self.metadata = {**type(self).metadata, "task": config.task}
-        self.prototype = config.loaded_prototype
-        self.task = self.core.task
-        self.frame_skip = config.frame_skip
-        self.control_dt = config.control_dt
-        self.max_episode_steps = config.max_episode_steps
-        self.action_space = self.core.single_action_space
-        self.observation_space = self.core.single_observation_space
-        self.render_mode = config.render_mode
-        self.width, self.height, self.camera_name = config.width, config.height, config.camera_name
-        check_camera(self.model, self.camera_name)
-        self.check_renderable()
-        self.mujoco_renderer = None
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        check_reset_options(options)  # no reset options: an unknown key is refused, not ignored
-        super().reset(seed=seed)
-        self.core.rngs[0] = self.np_random  # one generator: the env's
-        self.core.reset()
-        if self.render_mode == "human":
-            self.render()
-        return self.core.observations()[0], _one(self.core.infos())
-
-    def step(self, action):
-        obs, reward, terminated, truncated = self.core.step(action)
-        if self.render_mode == "human":
-            self.render()
-        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), _one(self.core.step_infos())
+    config_class = SoftJet3DConfig
 
     def markers(self) -> list[dict[str, Any]]:
         """Rendering markers of the vehicle (:func:`vehicle_markers`)."""
@@ -597,10 +346,6 @@ class SoftJet3DVectorEnv(SoftJetVectorEnv):
     """
 
     config_class = SoftJet3DVectorConfig
-
-    @staticmethod
-    def _make_core(config):
-        return Core3D(config, num_envs=config.num_envs, nthread=config.nthread, batched=True)
 
     def _pose(self, i, model, data):
         """Vehicle i into the render copy (envs.rendering.VehicleFrames): its pose, the nozzle

@@ -1,15 +1,20 @@
 """Tasks: what a controller is asked to do with the vehicle (dm_control's Task side), by name.
 
-A task declares
-- its per-episode parameters, drawn from the vehicle's generator at each reset (``draw``), which
-  also appear in the info under their names;
+One protocol and one registry for every vehicle (:mod:`softjet_env.envs.vehicles`). A task declares
+- the vehicle it runs on (``vehicle``: the kind of hull, ``"surge"`` or ``"6dof"``);
+- its per-episode parameters, drawn from the vehicle's generator at each reset (``draw``);
+  those named in ``parameters`` (with their observation scale) are kept by the core, observed and
+  reported in the info under their names; ``reset`` hands every draw to the task;
 - its observation entries (:class:`ObservationEntry`: name, scale, unit), appended after the
-  vehicle's own entries (:data:`VEHICLE_OBSERVATION`), read from those episode parameters;
+  vehicle's own entries, computed by ``columns`` from the vehicle's state (any function of it)
+  and the episode parameters;
 - its reward, plain numpy arithmetic on a :class:`StepSummary`, so the same code scores one vehicle
-  (floats) or a batch (arrays);
-- its evaluation metrics over a rollout.
+  (floats, SoftJet-v0's fast path) or a batch (arrays), its reward terms and when it is complete
+  (``finished``);
+- the task-specific options it reads (``options``) and its evaluation metrics over a rollout.
 
-Tasks live in :data:`TASKS` (``register_task`` adds one); nothing else in the library may assume
+Tasks live in one registry by vehicle (:func:`register_task`, :func:`tasks_for`; :data:`TASKS` is
+SoftJet-v0's view, ``tasks3d.TASKS3D`` SoftJet3D-v0's); nothing else in the library may assume
 which tasks exist or how many. The environments expose the task's name in ``metadata["task"]``
 and in their spec's kwargs.
 """
@@ -21,43 +26,21 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..physics.energy import cost_of_transport, efficient_cruise_reward
 from .config import ENERGY_OPTIONS
+from .vehicles import SPEED_SCALE, VEHICLE_OBSERVATION, ObservationEntry
 
-#: Speed scale (m/s) used to make speeds O(1) in observations and rewards.
-SPEED_SCALE = 0.1
 #: Seconds at the start of an episode left out of speed-error metrics (the vehicle accelerates).
 SETTLE_SECONDS = 5.0
-
-
-@dataclasses.dataclass(frozen=True)
-class ObservationEntry:
-    """One observation entry: the SI quantity ``name`` divided by ``scale``."""
-
-    name: str
-    description: str
-    scale: str       # how the entry is scaled, for the docs ("/ 0.1", "-")
-    unit: str
-
-
-#: The vehicle's own observation entries, common to every task (built by envs.core).
-VEHICLE_OBSERVATION: tuple[ObservationEntry, ...] = (
-    ObservationEntry("x_velocity", "surge speed U", "/ 0.1", "m/s"),
-    ObservationEntry("shell_contraction", "shell contraction eps", "/ eps_max (C_s 2 l)", "m"),
-    ObservationEntry("shell_contraction_rate", "contraction rate d eps / dt", "/ (eps_max * max crank speed)", "m/s"),
-    ObservationEntry("sin_crank_angle", "sin of the crank angle alpha", "-", "-"),
-    ObservationEntry("cos_crank_angle", "cos of the crank angle alpha", "-", "-"),
-    ObservationEntry("crank_speed", "actual crank speed (C_tau omega if loaded)", "/ max crank speed", "rad/s"),
-    ObservationEntry("cable_taut", "cable taut (1) or slack (0)", "-", "-"),
-)
 
 
 @dataclasses.dataclass
 class StepSummary:
     """What a task sees of one control step (SI units; floats, or arrays over a batch)."""
 
-    dx: Any               # forward progress over the step (m)
+    dx: Any               # forward progress over the step (m): surge x, or along the initial heading +x
     control_dt: float     # step length (s)
-    action: Any           # normalized action in [-1, 1] after clipping
+    action: Any           # normalized action in [-1, 1] after clipping, (N,) or (N, width)
     previous_action: Any
     params: dict[str, Any] = dataclasses.field(default_factory=dict)  # the episode's parameters
     # the interval's physics steps (docs/ENERGY.md), axis 0 the steps: hull speed U at each step's
@@ -66,22 +49,30 @@ class StepSummary:
     u0: Any = None
     jet_power: Any = None
     physics_dt: float | None = None
+    # the free body (6-DOF): positions of O before and after (N, 3) (m), the attitude after (N, 3, 3)
+    p0: Any = None
+    p1: Any = None
+    R1: Any = None
+    interval: Any = None  # the simulator's IntervalResult of the step
 
 
 class Task:
     """Base of the registered tasks; subclasses set the class attributes and ``reward``."""
 
     name: ClassVar[str]
-    #: Per-episode parameters (drawn by ``draw``) with their observation scale (SI / scale).
+    #: The kind of hull the task runs on (sim.backends.KINDS): "surge" (SoftJet-v0) or "6dof".
+    vehicle: ClassVar[str] = "surge"
+    #: Per-episode parameters kept by the core (drawn by ``draw``) with their observation scale (SI / scale).
     parameters: ClassVar[dict[str, float]] = {}
-    #: Observation entries after :data:`VEHICLE_OBSERVATION`, one per parameter, in order.
+    #: Observation entries after the vehicle's, in order.
     observation_entries: ClassVar[tuple[ObservationEntry, ...]] = ()
     #: Reward terms the info reports after each step.
     reward_terms: ClassVar[tuple[str, ...]] = ()
     #: The task-specific options it reads (config.ENERGY_OPTIONS); the others keep their defaults.
     options: ClassVar[tuple[str, ...]] = ()
 
-    def __init__(self, config):
+    def __init__(self, config, n: int = 1):
+        self.n = n
         self.command_change_cost = config.command_change_cost
 
     @property
@@ -92,17 +83,36 @@ class Task:
     def has_target(self) -> bool:  # kept for callers that ask; means "has episode parameters"
         return bool(self.parameters)
 
-    def draw(self, rng: np.random.Generator) -> dict[str, float]:
+    def draw(self, rng: np.random.Generator) -> dict[str, Any]:
         """This episode's parameters for one vehicle (SI units), drawn from its generator."""
         return {}
 
+    def reset(self, i: int, params: dict[str, Any], p0: np.ndarray, R0: np.ndarray) -> None:
+        """Start vehicle i's episode with its drawn parameters, at position p0 (m) and attitude R0."""
+
     def command_cost(self, s: StepSummary):
         change = s.action - s.previous_action
+        if type(change) is np.ndarray and change.ndim == 2:  # several actions per vehicle: |a - a_prev|^2
+            return self.command_change_cost * np.sum(change * change, axis=1)
         return self.command_change_cost * change * change
 
     def reward(self, s: StepSummary):
         """(reward, {term: value}) for one step; floats or arrays alike."""
         raise NotImplementedError
+
+    def finished(self):
+        """(N,) bool: the task is complete (the episode terminates), or None: never."""
+        return None
+
+    def columns(self, state, params: dict[str, Any], m) -> list:
+        """The task's observation entries from the vehicle's ``state`` (vehicles.py) and the
+        episode ``params``, with the arithmetic ``m`` (floats or arrays): by default each
+        parameter over its scale."""
+        return [params[k] / scale for k, scale in self.parameters.items()]
+
+    def infos(self, params: dict[str, Any]) -> dict[str, Any]:
+        """The task's info entries (copies): by default the episode parameters."""
+        return {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in params.items()}
 
     def metrics(self, rollout: dict[str, Any]) -> dict[str, np.ndarray]:
         """Per-episode evaluation metrics of a rollout (arrays over episodes, SI units).
@@ -148,8 +158,8 @@ class TrackTask(Task):
     observation_entries = (ObservationEntry("target_speed", "target speed", "/ 0.1", "m/s"),)
     reward_terms = ("reward_speed_error", "reward_command_change")
 
-    def __init__(self, config):
-        super().__init__(config)
+    def __init__(self, config, n=1):
+        super().__init__(config, n)
         self.target_speed_range = config.target_speed_range
 
     def draw(self, rng):
@@ -192,8 +202,8 @@ class EfficientCruiseTask(Task):
     options = ENERGY_OPTIONS
     reward_terms = ("reward_efficiency", "reward_command_change")
 
-    def __init__(self, config):
-        super().__init__(config)
+    def __init__(self, config, n=1):
+        super().__init__(config, n)
         self.mode = config.energy_reward
         self.energy_price = config.energy_price
         self.energy_floor = config.energy_floor
@@ -201,8 +211,6 @@ class EfficientCruiseTask(Task):
         self.scale = 1.0 / SPEED_SCALE if self.mode == "speed_minus_power" else 1.0
 
     def reward(self, s: StepSummary):
-        from ..physics.energy import efficient_cruise_reward
-
         r = efficient_cruise_reward(s.speed, s.jet_power, s.physics_dt, u0=s.u0, mode=self.mode,
                                     power_price=self.energy_price, energy_floor=self.energy_floor)
         r = r * self.scale
@@ -212,8 +220,6 @@ class EfficientCruiseTask(Task):
         return r - cost, {"reward_efficiency": r, "reward_command_change": -cost}
 
     def metrics(self, rollout):
-        from ..physics.energy import cost_of_transport
-
         if "jet_energy" not in rollout:
             raise KeyError("efficient_cruise metrics need the rollout's 'jet_energy' (steps, n), the info's "
                            "running jet energy (J) recorded each step")
@@ -231,15 +237,25 @@ class EfficientCruiseTask(Task):
         return out
 
 
-#: The registered tasks by name.
-TASKS: dict[str, type[Task]] = {}
+#: The registered tasks: one registry, by vehicle (the kind of hull) and name.
+_REGISTRY: dict[str, dict[str, type[Task]]] = {"surge": {}, "6dof": {}}
+#: SoftJet-v0's tasks by name (the surge view of the registry).
+TASKS: dict[str, type[Task]] = _REGISTRY["surge"]
+
+
+def tasks_for(vehicle: str) -> dict[str, type[Task]]:
+    """The registered tasks of ``vehicle`` ("surge", "6dof") by name (the registry's live view)."""
+    return _REGISTRY[vehicle]
 
 
 def register_task(cls: type[Task]) -> type[Task]:
-    """Add a task class to :data:`TASKS` under ``cls.name`` (usable as a decorator)."""
-    if len(cls.observation_entries) != len(cls.parameters):
-        raise ValueError(f"task {cls.name!r}: one observation entry per episode parameter")
-    TASKS[cls.name] = cls
+    """Add a task class to the registry under ``cls.vehicle`` and ``cls.name`` (usable as a
+    decorator); a plug-in task outside the package registers the same way."""
+    if cls.vehicle not in _REGISTRY:
+        raise ValueError(f"task {cls.name!r}: unknown vehicle {cls.vehicle!r}; allowed: {', '.join(_REGISTRY)}")
+    if cls.vehicle == "surge" and cls.columns is Task.columns and len(cls.observation_entries) != len(cls.parameters):
+        raise ValueError(f"task {cls.name!r}: one observation entry per episode parameter (or its own columns)")
+    _REGISTRY[cls.vehicle][cls.name] = cls
     return cls
 
 
@@ -248,10 +264,10 @@ register_task(TrackTask)
 register_task(EfficientCruiseTask)
 
 
-def make_task(config) -> Task:
-    """The task ``config.task`` of an :class:`~softjet_env.envs.config.EnvConfig`."""
-    return TASKS[config.task](config)
+def make_task(config, n: int = 1) -> Task:
+    """The task ``config.task`` for ``n`` vehicles of the config's kind (``config.backend_kind``)."""
+    return tasks_for(config.backend_kind)[config.task](config, n)
 
 
 __all__ = ["CruiseTask", "EfficientCruiseTask", "ObservationEntry", "SETTLE_SECONDS", "SPEED_SCALE", "StepSummary",
-           "TASKS", "Task", "TrackTask", "VEHICLE_OBSERVATION", "make_task", "register_task"]
+           "TASKS", "Task", "TrackTask", "VEHICLE_OBSERVATION", "make_task", "register_task", "tasks_for"]

@@ -19,14 +19,13 @@ up; depth = -z.
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from typing import Any, ClassVar
 
 import numpy as np
 
+from ..physics import energy as en
 from .config import ENERGY_OPTIONS
-from .tasks import SPEED_SCALE, ObservationEntry
+from .tasks import SPEED_SCALE, ObservationEntry, StepSummary, Task, register_task, tasks_for
 
 #: Depth scale (m) of the heading task's depth error in its reward.
 DEPTH_SCALE = 0.1
@@ -42,52 +41,21 @@ def heading_of(R: np.ndarray) -> np.ndarray:
     return np.arctan2(R[:, 1, 0], R[:, 0, 0])
 
 
-@dataclasses.dataclass
-class Step3D:
-    """What a 3-D task sees of one control step for N vehicles (SI units, world frame)."""
+class Task3D(Task):
+    """Base of the tasks of the free body (vehicle "6dof"); per-vehicle state lives in arrays the
+    task owns, set by ``reset``."""
 
-    p0: np.ndarray          # (N, 3) position of O before the step (m)
-    p1: np.ndarray          # (N, 3) after (m)
-    R1: np.ndarray          # (N, 3, 3) body-to-world rotation after the step
-    control_dt: float       # (s)
-    action: np.ndarray      # (N, 3) clipped normalized action
-    previous_action: np.ndarray
+    vehicle = "6dof"
 
-
-class Task3D:
-    """Base of the 3-D tasks. Per-vehicle state lives in arrays the task owns (``state``)."""
-
-    name: ClassVar[str]
-    observation_entries: ClassVar[tuple[ObservationEntry, ...]] = ()
-    reward_terms: ClassVar[tuple[str, ...]] = ()
-    #: The task-specific options it reads (config.ENERGY_OPTIONS); the others keep their defaults.
-    options: ClassVar[tuple[str, ...]] = ()
-
-    def __init__(self, config, n: int):
-        self.n = n
-        self.command_change_cost = config.command_change_cost
+    def __init__(self, config, n: int = 1):
+        super().__init__(config, n)
         self.start = np.array([0.0, 0.0, -config.start_depth])
 
-    def command_cost(self, s: Step3D) -> np.ndarray:
-        d = s.action - s.previous_action
-        return self.command_change_cost * np.sum(d * d, axis=1)
-
-    def draw(self, rng: np.random.Generator) -> dict[str, Any]:
-        """This episode's parameters for one vehicle, drawn from its generator."""
-        return {}
-
-    def reset(self, i: int, params: dict[str, Any], p0: np.ndarray, R0: np.ndarray) -> None:
-        """Start vehicle i's episode with its drawn parameters, at position p0 and attitude R0."""
-
-    def reward(self, s: Step3D) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
-        """(reward (N,), {term: (N,)}, done (N,) bool: the task is complete)."""
-        raise NotImplementedError
-
-    def columns(self, p: np.ndarray, R: np.ndarray) -> list[np.ndarray]:
-        """The task's observation entries (N,) each, at positions p (N, 3) and attitudes R."""
+    def columns(self, state, params, m) -> list[np.ndarray]:
+        """The task's observation entries (N,) each, from the free state (vehicles.FreeState)."""
         return []
 
-    def infos(self) -> dict[str, np.ndarray]:
+    def infos(self, params) -> dict[str, np.ndarray]:
         """Per-vehicle task state for the info (arrays over vehicles)."""
         return {}
 
@@ -108,9 +76,9 @@ class Cruise3D(Task3D):
     def reward(self, s):
         progress = np.sum((s.p1 - s.p0) * self.heading0, axis=1) / (SPEED_SCALE * s.control_dt)
         cost = self.command_cost(s)
-        return progress - cost, {"reward_progress": progress, "reward_command_change": -cost}, np.zeros(self.n, bool)
+        return progress - cost, {"reward_progress": progress, "reward_command_change": -cost}
 
-    def infos(self):
+    def infos(self, params):
         return {"initial_heading": self.heading0.copy()}
 
 
@@ -176,13 +144,16 @@ class Waypoint3D(Task3D):
         time = np.full(progress.shape, -self.time_cost * s.control_dt)
         terms = {"reward_progress": progress, "reward_bonus": bonus, "reward_time": time,
                  "reward_command_change": -cost}
-        return progress + bonus + time - cost, terms, self.index >= self.count
+        return progress + bonus + time - cost, terms
 
-    def columns(self, p, R):
-        rel = np.einsum("nji,nj->ni", R, self.current_goal() - p)  # R^T (g - p): body axes
+    def finished(self):
+        return self.index >= self.count
+
+    def columns(self, state, params, m):
+        rel = np.einsum("nji,nj->ni", state.R, self.current_goal() - state.p)  # R^T (g - p): body axes
         return [rel[:, 0], rel[:, 1], rel[:, 2]]
 
-    def infos(self):
+    def infos(self, params):
         return {"goal": self.current_goal(), "waypoint_index": self.index.copy(),
                 "waypoints_reached": np.minimum(self.index, self.count)}
 
@@ -231,32 +202,14 @@ class Heading3D(Task3D):
         cost = self.command_cost(s)
         terms = {"reward_progress": progress, "reward_heading_error": heading, "reward_depth_error": depth,
                  "reward_command_change": -cost}
-        return progress + heading + depth - cost, terms, np.zeros(self.n, bool)
+        return progress + heading + depth - cost, terms
 
-    def columns(self, p, R):
-        eh, ed = self.errors(p, R)
+    def columns(self, state, params, m):
+        eh, ed = self.errors(state.p, state.R)
         return [eh / math.pi, ed / DEPTH_SCALE]
 
-    def infos(self):
+    def infos(self, params):
         return {"target_heading": self.target_heading.copy(), "target_depth": self.target_depth.copy()}
-
-
-#: The registered 3-D tasks by name.
-TASKS3D: dict[str, type[Task3D]] = {}
-
-
-def register_task3d(cls: type[Task3D]) -> type[Task3D]:
-    """Add a 3-D task class to :data:`TASKS3D` under ``cls.name``."""
-    TASKS3D[cls.name] = cls
-    return cls
-
-
-for _cls in (Cruise3D, Waypoint3D, Heading3D):
-    register_task3d(_cls)
-
-
-__all__ = ["Cruise3D", "DEPTH_SCALE", "Heading3D", "Step3D", "TASKS3D", "Task3D", "Waypoint3D",
-           "heading_of", "register_task3d", "wrap_angle"]
 
 
 # -- efficient_cruise (issue 13; docs/ENERGY.md section 5) -------------------------------------------
@@ -282,42 +235,37 @@ class EfficientCruise3D(Task3D):
     options = ENERGY_OPTIONS
     reward_terms = ("reward_efficiency", "reward_command_change")
 
-    def __init__(self, config, n):
-        from ..physics import energy as en
-
+    def __init__(self, config, n=1):
         super().__init__(config, n)
         self.heading0 = np.tile([1.0, 0.0, 0.0], (n, 1))
         self.mode = config.energy_reward
         self.price = config.energy_price
         self.floor = config.energy_floor
         self.physics_dt = config.physics_dt
-        self.constants = en.EnergyConstants.from_prototype(config.loaded_prototype)
-        self.jet_energy = np.zeros(n)
 
     def reset(self, i, params, p0, R0):
         self.heading0[i] = R0[:, 0]
-        self.jet_energy[i] = 0.0
 
     def reward(self, s):
-        from ..physics import energy as en
-
-        res = getattr(s, "interval", None)
-        if res is None:
-            raise ValueError("efficient_cruise needs the step's per-step flows (Step3D.interval)")
-        flow = np.asarray(res.flow, dtype=float).reshape(np.shape(res.flow)[0], -1)
-        energy = en.jet_power(flow, self.constants).sum(axis=0) * self.physics_dt
-        self.jet_energy = self.jet_energy + energy
+        if s.jet_power is None:
+            raise ValueError("efficient_cruise needs the step's per-step jet power (StepSummary.jet_power)")
+        energy = np.asarray(s.jet_power).sum(axis=0) * self.physics_dt  # the core's accounting (W per step)
         distance = np.sum((s.p1 - s.p0) * self.heading0, axis=1)
         r = en.cruise_reward(distance, energy, s.control_dt, mode=self.mode, power_price=self.price,
                              energy_floor=self.floor)
         if self.mode == "speed_minus_power":
             r = r / SPEED_SCALE
         cost = self.command_cost(s)
-        return r - cost, {"reward_efficiency": r, "reward_command_change": -cost}, np.zeros(self.n, bool)
+        return r - cost, {"reward_efficiency": r, "reward_command_change": -cost}
 
-    def infos(self):
-        return {"initial_heading": self.heading0.copy(), "jet_energy": self.jet_energy.copy()}
+    def infos(self, params):
+        return {"initial_heading": self.heading0.copy()}
 
 
-register_task3d(EfficientCruise3D)
-__all__ += ["EfficientCruise3D"]
+#: SoftJet3D-v0's tasks by name (the free body's view of the one registry, envs/tasks.py).
+TASKS3D = tasks_for("6dof")
+for _cls in (Cruise3D, Waypoint3D, Heading3D, EfficientCruise3D):
+    register_task(_cls)
+
+__all__ = ["Cruise3D", "DEPTH_SCALE", "EfficientCruise3D", "Heading3D", "StepSummary", "TASKS3D", "Task3D",
+           "Waypoint3D", "heading_of", "wrap_angle"]

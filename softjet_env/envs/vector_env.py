@@ -49,7 +49,7 @@ class SoftJetVectorEnv(gym.vector.VectorEnv):
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 20}
-    #: The options' class (SoftJet3D-v0's vector env substitutes its own, and its core).
+    #: The options' class (SoftJet3D-v0's vector env substitutes its own; the core is the same).
     config_class = VectorEnvConfig
 
     @staticmethod

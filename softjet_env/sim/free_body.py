@@ -577,6 +577,7 @@ class FreeBodyPhysics(_FreeBodyBase, SingleData):
         a_one = a_lin[0].tolist()
         w_one = wind[0].tolist()
         half_dt = 0.5 * self.physics_dt
+        speeds = [0.0] * n_steps
         for j in range(n_steps):
             bm[b] = massl[j]
             bi[b] = inertial[j]
@@ -586,9 +587,13 @@ class FreeBodyPhysics(_FreeBodyBase, SingleData):
                 rate = rates[j, 0].tolist()
                 fluid[_FLUID_VIRTUAL.start:_FLUID_VIRTUAL.start + 3] = steps[j, 0] / RHO_WATER
             mujoco.mj_step1(model, data)
-            _added_mass_force_one(model, data, xflat.tolist(), qvel.tolist(), bias.tolist(), passive.tolist(),
+            R = xflat.tolist()
+            _added_mass_force_one(model, data, R, qvel.tolist(), bias.tolist(), passive.tolist(),
                                   fl[j], ml[j], bl[j], a_one, w_one, rate, half_dt, y, x, qfrc)
             mujoco.mj_step2(model, data)
+            vx, vy, vz = qvel[:3].tolist()
+            speeds[j] = R[0] * vx + R[3] * vy + R[6] * vz  # U along the body x axis (step start's)
+        res.hull_speed = np.array(speeds)[:, None]
         self.last = res
         self.last_nozzle = angles
         self.update_visuals()
@@ -694,6 +699,7 @@ class FreeBodyBatch(_FreeBodyBase, BatchBackend):
         a_lin, wind = self._a_lin, self._wind
         steps, rates = self._a_steps, self._a_rates
         geom, v0 = self.hull_geom, _FLUID_VIRTUAL.start
+        speeds = np.empty((n_steps, self.n))
         for j in range(n_steps):
             bm[:, hb] = mass[j]
             bi[:, hb] = inertia[j]
@@ -705,6 +711,8 @@ class FreeBodyBatch(_FreeBodyBase, BatchBackend):
             qfrc[:] = _added_mass_force(R, qvel, qM[:, dense], bias, passive, f[j], m[j], buoy[j], a_lin, wind,
                                         None if rates is None else rates[j], 0.5 * self.physics_dt)
             b.step()
+            np.einsum("ni,ni->n", R[:, :, 0], qvel[:, :3], out=speeds[j])  # U along the body x axis
+        res.hull_speed = speeds
         # the warning counters accumulate until a reset: one read per interval sees every step
         self._bad |= (b.warning[:, BAD_STATE_WARNINGS, 1] > 0).any(axis=1)
         self.last = res
