@@ -13,6 +13,9 @@ import numpy as np
 
 from .adapter import CoreEnvAdapter
 from .config import DEFAULT_CRANK_SPEED_RANGE, EnvConfig
+from .docs import document
+from .tasks import TASKS
+from .vehicles import SurgeVehicle
 
 
 class SoftJetEnv(CoreEnvAdapter):
@@ -38,32 +41,11 @@ class SoftJetEnv(CoreEnvAdapter):
 
     ## Observation Space
 
-    ``Box(-inf, inf, (7 + k,), float32)``: the vehicle's 7 entries, then the k entries of the task
-    (``cruise``: none, ``track``: the target speed; see :mod:`softjet_env.envs.tasks`). Always finite.
-
-    | Num | Observation                              | Scaling                      | Unit  |
-    |-----|------------------------------------------|------------------------------|-------|
-    | 0   | surge speed U                            | / 0.1                        | m/s   |
-    | 1   | shell contraction eps                    | / eps_max (C_s 2 l)          | m     |
-    | 2   | contraction rate d eps / dt              | / (eps_max * max crank speed) | m/s   |
-    | 3   | sin of the crank angle alpha             | -                            | -     |
-    | 4   | cos of the crank angle alpha             | -                            | -     |
-    | 5   | actual crank speed (C_tau omega if loaded) | / max crank speed          | rad/s |
-    | 6   | cable taut (1) or slack (0)              | -                            | -     |
-    | 7   | target speed (``track`` only)            | / 0.1                        | m/s   |
+    @@OBSERVATIONS@@
 
     ## Rewards
 
-    ``cruise``: mean forward speed over the step in units of 0.1 m/s, minus
-    ``command_change_cost * (a - a_prev)^2`` (default 0.01) on the normalized command a.
-    ``track``: ``-|U_mean - U_target| / 0.1`` minus the same command-change cost; the target is drawn
-    per episode from ``target_speed_range`` (default 0.02-0.06 m/s).
-    ``efficient_cruise`` (``physics.energy.efficient_cruise_reward`` on the step's physics steps,
-    docs/ENERGY.md section 5): with d the step's distance (trapezoid of U) and E its jet energy over
-    T = control_dt, ``energy_reward="speed_minus_power"`` (default) scores
-    ``(d / T - energy_price * E / T) / 0.1`` (price in (m/s)/W, default 3), ``"distance_per_joule"``
-    scores ``d / (E + energy_floor)`` (m/J, floor default 1e-4 J); both minus the command-change
-    cost. An unstable step scores 0.
+    @@REWARDS@@
 
     ## Starting State
 
@@ -81,22 +63,10 @@ class SoftJetEnv(CoreEnvAdapter):
 
     ## Info
 
-    ``x_position`` (m), ``x_velocity`` (m/s), ``thrust`` (N, mean over the step), ``thrust_last`` (N),
-    ``ejected_volume`` (m^3), ``water_volume`` (m^3), ``shell_contraction`` (m), ``crank_speed``
-    (rad/s, actual), ``crank_command`` (rad/s), ``crank_angle`` (rad), ``cable_taut`` (bool),
-    ``pulses`` (count so far), ``idle_time`` (s), ``time`` (s), ``unstable`` (bool), the task's
-    episode parameters (``track``: ``target_speed``, m/s) and, after a step, the reward terms.
-    Energy (docs/ENERGY.md; 0 after a reset):
+    @@INFO@@
 
-    | Key | Unit | Meaning |
-    |-----|------|---------|
-    | ``jet_power`` | W | jet kinetic-energy flux 1/2 rho abs(Q) q^2, mean over the last control step (>= 0 in both phases) |
-    | ``useful_power`` | W | tau U, mean over the last control step (negative in ingestion) |
-    | ``drag_power`` | W | k abs(U)^3, k = 1/2 rho C_d A_ref, mean over the last control step |
-    | ``jet_energy`` | J | int P_jet dt since the reset |
-    | ``cost_of_transport`` | J/(kg m) | jet_energy / (M_th x_position) so far; inf until the vehicle has moved forward |
-
-    Per-step means use U at every physics step's end (trapezoid), the simulators record it.
+    Per-step means use U at every physics step's end (trapezoid), the simulators record it
+    (docs/ENERGY.md).
 
     ## Arguments
 
@@ -155,5 +125,7 @@ class SoftJetEnv(CoreEnvAdapter):
         a = float(np.clip(action, -1.0, 1.0))
         return self.core.action_to_crank_speed(a)
 
+
+document(SoftJetEnv, SurgeVehicle, TASKS)
 
 __all__ = ["DEFAULT_CRANK_SPEED_RANGE", "SoftJetEnv"]

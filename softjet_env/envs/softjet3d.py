@@ -24,6 +24,7 @@ from ..physics.free_hull import FreeHull
 from .adapter import CoreEnvAdapter
 from .config import EnvConfig, VectorEnvConfig, check_integer, check_pair
 from .core import EnvCore, make_simulator
+from .docs import document
 from .tasks3d import TASKS3D
 from .vector_env import SoftJetVectorEnv
 from .vehicles import VEHICLE_OBSERVATION_3D, FreeVehicle
@@ -174,50 +175,13 @@ class SoftJet3DEnv(CoreEnvAdapter):
 
     ## Observation Space
 
-    ``Box(-inf, inf, (18 + k,), float32)``: the vehicle's 18 entries, then the task's k (``cruise``: 0,
-    ``waypoint``: 3, ``heading``: 2, ``efficient_cruise``: 0). Always finite.
-
-    | Num | Observation                                  | Scaling                        | Unit  |
-    |-----|----------------------------------------------|--------------------------------|-------|
-    | 0-2 | velocity of O in body axes (u, v, w)         | / 0.1                          | m/s   |
-    | 3-5 | angular velocity in body axes (p, q, r)      | -                              | rad/s |
-    | 6-8 | gravity direction in body axes, R^T (0,0,-1) | -                              | -     |
-    | 9   | depth of O (-z)                              | -                              | m     |
-    | 10  | shell contraction eps                        | / eps_max (C_s 2 l)            | m     |
-    | 11  | contraction rate d eps / dt                  | / (eps_max * max crank speed)  | m/s   |
-    | 12  | sin of the crank angle alpha                 | -                              | -     |
-    | 13  | cos of the crank angle alpha                 | -                              | -     |
-    | 14  | actual crank speed (C_tau omega if loaded)   | / max crank speed              | rad/s |
-    | 15  | cable taut (1) or slack (0)                  | -                              | -     |
-    | 16  | nozzle pitch angle                           | / nozzle limit                 | rad   |
-    | 17  | nozzle yaw angle                             | / nozzle limit                 | rad   |
-    | 18-20 | ``waypoint``: vector to the current goal in body axes | -                   | m     |
-    | 18  | ``heading``: heading error wrap(psi* - psi)  | / pi                           | rad   |
-    | 19  | ``heading``: depth error z* - depth          | / 0.1                          | m     |
+    @@OBSERVATIONS@@
 
     ## Rewards
 
     With c = ``command_change_cost`` (0.01) and |a - a_prev|^2 summed over the three actions:
 
-    * ``cruise``: (p1 - p0) . h0 / (0.1 dt) - c |a - a_prev|^2, h0 the initial heading: the step's
-      mean speed along it in units of 0.1 m/s.
-    * ``waypoint``: (d0 - d1) / (0.1 dt) + ``waypoint_bonus`` on reaching the current goal
-      (d1 < ``waypoint_radius``) - w dt - c |a - a_prev|^2, d0, d1 the distances of O from the current
-      goal before and after the step, w = ``waypoint_time_cost``; the next goal then becomes current.
-    * ``heading``: (p1 - p0) . e(psi*) / (0.1 dt) - |wrap(psi* - psi)| / pi - |z* - depth| / 0.1
-      - c |a - a_prev|^2.
-    * ``efficient_cruise``: the distance d = (p1 - p0) . h0 along the initial heading against the
-      jet's kinetic energy E of the step, int 1/2 rho |Q| q^2 dt over its physics steps (J):
-      ``energy_reward="speed_minus_power"`` (default) scores (d / dt - lambda E / dt) / 0.1,
-      lambda = ``energy_price`` ((m/s)/W, default 3), in units of 0.1 m/s; ``"distance_per_joule"``
-      scores d / (E + E_0) (m/J), E_0 = ``energy_floor`` (J, default 1e-4); both - c |a - a_prev|^2
-      (:class:`~softjet_env.envs.tasks3d.EfficientCruise3D`, docs/ENERGY.md section 5).
-
-    Reward terms in the info after a step (they sum to the reward): ``cruise``: ``reward_progress``,
-    ``reward_command_change``; ``waypoint``: ``reward_progress``, ``reward_bonus``, ``reward_time``,
-    ``reward_command_change``; ``heading``: ``reward_progress``, ``reward_heading_error``,
-    ``reward_depth_error``, ``reward_command_change``; ``efficient_cruise``: ``reward_efficiency``,
-    ``reward_command_change``. An unstable step scores 0.
+    @@REWARDS@@
 
     ## Starting State
 
@@ -239,13 +203,11 @@ class SoftJet3DEnv(CoreEnvAdapter):
 
     ## Info
 
-    ``position`` (m, world), ``velocity`` (m/s, world), ``angular_velocity`` (rad/s, body),
-    ``euler`` (roll, pitch, yaw, rad), ``nozzle_angles`` and ``nozzle_command`` (pitch, yaw, rad),
-    ``thrust`` (N, mean over the step), ``water_volume`` (m^3), ``crank_speed`` and ``crank_command``
-    (rad/s), ``pulses``, ``time`` (s), ``unstable``, ``task_done``; ``cruise``: ``initial_heading``;
-    ``waypoint``: ``goal`` (m), ``waypoint_index``, ``waypoints_reached``; ``heading``:
-    ``target_heading`` (rad), ``target_depth`` (m); ``efficient_cruise``: ``initial_heading`` (unit
-    vector, world) and ``jet_energy`` (J since the reset); after a step, the reward terms.
+    @@INFO@@
+
+    The free body's surge speed U (for ``useful_power``, ``drag_power``) is the velocity of O along
+    the body x axis at each physics step's end; the distance of ``cost_of_transport`` is along
+    the initial heading (+x).
 
     ## Arguments
 
@@ -362,6 +324,8 @@ class SoftJet3DVectorEnv(SoftJetVectorEnv):
         return vehicle_markers(sim.qpos[i, :3], quat_to_mat(sim.qpos[i, 3:7]), sim.servo.angles[i], sim.hull,
                                float(core.last_thrust_mean[i]), core.task, i)
 
+
+document(SoftJet3DEnv, FreeVehicle, TASKS3D)
 
 __all__ = ["Core3D", "SoftJet3DConfig", "SoftJet3DEnv", "SoftJet3DVectorConfig", "SoftJet3DVectorEnv",
            "VEHICLE_OBSERVATION_3D", "make_free_simulator", "vehicle_markers"]

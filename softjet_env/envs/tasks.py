@@ -28,7 +28,7 @@ import numpy as np
 
 from ..physics.energy import cost_of_transport, efficient_cruise_reward
 from .config import ENERGY_OPTIONS
-from .vehicles import SPEED_SCALE, VEHICLE_OBSERVATION, ObservationEntry
+from .vehicles import SPEED_SCALE, VEHICLE_OBSERVATION, InfoEntry, ObservationEntry
 
 #: Seconds at the start of an episode left out of speed-error metrics (the vehicle accelerates).
 SETTLE_SECONDS = 5.0
@@ -70,6 +70,10 @@ class Task:
     reward_terms: ClassVar[tuple[str, ...]] = ()
     #: The task-specific options it reads (config.ENERGY_OPTIONS); the others keep their defaults.
     options: ClassVar[tuple[str, ...]] = ()
+    #: The reward in words and symbols, for the environment's docs (envs/docs.py).
+    reward_doc: ClassVar[str] = ""
+    #: The info keys ``infos`` adds (the value expressions unused: the task computes them).
+    info_entries: ClassVar[tuple[InfoEntry, ...]] = ()
 
     def __init__(self, config, n: int = 1):
         self.n = n
@@ -134,6 +138,8 @@ class CruiseTask(Task):
 
     name = "cruise"
     reward_terms = ("reward_progress", "reward_command_change")
+    reward_doc = ("mean forward speed over the step in units of 0.1 m/s, dx / (0.1 dt), minus "
+                  "``command_change_cost * (a - a_prev)^2`` (default 0.01) on the normalized command a.")
 
     def reward(self, s: StepSummary):
         progress = s.dx / (SPEED_SCALE * s.control_dt)
@@ -157,6 +163,9 @@ class TrackTask(Task):
     parameters = {"target_speed": SPEED_SCALE}
     observation_entries = (ObservationEntry("target_speed", "target speed", "/ 0.1", "m/s"),)
     reward_terms = ("reward_speed_error", "reward_command_change")
+    reward_doc = ("``-|U_mean - U_target| / 0.1`` minus the same command-change cost; the target is drawn per "
+                  "episode from ``target_speed_range`` (default 0.02-0.06 m/s).")
+    info_entries = (InfoEntry("target_speed", "m/s", "the episode's target speed", "s.target_speed"),)
 
     def __init__(self, config, n=1):
         super().__init__(config, n)
@@ -201,6 +210,11 @@ class EfficientCruiseTask(Task):
     name = "efficient_cruise"
     options = ENERGY_OPTIONS
     reward_terms = ("reward_efficiency", "reward_command_change")
+    reward_doc = ("``physics.energy.efficient_cruise_reward`` on the step's physics steps (docs/ENERGY.md section "
+                  "5): with d the step's distance (trapezoid of U) and E its jet energy over T = control_dt, "
+                  "``energy_reward=\"speed_minus_power\"`` (default) scores ``(d / T - energy_price * E / T) / 0.1`` "
+                  "(price in (m/s)/W, default 3), ``\"distance_per_joule\"`` scores ``d / (E + energy_floor)`` "
+                  "(m/J, floor default 1e-4 J); both minus the command-change cost.")
 
     def __init__(self, config, n=1):
         super().__init__(config, n)

@@ -26,6 +26,9 @@ import numpy as np
 from ..physics import energy as en
 from .config import ENERGY_OPTIONS
 from .tasks import SPEED_SCALE, ObservationEntry, StepSummary, Task, register_task, tasks_for
+from .vehicles import InfoEntry
+
+_HEADING0 = InfoEntry("initial_heading", "-", "unit vector of the heading at reset (world)", "")
 
 #: Depth scale (m) of the heading task's depth error in its reward.
 DEPTH_SCALE = 0.1
@@ -65,6 +68,9 @@ class Cruise3D(Task3D):
 
     name = "cruise"
     reward_terms = ("reward_progress", "reward_command_change")
+    reward_doc = ("(p1 - p0) . h0 / (0.1 dt) - c |a - a_prev|^2, h0 the initial heading: the step's mean speed "
+                  "along it in units of 0.1 m/s.")
+    info_entries = (_HEADING0,)
 
     def __init__(self, config, n):
         super().__init__(config, n)
@@ -97,6 +103,13 @@ class Waypoint3D(Task3D):
         ObservationEntry("goal_z", "vector to the current goal, body z", "-", "m"),
     )
     reward_terms = ("reward_progress", "reward_bonus", "reward_time", "reward_command_change")
+    reward_doc = ("(d0 - d1) / (0.1 dt) + ``waypoint_bonus`` on reaching the current goal (d1 < ``waypoint_radius``)"
+                  " - w dt - c |a - a_prev|^2, d0, d1 the distances of O from the current goal before and after the"
+                  " step, w = ``waypoint_time_cost``; the next goal then becomes current, and reaching the last one"
+                  " ends the episode (``info[\"task_done\"]``).")
+    info_entries = (InfoEntry("goal", "m", "the current goal (world)", ""),
+                    InfoEntry("waypoint_index", "-", "index of the current goal", ""),
+                    InfoEntry("waypoints_reached", "-", "goals reached so far", ""))
 
     def __init__(self, config, n):
         super().__init__(config, n)
@@ -171,6 +184,10 @@ class Heading3D(Task3D):
         ObservationEntry("depth_error", "z* - depth, commanded minus actual depth", "/ 0.1", "m"),
     )
     reward_terms = ("reward_progress", "reward_heading_error", "reward_depth_error", "reward_command_change")
+    reward_doc = ("(p1 - p0) . e(psi*) / (0.1 dt) - |wrap(psi* - psi)| / pi - |z* - depth| / 0.1 - c |a - a_prev|^2,"
+                  " e(psi*) the horizontal unit vector of the commanded heading.")
+    info_entries = (InfoEntry("target_heading", "rad", "the commanded heading psi*", ""),
+                    InfoEntry("target_depth", "m", "the commanded depth z*", ""))
 
     def __init__(self, config, n):
         super().__init__(config, n)
@@ -234,6 +251,12 @@ class EfficientCruise3D(Task3D):
     name = "efficient_cruise"
     options = ENERGY_OPTIONS
     reward_terms = ("reward_efficiency", "reward_command_change")
+    reward_doc = ("the distance d = (p1 - p0) . h0 along the initial heading against the jet's kinetic energy E of "
+                  "the step, int 1/2 rho |Q| q^2 dt over its physics steps (J): ``energy_reward="
+                  "\"speed_minus_power\"`` (default) scores (d / dt - lambda E / dt) / 0.1, lambda = ``energy_price``"
+                  " ((m/s)/W, default 3); ``\"distance_per_joule\"`` scores d / (E + E_0) (m/J), E_0 = "
+                  "``energy_floor`` (J, default 1e-4); both - c |a - a_prev|^2 (docs/ENERGY.md section 5).")
+    info_entries = (_HEADING0,)
 
     def __init__(self, config, n=1):
         super().__init__(config, n)
