@@ -16,11 +16,18 @@ import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
+import numpy as np
+from gymnasium.vector import AutoresetMode
+
 from .. import limits
 from ..errors import ParameterError
+from ..physics.hull import check_added_mass_law
 from ..physics.readings import check_reading
 from ..prototypes.prototype import Prototype, load_prototype
 from ..sim.backends import check_backend
+from ..sim.mjcf import OFFSCREEN_HEIGHT, OFFSCREEN_WIDTH
+from .randomization import DomainRandomization
+from .rendering import check_render_mode
 
 #: The crank speeds an action spans by default (rad/s): 0 to 3.2 revolutions per second, about
 #: the range of the paper's Fig 21 (``crank_speed_range="profile"``).
@@ -48,12 +55,22 @@ def named_crank_speed_range(name: str, prototype: Prototype) -> tuple[float, flo
 
 RENDER_MODES = ("human", "rgb_array")
 
-#: The reward forms of the ``efficient_cruise`` task (physics/energy.py efficient_cruise_reward).
-ENERGY_REWARDS = ("speed_minus_power", "distance_per_joule")
 
-#: The options only the tasks that price the jet's energy read (a task lists those it reads in
-#: its ``options``); another task refuses a value other than the default.
-ENERGY_OPTIONS = ("energy_reward", "energy_price", "energy_floor")
+
+def check_number(key: str, value, unit: str, *, positive: bool = False, upper: float = math.inf) -> float:
+    """``value`` as a finite float >= 0 (> 0 if ``positive``) and <= ``upper``; anything else raises
+    ParameterError naming ``key`` and quoting the value in ``unit``."""
+    ok = not isinstance(value, bool) and isinstance(value, (int, float)) or _is_numpy_number(value)
+    v = float(value) if ok else math.nan
+    if not (math.isfinite(v) and (v > 0 if positive else v >= 0) and v <= upper):
+        rel = "> 0" if positive else ">= 0"
+        up = f" and <= {upper:g}" if math.isfinite(upper) else ""
+        raise ParameterError(key, f"must be a finite number {rel}{up} ({unit}), got {value!r}")
+    return v
+
+
+def _is_numpy_number(value) -> bool:
+    return isinstance(value, (np.floating, np.integer))
 
 
 def _time(key: str, value) -> float:
@@ -77,8 +94,6 @@ def check_pair(key: str, value, unit: str) -> tuple[float, float]:
 
 def check_integer(key: str, value, low: int, high: int | None = None) -> int:
     """``value`` as an int in [low, high] (no bool); anything else raises naming ``key``."""
-    import numpy as np
-
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise ParameterError(key, f"must be an integer, got {value!r}")
     if value < low or (high is not None and value > high):
@@ -87,7 +102,16 @@ def check_integer(key: str, value, low: int, high: int | None = None) -> int:
     return int(value)
 
 
-@dataclasses.dataclass(frozen=True)
+def task_options_of(tasks) -> dict:
+    """Every option the tasks ``tasks`` (name -> class) declare, by name (the first declaration)."""
+    out = {}
+    for cls in tasks.values():
+        for option in cls.options:
+            out.setdefault(option.name, option)
+    return out
+
+
+@dataclasses.dataclass(frozen=True, init=False)
 class EnvConfig:
     """Every option of SoftJet-v0 (SI units), validated at construction.
 
@@ -105,11 +129,7 @@ class EnvConfig:
     episode_seconds: float = 25.0
     reset_noise_scale: float = 0.0
     domain_randomization: Any = None
-    target_speed_range: tuple[float, float] = (0.02, 0.06)
     command_change_cost: float = 0.01
-    energy_reward: str = "speed_minus_power"
-    energy_price: float = 3.0
-    energy_floor: float = 1e-4
     render_mode: str | None = None
     width: int = 640
     height: int = 480
@@ -120,24 +140,83 @@ class EnvConfig:
     speed_drop: float | None = None
     added_mass: str = "constant"
     backend: str | None = None
+    #: The chosen task's options by name (envs/tasks.py ``TaskOption``), filled with its defaults:
+    #: given as plain keywords (``target_speed_range=...``), read as attributes.
+    task_options: dict[str, Any] = dataclasses.field(default_factory=dict)
 
-    #: Render modes this adapter offers.
     #: The kind of hull whose backends ``backend`` names (sim/backends.py).
     backend_kind: ClassVar[str] = "surge"
+
+    #: Render modes this adapter offers.
 
     render_modes: ClassVar[tuple[str, ...]] = RENDER_MODES
 
     # -- construction ---------------------------------------------------------------------------
+    def __init__(self, **kwargs):
+        """The options as keywords; a task's options are plain keywords too (``task_options``)."""
+        fields = {f.name: f for f in dataclasses.fields(self)}
+        task_options = dict(kwargs.pop("task_options", None) or {})
+        for key in [k for k in kwargs if k not in fields]:
+            task_options[key] = kwargs.pop(key)
+        for name, f in fields.items():
+            if name == "task_options":
+                value = task_options
+            elif name in kwargs:
+                value = kwargs[name]
+            else:
+                value = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+            object.__setattr__(self, name, value)
+        self.__post_init__()
+
+    def __getattr__(self, name: str):
+        # a task option as an attribute: the chosen task's value, or another task's default
+        if name.startswith("_") or "task_options" not in self.__dict__:
+            raise AttributeError(name)
+        options = self.__dict__["task_options"]
+        if name in options:
+            return options[name]
+        for option in task_options_of(type(self).task_registry()).values():
+            if option.name == name:
+                return option.default
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
     @classmethod
     def task_registry(cls) -> dict:
-        """The tasks this environment offers by name (SoftJet3D-v0's config returns its own)."""
-        from .tasks import TASKS
+        """The tasks this environment offers by name (envs/tasks.py, the vehicle's view)."""
+        from .tasks import tasks_for  # the tasks import this module (their options' checks)
 
-        return TASKS
+        return tasks_for(cls.backend_kind)
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """The options that are fields (everything but the tasks' options)."""
+        return tuple(f.name for f in dataclasses.fields(cls) if f.name != "task_options")
 
     @classmethod
     def option_names(cls) -> tuple[str, ...]:
-        return tuple(f.name for f in dataclasses.fields(cls))
+        """Every keyword: the fields and every registered task's options."""
+        return cls.field_names() + tuple(n for n in task_options_of(cls.task_registry()) if n not in cls.field_names())
+
+    def _check_task_options(self, tasks) -> None:
+        """Validate the task's options with its declarations and fill its defaults; another task's
+        option is refused unless at its default (an ignored option would be a silent wrong result)."""
+        declared = task_options_of(tasks)
+        mine = {o.name: o for o in tasks[self.task].options}
+        out = {}
+        for key, value in self.task_options.items():
+            if key in mine:
+                out[key] = mine[key].check(key, value)
+            elif key in declared:
+                option = declared[key]
+                if value != option.default:
+                    users = [repr(name) for name, cls in tasks.items() if key in {o.name for o in cls.options}]
+                    raise ParameterError(key, f"only the task {' and '.join(users)} uses it; task {self.task!r} would "
+                                         f"ignore it, got {value!r} (leave it at its default, {option.default!r})")
+            else:
+                type(self).check_names({key: value})
+        for name, option in mine.items():
+            out.setdefault(name, option.default)
+        object.__setattr__(self, "task_options", out)
 
     @classmethod
     def check_names(cls, kwargs) -> None:
@@ -162,8 +241,10 @@ class EnvConfig:
         return type(self).from_kwargs(**kw)
 
     def to_kwargs(self) -> dict[str, Any]:
-        """The options as keywords (``from_kwargs(**c.to_kwargs()) == c``)."""
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        """The options as keywords (``from_kwargs(**c.to_kwargs()) == c``), the task's too."""
+        kw = {name: getattr(self, name) for name in self.field_names()}
+        kw.update(self.task_options)
+        return kw
 
     def __post_init__(self):
         set_ = object.__setattr__  # frozen: normalized values are written once, here
@@ -209,8 +290,6 @@ class EnvConfig:
             limits.check_crank_speed("speed_drop", float(d), None, shown_as=f"{d!r} rad/s")
             set_(self, "speed_drop", float(d))
 
-        from ..physics.hull import check_added_mass_law
-
         check_added_mass_law(self.added_mass)
         check_backend(self.backend, kind=self.backend_kind)
 
@@ -218,8 +297,6 @@ class EnvConfig:
         if isinstance(s, bool) or not isinstance(s, (int, float)) or not (math.isfinite(s) and s >= 0):
             raise ParameterError("reset_noise_scale", f"must be a finite number >= 0, got {s!r}")
         set_(self, "reset_noise_scale", float(s))
-
-        from .randomization import DomainRandomization
 
         dr = self.domain_randomization
         if isinstance(dr, Mapping):  # frozen copy: a caller's dict changed later cannot reach us
@@ -231,36 +308,12 @@ class EnvConfig:
             )
         set_(self, "_randomization", DomainRandomization(dr, proto, self.motor_time_constant))
 
-        tlo, thi = check_pair("target_speed_range", self.target_speed_range, "m/s")
-        if not (math.isfinite(tlo) and math.isfinite(thi) and 0.0 <= tlo <= thi):
-            raise ParameterError(
-                "target_speed_range", f"expected (low, high) m/s with 0 <= low <= high, got {self.target_speed_range!r}"
-            )
-        set_(self, "target_speed_range", (tlo, thi))
-
         c = self.command_change_cost
         if isinstance(c, bool) or not isinstance(c, (int, float)) or not (math.isfinite(c) and c >= 0):
             raise ParameterError("command_change_cost", f"must be a finite number >= 0, got {c!r}")
         set_(self, "command_change_cost", float(c))
 
-        # efficient_cruise's reward (envs/tasks.py, docs/ENERGY.md section 5)
-        if self.energy_reward not in ENERGY_REWARDS:
-            raise ParameterError("energy_reward", f"allowed: {', '.join(map(repr, ENERGY_REWARDS))}, got {self.energy_reward!r}")
-        for key, unit, positive in (("energy_price", "(m/s)/W", False), ("energy_floor", "J", True)):
-            v = getattr(self, key)
-            ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v) and (v > 0 if positive else v >= 0)
-            if not ok:
-                raise ParameterError(key, f"must be a finite number {'>' if positive else '>='} 0 {unit}, got {v!r}")
-            set_(self, key, float(v))
-        defaults = {f.name: f.default for f in dataclasses.fields(EnvConfig)}
-        for key in ENERGY_OPTIONS:
-            if getattr(self, key) != defaults[key] and key not in TASKS[self.task].options:
-                users = [repr(name) for name, cls in TASKS.items() if key in cls.options]
-                raise ParameterError(key, f"only the task {' and '.join(users)} uses it; task {self.task!r} would ignore"
-                                     f" it, got {getattr(self, key)!r} (leave it at its default, {defaults[key]!r})")
-
-        from ..sim.mjcf import OFFSCREEN_HEIGHT, OFFSCREEN_WIDTH
-        from .rendering import check_render_mode
+        self._check_task_options(TASKS)
 
         if self.render_mode is not None and self.render_mode not in self.render_modes:
             raise ParameterError(
@@ -298,7 +351,7 @@ class EnvConfig:
         return int(math.ceil(self.episode_seconds / self.control_dt - 1e-9))
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, init=False)
 class VectorEnvConfig(EnvConfig):
     """The options of the vector adapters: those of :class:`EnvConfig` plus the batch's own.
 
@@ -323,7 +376,7 @@ class VectorEnvConfig(EnvConfig):
 
     @classmethod
     def option_names(cls) -> tuple[str, ...]:
-        names = tuple(f.name for f in dataclasses.fields(cls))
+        names = super().option_names()
         return tuple("max_episode_steps" if k == "max_episode_steps_override" else k for k in names)
 
     def to_kwargs(self) -> dict[str, Any]:
@@ -333,8 +386,6 @@ class VectorEnvConfig(EnvConfig):
 
     def __post_init__(self):
         super().__post_init__()
-        from gymnasium.vector import AutoresetMode
-
         set_ = object.__setattr__
         set_(self, "num_envs", check_integer("num_envs", self.num_envs, 1, 1_000_000))
         if self.nthread is not None:
@@ -360,10 +411,10 @@ class VectorEnvConfig(EnvConfig):
 
     def single(self) -> EnvConfig:
         """The options of one vehicle's SoftJet-v0 (render_mode kept only if a single env has it)."""
-        kw = {k: getattr(self, k) for k in EnvConfig.option_names()}
-        return EnvConfig(**kw)
+        kw = {k: getattr(self, k) for k in EnvConfig.field_names()}
+        return EnvConfig(**kw, **self.task_options)
 
 
-__all__ = ["CRANK_SPEED_RANGE_NAMES", "DEFAULT_CRANK_SPEED_RANGE", "ENERGY_OPTIONS", "EnvConfig", "READING_OPTIONS",
-           "check_integer", "check_pair",
+__all__ = ["CRANK_SPEED_RANGE_NAMES", "DEFAULT_CRANK_SPEED_RANGE", "EnvConfig", "READING_OPTIONS",
+           "check_integer", "check_number", "check_pair", "task_options_of",
            "VectorEnvConfig", "named_crank_speed_range"]

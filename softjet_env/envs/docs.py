@@ -4,8 +4,9 @@ The Observation Space, Rewards and Info sections of SoftJet-v0's and SoftJet3D-v
 are written here from the vehicle's tables (:mod:`~softjet_env.envs.vehicles`) and the registered
 tasks' declarations (``observation_entries``, ``reward_doc``, ``reward_terms``, ``info_entries``,
 :mod:`~softjet_env.envs.tasks`), so the docs cannot drift from the code (tests/test_env_docs.py).
-An adapter's docstring holds the markers ``@@OBSERVATIONS@@``, ``@@REWARDS@@`` and ``@@INFO@@``;
-:func:`document` replaces them.
+The tasks' rows of the Arguments table come from their options' declarations (``TaskOption``).
+An adapter's docstring holds the markers ``@@OBSERVATIONS@@``, ``@@REWARDS@@``, ``@@INFO@@`` and
+``@@TASK_OPTIONS@@``; :func:`document` replaces them.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import textwrap
 
 from .vehicles import MOTOR_INFO, Vehicle
 
-MARKERS = ("@@OBSERVATIONS@@", "@@REWARDS@@", "@@INFO@@")
+MARKERS = ("@@OBSERVATIONS@@", "@@REWARDS@@", "@@INFO@@", "@@TASK_OPTIONS@@")
 
 
 def _table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> list[str]:
@@ -57,12 +58,27 @@ def info_table(vehicle: type[Vehicle], tasks: dict) -> list[str]:
             "After a step the info also holds the step's reward terms (Rewards). Energy keys are 0 after a reset."]
 
 
+def option_rows(tasks: dict) -> list[str]:
+    """The Arguments table's rows of the tasks' options (each once, with the tasks that read it)."""
+    seen: dict[str, tuple] = {}
+    for name, cls in tasks.items():
+        for o in cls.options:
+            seen.setdefault(o.name, (o, []))[1].append(name)
+    rows = []
+    for o, users in seen.values():
+        who = " and ".join(f"``{u}``" for u in users)
+        default = repr(o.default) if not isinstance(o.default, float) else f"{o.default:.6g}"
+        rows.append(f"| ``{o.name}`` | {o.type} | ``{default}`` | {who} only (another task refuses a value other "
+                    f"than the default): {o.doc} |")
+    return rows
+
+
 def document(cls, vehicle: type[Vehicle], tasks: dict) -> None:
     """Fill the markers of ``cls.__doc__`` with the tables of ``vehicle`` and ``tasks``."""
     doc = cls.__doc__
     if doc is None or not all(m in doc for m in MARKERS):
         return  # docstrings stripped (python -OO), or already documented
-    blocks = (observation_table(vehicle, tasks), reward_lines(tasks), info_table(vehicle, tasks))
+    blocks = (observation_table(vehicle, tasks), reward_lines(tasks), info_table(vehicle, tasks), option_rows(tasks))
     for marker, lines in zip(MARKERS, blocks, strict=True):
         line = next(x for x in doc.splitlines() if marker in x)
         indent = line[: len(line) - len(line.lstrip())]
@@ -70,4 +86,4 @@ def document(cls, vehicle: type[Vehicle], tasks: dict) -> None:
     cls.__doc__ = doc
 
 
-__all__ = ["MARKERS", "document", "info_table", "observation_table", "reward_lines"]
+__all__ = ["MARKERS", "document", "info_table", "observation_table", "option_rows", "reward_lines"]

@@ -84,11 +84,8 @@ class SoftJetEnv(CoreEnvAdapter):
     | ``episode_seconds`` | float | ``25.0`` | episode length (s) |
     | ``reset_noise_scale`` | float | ``0.0`` | s >= 0, see Starting State |
     | ``domain_randomization`` | None, bool or mapping | ``None`` | True: +-10% on C_s, V_e, C_d, X_AM, C_tau; or a mapping name -> (low, high), names C_s, V_e, C_d, X_AM, C_tau, motor_time_constant in any case, the bounds absolute values in SI units (-, m/s^2, -, kg, -, s), not factors of the nominal |
-    | ``target_speed_range`` | (float, float) | ``(0.02, 0.06)`` | ``track`` targets (m/s) |
+    @@TASK_OPTIONS@@
     | ``command_change_cost`` | float | ``0.01`` | weight of (a - a_prev)^2 in the reward |
-    | ``energy_reward`` | str | ``"speed_minus_power"`` | ``efficient_cruise``'s reward: or ``"distance_per_joule"`` |
-    | ``energy_price`` | float | ``3.0`` | ``efficient_cruise``: price on the mean jet power ((m/s)/W), >= 0 |
-    | ``energy_floor`` | float | ``1e-4`` | ``efficient_cruise``, distance per joule: energy floor E_0 (J), > 0 |
     | ``render_mode`` | str or None | ``None`` | ``"rgb_array"`` (headless: EGL if no display) or ``"human"`` (needs a display) |
     | ``width`` | int | ``640`` | frame width (px), in [1, 1280] |
     | ``height`` | int | ``480`` | frame height (px), in [1, 960] |

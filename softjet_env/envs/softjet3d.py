@@ -22,7 +22,7 @@ from .. import limits
 from ..errors import ParameterError
 from ..physics.free_hull import FreeHull
 from .adapter import CoreEnvAdapter
-from .config import EnvConfig, VectorEnvConfig, check_integer, check_pair
+from .config import EnvConfig, VectorEnvConfig, check_number
 from .core import EnvCore, make_simulator
 from .docs import document
 from .tasks3d import TASKS3D
@@ -32,22 +32,12 @@ from .vehicles import VEHICLE_OBSERVATION_3D, FreeVehicle
 ACTION_NAMES = FreeVehicle.action_names
 
 
-def _nonneg(key: str, value, unit: str, *, positive: bool = False, upper: float = math.inf) -> float:
-    ok = not isinstance(value, bool) and isinstance(value, (int, float, np.floating, np.integer))
-    v = float(value) if ok else math.nan
-    if not (math.isfinite(v) and (v > 0 if positive else v >= 0) and v <= upper):
-        rel = "> 0" if positive else ">= 0"
-        up = f" and <= {upper:g}" if math.isfinite(upper) else ""
-        raise ParameterError(key, f"must be a finite number {rel}{up} ({unit}), got {value!r}")
-    return v
-
-
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, init=False)
 class SoftJet3DConfig(EnvConfig):
     """Every option of SoftJet3D-v0 (SI units), validated at construction.
 
-    SoftJet-v0's options (except ``target_speed_range``, which no 3-D task uses) plus those of the
-    free body and the 3-D tasks; see the Arguments table of :class:`SoftJet3DEnv`.
+    SoftJet-v0's options (its tasks' options are its tasks', envs/tasks.py) plus those of the free
+    body and its tasks' (tasks3d.py); see the Arguments table of :class:`SoftJet3DEnv`.
     """
 
     task: str = "waypoint"
@@ -57,31 +47,8 @@ class SoftJet3DConfig(EnvConfig):
     cb_offset: float | None = None
     thrust_line_height: float | None = None
     start_depth: float = 1.0
-    waypoint_count: int = 3
-    waypoint_distance_range: tuple[float, float] = (0.4, 0.7)
-    waypoint_angle: float = math.pi / 4
-    waypoint_radius: float = 0.15
-    waypoint_bonus: float = 10.0
-    waypoint_time_cost: float = 0.0
-    heading_range: float = math.pi / 2
-    depth_range: float = 0.3
 
-    _HIDDEN = ("target_speed_range",)
     backend_kind: ClassVar[str] = "6dof"
-
-    @classmethod
-    def task_registry(cls) -> dict:
-        return TASKS3D
-
-    @classmethod
-    def option_names(cls) -> tuple[str, ...]:
-        return tuple(n for n in super().option_names() if n not in cls._HIDDEN)
-
-    def to_kwargs(self) -> dict[str, Any]:
-        kw = super().to_kwargs()
-        for k in self._HIDDEN:
-            kw.pop(k, None)
-        return kw
 
     def __post_init__(self):
         super().__post_init__()
@@ -90,27 +57,14 @@ class SoftJet3DConfig(EnvConfig):
             raise ParameterError("steerable_nozzle", f"must be True, False or None, got {self.steerable_nozzle!r}")
         set_(self, "current", limits.check_current("current", self.current))
         if self.cb_offset is not None:
-            set_(self, "cb_offset", _nonneg("cb_offset", self.cb_offset, "m", upper=0.1))
+            set_(self, "cb_offset", check_number("cb_offset", self.cb_offset, "m", upper=0.1))
         if self.thrust_line_height is not None:
             z = self.thrust_line_height
             ok = not isinstance(z, bool) and isinstance(z, (int, float, np.floating, np.integer))
             if not (ok and math.isfinite(z) and abs(z) <= 0.1):
                 raise ParameterError("thrust_line_height", f"must be a finite number in [-0.1, 0.1] (m), got {z!r}")
             set_(self, "thrust_line_height", float(z))
-        set_(self, "start_depth", _nonneg("start_depth", self.start_depth, "m", upper=1e3))
-        set_(self, "waypoint_count", check_integer("waypoint_count", self.waypoint_count, 1, 1000))
-        lo, hi = check_pair("waypoint_distance_range", self.waypoint_distance_range, "m")
-        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi <= 100):
-            raise ParameterError("waypoint_distance_range",
-                                 f"expected (low, high) m with 0 < low <= high <= 100, got {self.waypoint_distance_range!r}")
-        set_(self, "waypoint_distance_range", (lo, hi))
-        set_(self, "waypoint_angle", _nonneg("waypoint_angle", self.waypoint_angle, "rad", upper=math.pi))
-        set_(self, "waypoint_radius", _nonneg("waypoint_radius", self.waypoint_radius, "m", positive=True, upper=100))
-        set_(self, "waypoint_bonus", _nonneg("waypoint_bonus", self.waypoint_bonus, "reward units"))
-        set_(self, "waypoint_time_cost", _nonneg("waypoint_time_cost", self.waypoint_time_cost,
-                                                 "reward units per second", upper=1e3))
-        set_(self, "heading_range", _nonneg("heading_range", self.heading_range, "rad", upper=math.pi))
-        set_(self, "depth_range", _nonneg("depth_range", self.depth_range, "m", upper=1e3))
+        set_(self, "start_depth", check_number("start_depth", self.start_depth, "m", upper=1e3))
         p = self.loaded_prototype
         # the env's default is a steerable nozzle, unless the prototype file says otherwise
         steer = p.free_hull.get("steerable_nozzle", True) if self.steerable_nozzle is None else self.steerable_nozzle
@@ -124,15 +78,15 @@ class SoftJet3DConfig(EnvConfig):
         return self._hull  # type: ignore[attr-defined]
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, init=False)
 class SoftJet3DVectorConfig(SoftJet3DConfig, VectorEnvConfig):
     """SoftJet3D-v0's options plus the vector adapters' (``num_envs``, ``nthread``, ...)."""
 
     render_modes = ("rgb_array",)
 
     def single(self) -> SoftJet3DConfig:
-        kw = {k: getattr(self, k) for k in SoftJet3DConfig.option_names()}
-        return SoftJet3DConfig(**kw)
+        kw = {k: getattr(self, k) for k in SoftJet3DConfig.field_names()}
+        return SoftJet3DConfig(**kw, **self.task_options)
 
 
 def make_free_simulator(config: SoftJet3DConfig, num_envs: int = 1, *, nthread: int | None = None,
@@ -227,9 +181,7 @@ class SoftJet3DEnv(CoreEnvAdapter):
     | ``reset_noise_scale`` | float | ``0.0`` | s >= 0, see Starting State |
     | ``domain_randomization`` | None, bool or mapping | ``None`` | True: +-10% on C_s, V_e, C_d, X_AM (= m11), C_tau; or a mapping name -> (low, high), names C_s, V_e, C_d, X_AM, C_tau, motor_time_constant in any case, the bounds absolute values in SI units (-, m/s^2, -, kg, -, s), not factors of the nominal |
     | ``command_change_cost`` | float | ``0.01`` | weight of the action change in the reward |
-    | ``energy_reward`` | str | ``"speed_minus_power"`` | ``efficient_cruise`` only (another task refuses a non-default value): or ``"distance_per_joule"`` |
-    | ``energy_price`` | float | ``3.0`` | ``efficient_cruise`` only: lambda, the price on the mean jet power ((m/s)/W), >= 0 |
-    | ``energy_floor`` | float | ``1e-4`` | ``efficient_cruise`` only, ``"distance_per_joule"``: E_0 (J), > 0 |
+    @@TASK_OPTIONS@@
     | ``reengagement``, ``refill``, ``loaded_speed``, ``speed_drop`` | str / float or None | ``None`` | the paper's readings of the shell's actuator, as SoftJet-v0's (docs/MODEL.md, section 3); None: the prototype's ``[model]`` |
     | ``steerable_nozzle`` | bool or None | ``None`` | False: the paper's fixed nozzle (actions 1, 2 ignored); None: the prototype file's ``[nozzle] steerable``, else True |
     | ``current`` | (float, float, float) | ``(0, 0, 0)`` | uniform water velocity (m/s, world), magnitude at most 5 m/s (limits.OPTION_BOUNDS) |
@@ -238,14 +190,6 @@ class SoftJet3DEnv(CoreEnvAdapter):
     | ``added_mass`` | str | ``"constant"`` | ``"shape"``: m11, m22 = m33 follow the shell's volume, momentum form (docs/MODEL.md, section 5a) |
     | ``backend`` | str or None | ``None`` | the free-body backend by name (``softjet_env.sim.backends``, kind ``"6dof"``): ``"mujoco"`` (one vehicle), ``"batch"`` or a registered one; None: ``"mujoco"`` here, ``"batch"`` in the vector env |
     | ``start_depth`` | float | ``1.0`` | initial depth (m) |
-    | ``waypoint_count`` | int | ``3`` | goals per ``waypoint`` episode |
-    | ``waypoint_distance_range`` | (float, float) | ``(0.4, 0.7)`` | distance between goals (m) |
-    | ``waypoint_angle`` | float | ``pi / 4`` | bearing spread between legs (rad) |
-    | ``waypoint_radius`` | float | ``0.15`` | a goal is reached within this distance (m) |
-    | ``waypoint_bonus`` | float | ``10.0`` | reward on reaching a goal |
-    | ``waypoint_time_cost`` | float | ``0.0`` | w: the ``waypoint`` reward's cost per second until the course is done (reward units/s) |
-    | ``heading_range`` | float | ``pi / 2`` | ``heading``: commanded heading spread (rad) |
-    | ``depth_range`` | float | ``0.3`` | ``heading``: commanded depth spread (m) |
     | ``render_mode`` | str or None | ``None`` | ``"rgb_array"`` (headless: EGL) or ``"human"`` |
     | ``width``, ``height`` | int | ``640``, ``480`` | frame size (px) |
     | ``camera_name`` | str | ``"track"`` | a camera following the vehicle: ``"track"`` (close), ``"chase"`` (farther back) |

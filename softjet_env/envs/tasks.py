@@ -22,16 +22,60 @@ and in their spec's kwargs.
 from __future__ import annotations
 
 import dataclasses
+import math
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
 
+from ..errors import ParameterError
 from ..physics.energy import cost_of_transport, efficient_cruise_reward
-from .config import ENERGY_OPTIONS
+from .config import check_number, check_pair
 from .vehicles import SPEED_SCALE, VEHICLE_OBSERVATION, InfoEntry, ObservationEntry
 
 #: Seconds at the start of an episode left out of speed-error metrics (the vehicle accelerates).
 SETTLE_SECONDS = 5.0
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskOption:
+    """An option a task reads: ``name`` (the ``gym.make`` keyword), ``default``,
+    ``check(key, value)`` returning the value normalized (raising ParameterError that names the key
+    and quotes the value in its unit), and the docs' Arguments row (``type``, ``doc``)."""
+
+    name: str
+    default: Any
+    check: Callable[[str, Any], Any]
+    type: str
+    doc: str
+
+
+def _speed_range(key, value):
+    lo, hi = check_pair(key, value, "m/s")
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo <= hi):
+        raise ParameterError(key, f"expected (low, high) m/s with 0 <= low <= high, got {value!r}")
+    return lo, hi
+
+
+#: The reward forms of the ``efficient_cruise`` task (physics/energy.py efficient_cruise_reward).
+ENERGY_REWARDS = ("speed_minus_power", "distance_per_joule")
+
+
+def _energy_reward(key, value):
+    if value not in ENERGY_REWARDS:
+        raise ParameterError(key, f"allowed: {', '.join(map(repr, ENERGY_REWARDS))}, got {value!r}")
+    return value
+
+
+#: The options of the tasks that price the jet's energy (``efficient_cruise`` on both vehicles).
+ENERGY_OPTIONS: tuple[TaskOption, ...] = (
+    TaskOption("energy_reward", "speed_minus_power", _energy_reward, "str",
+               "the reward: ``\"speed_minus_power\"`` or ``\"distance_per_joule\"``"),
+    TaskOption("energy_price", 3.0, lambda k, v: check_number(k, v, "(m/s)/W"), "float",
+               "lambda, the price on the mean jet power ((m/s)/W), >= 0"),
+    TaskOption("energy_floor", 1e-4, lambda k, v: check_number(k, v, "J", positive=True), "float",
+               "``\"distance_per_joule\"``: the energy floor E_0 (J), > 0"),
+)
 
 
 @dataclasses.dataclass
@@ -68,8 +112,9 @@ class Task:
     observation_entries: ClassVar[tuple[ObservationEntry, ...]] = ()
     #: Reward terms the info reports after each step.
     reward_terms: ClassVar[tuple[str, ...]] = ()
-    #: The task-specific options it reads (config.ENERGY_OPTIONS); the others keep their defaults.
-    options: ClassVar[tuple[str, ...]] = ()
+    #: The options the task reads (:class:`TaskOption`: default, check, docs row); the environments
+    #: take them as keywords and refuse another task's at a value other than its default.
+    options: ClassVar[tuple[TaskOption, ...]] = ()
     #: The reward in words and symbols, for the environment's docs (envs/docs.py).
     reward_doc: ClassVar[str] = ""
     #: The info keys ``infos`` adds (the value expressions unused: the task computes them).
@@ -163,6 +208,8 @@ class TrackTask(Task):
     parameters = {"target_speed": SPEED_SCALE}
     observation_entries = (ObservationEntry("target_speed", "target speed", "/ 0.1", "m/s"),)
     reward_terms = ("reward_speed_error", "reward_command_change")
+    options = (TaskOption("target_speed_range", (0.02, 0.06), _speed_range, "(float, float)",
+                          "the range the episode's target speed is drawn from (m/s)"),)
     reward_doc = ("``-|U_mean - U_target| / 0.1`` minus the same command-change cost; the target is drawn per "
                   "episode from ``target_speed_range`` (default 0.02-0.06 m/s).")
     info_entries = (InfoEntry("target_speed", "m/s", "the episode's target speed", "s.target_speed"),)
@@ -283,5 +330,5 @@ def make_task(config, n: int = 1) -> Task:
     return tasks_for(config.backend_kind)[config.task](config, n)
 
 
-__all__ = ["CruiseTask", "EfficientCruiseTask", "ObservationEntry", "SETTLE_SECONDS", "SPEED_SCALE", "StepSummary",
+__all__ = ["ENERGY_OPTIONS", "ENERGY_REWARDS", "TaskOption", "CruiseTask", "EfficientCruiseTask", "ObservationEntry", "SETTLE_SECONDS", "SPEED_SCALE", "StepSummary",
            "TASKS", "Task", "TrackTask", "VEHICLE_OBSERVATION", "make_task", "register_task", "tasks_for"]

@@ -23,9 +23,19 @@ import math
 
 import numpy as np
 
+from ..errors import ParameterError
 from ..physics import energy as en
-from .config import ENERGY_OPTIONS
-from .tasks import SPEED_SCALE, ObservationEntry, StepSummary, Task, register_task, tasks_for
+from .config import check_integer, check_number, check_pair
+from .tasks import (
+    ENERGY_OPTIONS,
+    SPEED_SCALE,
+    ObservationEntry,
+    StepSummary,
+    Task,
+    TaskOption,
+    register_task,
+    tasks_for,
+)
 from .vehicles import InfoEntry
 
 _HEADING0 = InfoEntry("initial_heading", "-", "unit vector of the heading at reset (world)", "")
@@ -42,6 +52,17 @@ def wrap_angle(a):
 def heading_of(R: np.ndarray) -> np.ndarray:
     """Heading psi (rad) of body-to-world rotations (N, 3, 3): the yaw of the body x axis."""
     return np.arctan2(R[:, 1, 0], R[:, 0, 0])
+
+
+def _distance_range(key, value):
+    lo, hi = check_pair(key, value, "m")
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi <= 100):
+        raise ParameterError(key, f"expected (low, high) m with 0 < low <= high <= 100, got {value!r}")
+    return lo, hi
+
+
+def _number(unit: str, *, positive: bool = False, upper: float = math.inf):
+    return lambda key, value: check_number(key, value, unit, positive=positive, upper=upper)
 
 
 class Task3D(Task):
@@ -103,6 +124,18 @@ class Waypoint3D(Task3D):
         ObservationEntry("goal_z", "vector to the current goal, body z", "-", "m"),
     )
     reward_terms = ("reward_progress", "reward_bonus", "reward_time", "reward_command_change")
+    options = (
+        TaskOption("waypoint_count", 3, lambda k, v: check_integer(k, v, 1, 1000), "int", "goals per episode"),
+        TaskOption("waypoint_distance_range", (0.4, 0.7), _distance_range, "(float, float)",
+                   "distance between goals (m)"),
+        TaskOption("waypoint_angle", math.pi / 4, _number("rad", upper=math.pi), "float",
+                   "bearing spread between legs (rad)"),
+        TaskOption("waypoint_radius", 0.15, _number("m", positive=True, upper=100), "float",
+                   "a goal is reached within this distance (m)"),
+        TaskOption("waypoint_bonus", 10.0, _number("reward units"), "float", "reward on reaching a goal"),
+        TaskOption("waypoint_time_cost", 0.0, _number("reward units per second", upper=1e3), "float",
+                   "w: the reward's cost per second until the course is done (reward units/s)"),
+    )
     reward_doc = ("(d0 - d1) / (0.1 dt) + ``waypoint_bonus`` on reaching the current goal (d1 < ``waypoint_radius``)"
                   " - w dt - c |a - a_prev|^2, d0, d1 the distances of O from the current goal before and after the"
                   " step, w = ``waypoint_time_cost``; the next goal then becomes current, and reaching the last one"
@@ -184,6 +217,11 @@ class Heading3D(Task3D):
         ObservationEntry("depth_error", "z* - depth, commanded minus actual depth", "/ 0.1", "m"),
     )
     reward_terms = ("reward_progress", "reward_heading_error", "reward_depth_error", "reward_command_change")
+    options = (
+        TaskOption("heading_range", math.pi / 2, _number("rad", upper=math.pi), "float",
+                   "commanded heading spread (rad)"),
+        TaskOption("depth_range", 0.3, _number("m", upper=1e3), "float", "commanded depth spread (m)"),
+    )
     reward_doc = ("(p1 - p0) . e(psi*) / (0.1 dt) - |wrap(psi* - psi)| / pi - |z* - depth| / 0.1 - c |a - a_prev|^2,"
                   " e(psi*) the horizontal unit vector of the commanded heading.")
     info_entries = (InfoEntry("target_heading", "rad", "the commanded heading psi*", ""),
