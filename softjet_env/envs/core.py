@@ -542,7 +542,9 @@ class EnvCore:
 
     def _info_one(self, s, params) -> dict[str, Any]:
         """Vehicle 0's info from the float state ``s`` (the info table with SCALARS)."""
-        s.pulses, s.idle_time = self.simulator.shell.counters_one()
+        shell = self.simulator.shell
+        s.pulses, s.idle_time = shell.counters_one()
+        s.stroke_ratio = shell.stroke_ratio_one()
         s.time = self.simulator.time.item(0)
         s.distance = s.x
         s.v_max = self.prototype.v_max

@@ -124,6 +124,8 @@ CORE_INFO: tuple[InfoEntry, ...] = (
     InfoEntry("crank_angle", "rad", "crank angle alpha", "s.alpha"),
     InfoEntry("cable_taut", "bool", "cable taut", "s.taut"),
     InfoEntry("pulses", "-", "pulses so far", "s.pulses"),
+    InfoEntry("stroke_ratio", "-", "L/D of the last completed pulse: ejected column length over nozzle diameter "
+              "(0 before the first; docs/MODEL.md section 4)", "s.stroke_ratio"),
     InfoEntry("idle_time", "s", "time the crank idled so far", "s.idle_time"),
     InfoEntry("time", "s", "simulated time since the reset", "s.time"),
     InfoEntry("unstable", "bool", "the step was unstable (the episode terminated)", "s.unstable"),
@@ -252,6 +254,7 @@ class _Lazy:
     crank_speed = cached_property(lambda self: self.shell.crank_speed)
     taut = cached_property(lambda self: self.shell.taut)
     pulses = cached_property(lambda self: self.shell.pulses)
+    stroke_ratio = cached_property(lambda self: self.shell.stroke_ratio)
     idle_time = cached_property(lambda self: self.shell.idle_time)
     time = cached_property(lambda self: np.array(self.sim.time, dtype=float))
 
