@@ -74,19 +74,26 @@ class TwoSpeedSchedule:
 
 
 class PolicyController:
-    """A loaded policy (``predict(obs, deterministic=True)``) as a controller of ``n`` vehicles."""
+    """A loaded policy (``predict(obs, deterministic=True)``) or a controller (``controller(obs,
+    info)``, e.g. :class:`~softjet_env.rl.heading_controller.HeadingController`) as a controller
+    of ``n`` vehicles: actions (n,) for one action per vehicle, else (n, n_actions)."""
 
     def __init__(self, policy, n: int):
         self.policy = policy
         self.n = int(n)
 
     def __call__(self, obs, info) -> np.ndarray:
-        action, _ = self.policy.predict(obs, deterministic=True)
-        return np.asarray(action, dtype=np.float64).reshape(-1)
+        if hasattr(self.policy, "predict"):
+            action, _ = self.policy.predict(obs, deterministic=True)
+        else:
+            action = self.policy(obs, info)
+        a = np.asarray(action, dtype=np.float64).reshape(self.n, -1)
+        return a[:, 0] if a.shape[1] == 1 else a
 
 
 class Stacked:
-    """Several controllers side by side in one batch: vehicles [0, n0) to the first, and so on."""
+    """Several controllers side by side in one batch: vehicles [0, n0) to the first, and so on
+    (each returns (n_i,) actions, or (n_i, n_actions) on an environment with several)."""
 
     def __init__(self, parts):
         self.parts = [p for p in parts if p.n > 0]
@@ -100,11 +107,12 @@ class Stacked:
         return [slice(int(a), int(b)) for a, b in zip(self.bounds[:-1], self.bounds[1:], strict=True)]
 
     def __call__(self, obs, info) -> np.ndarray:
-        out = np.empty(self.n)
+        out = []
         for part, sl in zip(self.parts, self.slices(), strict=True):
             sub = {k: v[sl] for k, v in info.items() if np.ndim(v) >= 1 and len(v) == self.n}
-            out[sl] = part(obs[sl], sub)
-        return out
+            out.append(np.asarray(part(obs[sl], sub), dtype=np.float64).reshape(sl.stop - sl.start, -1))
+        a = np.concatenate(out, axis=0)
+        return a[:, 0] if a.shape[1] == 1 else a
 
 
 __all__ = ["ConstantSchedule", "PolicyController", "Stacked", "TwoSpeedSchedule", "constant_speeds",

@@ -1,4 +1,14 @@
-"""Evaluation of a SoftJet-v0 policy against the open-loop crank baselines, as data.
+"""Evaluation of a SoftJet-v0 or SoftJet3D-v0 policy against baselines, as data.
+
+SoftJet3D-v0 (:func:`evaluate` with ``env_id="SoftJet3D-v0"``, or a policy trained there): the
+baseline is the library's heading controller (:mod:`softjet_env.rl.heading_controller`) at each of
+a grid of constant crank speeds, every grid point on the same ``episodes`` vehicles (seeds
+``seed + e``) as the policy; all in one batch (:func:`softjet_env.rl.rollouts.rollout_episodes`).
+The report ranks them by the mean episode return and gives, per controller, the means of the
+metrics the environment's info supports (:data:`FREE_METRICS`: the episode's length and
+displacement; the distance along the initial heading, waypoints reached, the final heading and
+depth errors, the jet's energy where the info has the keys they need). The rest of this
+docstring is SoftJet-v0's evaluation against its crank schedules.
 
 ``evaluate`` runs the baselines of :mod:`softjet_env.rl.baselines` (on the same task, prototype and
 limits as the policy) and the policy's episodes in ONE batch (:mod:`softjet_env.rl.rollouts`) and
@@ -37,18 +47,30 @@ from typing import Any
 
 import numpy as np
 
+from ..envs.config import EnvConfig
+from ..envs.tasks import make_task
+from ..envs.tasks3d import wrap_angle
 from ..errors import ParameterError
 from ..physics.energy import finite_or_none
 from .baselines import (
     ConstantSchedule,
     PolicyController,
+    Stacked,
     TwoSpeedSchedule,
     constant_speeds,
+    to_action,
     two_speed_grid,
 )
-from .rollouts import episode_spec, rollout, rollout_stacked
+from .heading_controller import HeadingController
+from .policies import load_policy, policy_env_id, policy_env_kwargs, resolve_policy
+from .rollouts import ENV_ID, check_env_id, episode_spec, rollout, rollout_episodes, rollout_stacked
 
 SETTLE_SECONDS = 5.0
+FREE_ENV_ID = "SoftJet3D-v0"
+#: Constant crank speeds of the baseline grid when the caller gives none, per environment (a
+#: SoftJet3D-v0 episode is 40 s of a 6-DOF body and every grid point runs ``episodes`` vehicles).
+DEFAULT_GRID = {ENV_ID: 41, FREE_ENV_ID: 5}
+DEFAULT_TWO_SPEED_GRID = 12
 
 
 def run_constant(speeds, *, env_kwargs=None, seed: int = 0, **kw) -> dict[str, Any]:
@@ -194,9 +216,6 @@ def _efficient_metrics(report: dict, const, two, pol, grids, episode_seconds: fl
     """efficient_cruise (docs/ENERGY.md section 5): the baselines ranked by the task's own objective
     (episode return), with the task's metrics (envs/tasks.py: distance, jet energy, cost of
     transport, distance per joule, and the electrical energy under the motor reading)."""
-    from ..envs.config import EnvConfig
-    from ..envs.tasks import make_task
-
     task = make_task(EnvConfig(**{k: v for k, v in (env_kwargs or {}).items()}))
     speeds, axis, wt, ws = grids
 
@@ -240,54 +259,62 @@ class Evaluation:
     rollouts: dict[str, Any]
 
 
-def evaluate(policy=None, *, task: str | None = None, episodes: int = 5, prototype="prototype3",
-             seed: int = 0, grid: int = 41, two_speed_grid_points: int = 12,
-             env_kwargs: dict[str, Any] | None = None, policy_path: str | os.PathLike | None = None,
-             progress: bool = False) -> Evaluation:
-    """Evaluate a policy (or the baselines alone, ``policy=None``) on ``task``.
+def evaluate(policy=None, *, env_id: str | None = None, task: str | None = None, episodes: int = 5,
+             prototype="prototype3", seed: int = 0, grid: int | None = None,
+             two_speed_grid_points: int | None = None, env_kwargs: dict[str, Any] | None = None,
+             policy_path: str | os.PathLike | None = None, progress: bool = False) -> Evaluation:
+    """Evaluate a policy (or the baselines alone, ``policy=None``) on ``task`` of ``env_id``.
 
-    ``policy``: a loaded policy (anything with ``predict``) or the path / shipped name of an SB3
-    zip (loaded with :func:`softjet_env.rl.policies.load_policy`). ``task`` defaults to the
-    policy's training task from its run information; without a policy it is required.
-    ``progress``: a progress bar on stderr over the episode (all vehicles run in one batch).
+    ``policy``: a loaded policy (anything with ``predict``) or the path / shipped name of a policy
+    file (loaded with :func:`softjet_env.rl.policies.load_policy`). ``env_id`` and ``task`` default
+    to the policy's training environment and task from its run information (SoftJet-v0 without
+    one); without a policy the task is required. ``grid``: constant crank speeds of the baseline
+    (default :data:`DEFAULT_GRID` of the environment); ``two_speed_grid_points``: points per axis
+    of SoftJet-v0's two-speed grid (default 12; SoftJet3D-v0 has no two-speed baseline and refuses
+    one). ``progress``: a progress bar on stderr over the episode (all vehicles run in one batch).
     """
     t_start = time.perf_counter()
     if not isinstance(episodes, (int, np.integer)) or int(episodes) < 1:
         raise ParameterError("episodes", f"must be an integer >= 1, got {episodes!r}")
+    if env_id is not None:
+        check_env_id(env_id)
+    trained_env = None
+    has_policy = policy is not None
+    if policy is not None and not hasattr(policy, "predict"):
+        policy_path = resolve_policy(policy)
+        policy = None
+    if policy_path is not None:
+        trained_env = policy_env_id(policy_path)
+        if env_id is not None and env_id != trained_env:
+            raise ParameterError("env", f"{policy_path} is a {trained_env} policy, not a {env_id} one")
+    env_id = env_id or trained_env or ENV_ID
+    grid = DEFAULT_GRID[env_id] if grid is None else grid
+    if env_id == FREE_ENV_ID and two_speed_grid_points is not None:
+        raise ParameterError("two_speed_grid", f"{FREE_ENV_ID} has no two-speed baseline (its baseline is the"
+                             " heading controller at constant crank speeds, --grid)")
+    two_speed_grid_points = DEFAULT_TWO_SPEED_GRID if two_speed_grid_points is None else two_speed_grid_points
     for key, g in (("grid", grid), ("two_speed_grid", two_speed_grid_points)):
         if not isinstance(g, (int, np.integer)) or int(g) < 2:
             raise ParameterError(key, f"a baseline grid needs at least 2 points per axis, got {g!r}")
-    if policy is not None and not hasattr(policy, "predict"):
-        from .policies import load_policy, policy_env_id, policy_env_kwargs, resolve_policy
-
-        policy_path = resolve_policy(policy)
-        if policy_env_id(policy_path) == "SoftJet3D-v0":
-            # no crank schedules to compare a 3-D policy with: say so, not "unknown task"
-            raise ParameterError("policy", f"{policy_path} was trained on SoftJet3D-v0; this evaluation compares "
-                                 "SoftJet-v0 policies with crank schedules (for SoftJet3D-v0 policies use "
-                                 "softjet_env.rl.returns.episode_returns against the heading controller, "
-                                 "docs/TRAINING.md)")
-        trained_kwargs = policy_env_kwargs(policy_path)
-        policy = load_policy(policy_path)
-    elif policy_path is not None:
-        from .policies import policy_env_kwargs
-
-        trained_kwargs = policy_env_kwargs(policy_path)
-    else:
-        trained_kwargs = None
-    trained_task = policy_task(trained_kwargs) if trained_kwargs is not None else None
+    trained_kwargs = policy_env_kwargs(policy_path) if policy_path is not None else None
+    trained_task = policy_task(trained_kwargs, env_id) if trained_kwargs is not None else None
     if task is None:
         task = trained_task
         if task is None:
             raise ParameterError("task", "cannot tell the policy's task (no run information beside or inside it):"
-                                 " give it (--task cruise or --task track)" if policy is not None
+                                 " give it (--task cruise or --task track)" if has_policy
                                  else "give a task when evaluating the baselines without a policy")
     elif trained_task is not None and trained_task != task:
         raise ParameterError("task", f"the policy was trained on task {trained_task!r}, not {task!r}")
-    if task not in TASK_METRICS:
+    if env_id == ENV_ID and task not in TASK_METRICS:
         raise ParameterError("task", f"no evaluation metrics for task {task!r}; evaluable: {', '.join(TASK_METRICS)}")
     kw = {**(env_kwargs or {}), "task": task, "prototype": prototype}
-    spec = episode_spec(kw)
+    spec = episode_spec(kw, env_id)  # validates the task and every option before the policy loads
+    if policy is None and policy_path is not None:
+        policy = load_policy(policy_path)
+    if env_id == FREE_ENV_ID:
+        return _evaluate_free(policy, policy_path, spec, kw, dict(env_kwargs or {}), int(episodes), int(grid),
+                              seed, str(prototype), progress, t_start)
     lo, hi = spec.crank_speed_range
     speeds = constant_speeds(grid, (lo, hi))
     axis, wt, ws = two_speed_grid(two_speed_grid_points, (lo, hi))
@@ -295,7 +322,8 @@ def evaluate(policy=None, *, task: str | None = None, episodes: int = 5, prototy
                               progress="evaluate" if progress else None)
 
     report: dict[str, Any] = {
-        "task": task, "prototype": str(prototype), "policy": str(policy_path) if policy_path else None,
+        "env_id": env_id, "task": task, "prototype": str(prototype),
+        "policy": str(policy_path) if policy_path else None,
         "episodes": int(episodes), "seed": int(seed), "episode_seconds": spec.episode_seconds,
         "control_dt": spec.control_dt, "crank_speed_range_rad_s": [lo, hi],
         "motor_time_constant_s": spec.motor_time_constant, "env_kwargs": dict(env_kwargs or {}),
@@ -314,9 +342,110 @@ def evaluate(policy=None, *, task: str | None = None, episodes: int = 5, prototy
     return Evaluation(report, {"const": const, "two": two, "policy": pol, **marks})
 
 
-def policy_task(env_kwargs: dict[str, Any]) -> str:
+# -- SoftJet3D-v0 -------------------------------------------------------------------------------------
+def _distance_along_heading(res):
+    start, final = res["start"], res["final"]
+    return np.sum((final["position"] - start["position"]) * final["initial_heading"], axis=1)
+
+
+def _heading_error(res):
+    final = res["final"]
+    return np.abs(wrap_angle(final["target_heading"] - final["euler"][:, 2]))
+
+
+def _depth_error(res):
+    final = res["final"]
+    return np.abs(final["target_depth"] + final["position"][:, 2])
+
+
+def _final(key: str):
+    return lambda res: res["final"][key]
+
+
+#: The metrics of a SoftJet3D-v0 evaluation: name -> (the info keys it needs, its value per vehicle
+#: from a :func:`~softjet_env.rl.rollouts.rollout_episodes` result: the info at the reset and at
+#: the episode's end). A metric whose keys the environment's info lacks is left out: which ones a
+#: task reports follows from what its info carries, not from its name.
+FREE_METRICS: dict[str, tuple[tuple[str, ...], Any]] = {
+    "episode_seconds_s": ((), lambda res: res["steps"] * res["spec"].control_dt),
+    "displacement_m": (("position",), lambda res: np.linalg.norm(res["final"]["position"]
+                                                                 - res["start"]["position"], axis=1)),
+    "distance_along_initial_heading_m": (("position", "initial_heading"), _distance_along_heading),
+    "waypoints_reached": (("waypoints_reached",), _final("waypoints_reached")),
+    "course_completed": (("task_done",), _final("task_done")),
+    "final_heading_error_rad": (("target_heading", "euler"), _heading_error),
+    "final_depth_error_m": (("target_depth", "position"), _depth_error),
+    "jet_energy_J": (("jet_energy",), _final("jet_energy")),
+    "electrical_energy_J": (("electrical_energy",), _final("electrical_energy")),
+    "cost_of_transport_J_per_kg_m": (("cost_of_transport",), _final("cost_of_transport")),
+}
+
+
+def free_metrics(res: dict[str, Any]) -> dict[str, np.ndarray]:
+    """``episode_return`` and the :data:`FREE_METRICS` the result's info supports, (n,) each."""
+    out = {"episode_return": np.asarray(res["return"], dtype=float)}
+    for name, (keys, f) in FREE_METRICS.items():
+        if all(k in res["final"] for k in keys):
+            out[name] = np.asarray(f(res), dtype=float)
+    return out
+
+
+def _evaluate_free(policy, policy_path, spec, kw, env_kwargs, episodes, grid, seed, prototype, progress,
+                   t_start) -> Evaluation:
+    """The heading controller at ``grid`` constant crank speeds and the policy, each on the same
+    ``episodes`` vehicles, one batch; the report ranks them by the mean episode return."""
+    lo, hi = spec.crank_speed_range
+    speeds = constant_speeds(grid, (lo, hi))
+    n_base = grid * episodes
+    base = HeadingController(spec.observation_names, crank_action=np.repeat(to_action(speeds, (lo, hi)), episodes))
+    parts = [PolicyController(base, n_base)] + ([PolicyController(policy, episodes)] if policy is not None else [])
+    stacked = Stacked(parts)
+    seeds = np.tile(seed + np.arange(episodes), len(parts) - 1 + grid)
+    res = rollout_episodes(stacked, stacked.n, env_id=spec.env_id, env_kwargs=kw, seeds=seeds, trace=("position",),
+                           progress="evaluate" if progress else None)
+    metrics = free_metrics(res)
+    per_speed = {k: v[:n_base].reshape(grid, episodes).mean(axis=1) for k, v in metrics.items()}
+    i = int(np.argmax(per_speed["episode_return"]))
+    best_return = float(per_speed["episode_return"][i])
+    report: dict[str, Any] = {
+        "env_id": spec.env_id, "task": spec.task, "prototype": prototype,
+        "policy": str(policy_path) if policy_path else None, "episodes": episodes, "seed": int(seed),
+        "episode_seconds": spec.episode_seconds, "control_dt": spec.control_dt, "crank_speed_range_rad_s": [lo, hi],
+        "motor_time_constant_s": spec.motor_time_constant, "env_kwargs": env_kwargs,
+        "baseline": "heading controller (softjet_env.rl.heading_controller) at a constant crank speed,"
+                    " each speed on the policy's episodes' vehicles",
+        "constant_grid": {"n": grid, "speeds_rad_s": speeds.tolist()},
+        "constant": {"mean_returns": per_speed["episode_return"].tolist(), "best_speed_rad_s": float(speeds[i]),
+                     "best_return": best_return,
+                     "best": {k: finite_or_none(v[i]) for k, v in per_speed.items()}},
+    }
+    if policy is not None:
+        mp = {k: v[n_base:] for k, v in metrics.items()}
+        report["policy_result"] = {
+            "episode_return": mp["episode_return"].tolist(), "mean_return": float(np.mean(mp["episode_return"])),
+            **{f"mean_{k}": finite_or_none(np.mean(v)) for k, v in mp.items() if k != "episode_return"},
+            "ratio_to_best_constant_return": (float(np.mean(mp["episode_return"]) / best_return)
+                                              if best_return > 0 else None),
+            "return_minus_best_constant": float(np.mean(mp["episode_return"]) - best_return)}
+    report["evaluation_seconds"] = time.perf_counter() - t_start
+    best = split_episodes(res, i * episodes, (i + 1) * episodes)
+    pol = split_episodes(res, n_base, n_base + episodes) if policy is not None else None
+    return Evaluation(report, {"const": best, "policy": pol, "i_const": i})
+
+
+def split_episodes(res: dict[str, Any], start: int, stop: int) -> dict[str, Any]:
+    """Vehicles ``start:stop`` of a :func:`~softjet_env.rl.rollouts.rollout_episodes` result."""
+    out = dict(res)
+    out["return"], out["steps"] = res["return"][start:stop], res["steps"][start:stop]
+    for group in ("start", "final"):
+        out[group] = {k: v[start:stop] for k, v in res[group].items()}
+    out["trace"] = {k: v[:, start:stop] for k, v in res["trace"].items()}
+    return out
+
+
+def policy_task(env_kwargs: dict[str, Any], env_id: str = ENV_ID) -> str:
     """The task a policy was trained on: its env kwargs' task, or the environment's default."""
-    return episode_spec({k: v for k, v in env_kwargs.items() if k == "task"}).task
+    return episode_spec({k: v for k, v in env_kwargs.items() if k == "task"}, env_id).task
 
 
 def _cruise_lines(report: dict[str, Any]) -> list[str]:
@@ -357,11 +486,27 @@ def _efficient_lines(report: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _free_lines(report: dict[str, Any]) -> list[str]:
+    """SoftJet3D-v0: the best constant crank speed under the heading controller, and the policy."""
+    c, p = report["constant"], report.get("policy_result")
+
+    def row(m):
+        return ", ".join(f"{k} {v:.3g}" for k, v in m.items() if k != "episode_return" and v is not None)
+
+    lines = [f"  heading controller, best constant {c['best_speed_rad_s']:6.2f} rad/s: return {c['best_return']:.2f};"
+             f" {row(c['best'])}"]
+    if p:
+        lines.append(f"  policy: return {p['mean_return']:.2f} ({p['return_minus_best_constant']:+.2f}); "
+                     + row({k[5:]: v for k, v in p.items() if k.startswith("mean_") and k != "mean_return"}))
+    return lines
+
+
 _TASK_LINES = {"cruise": _cruise_lines, "track": _track_lines, "efficient_cruise": _efficient_lines}
 
 
 def report_lines(report: dict[str, Any]) -> list[str]:
     """A short human-readable summary of a report."""
-    head = (f"task {report['task']}, {report['prototype']}, {report['episodes']} episode(s) of "
+    env_id = report.get("env_id", ENV_ID)
+    head = (f"{env_id}, task {report['task']}, {report['prototype']}, {report['episodes']} episode(s) of "
             f"{report['episode_seconds']:.0f} s")
-    return [head] + _TASK_LINES[report["task"]](report)
+    return [head] + (_free_lines(report) if env_id == FREE_ENV_ID else _TASK_LINES[report["task"]](report))

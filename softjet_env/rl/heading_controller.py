@@ -30,19 +30,21 @@ from ..envs.tasks3d import DEPTH_SCALE
 class HeadingController:
     """``controller(obs) -> actions``: (n_obs,) -> (3,) or (n, n_obs) -> (n, 3), in [-1, 1].
 
-    ``observation_entries``: the environment's (``env.unwrapped.core.observation_entries``).
-    Gains in action units per rad (``k_psi``, ``k_theta``) and per rad/s (``k_r``).
+    ``observation_entries``: the environment's (``env.unwrapped.core.observation_entries``), or
+    their names (``EpisodeSpec.observation_names``). Gains in action units per rad (``k_psi``,
+    ``k_theta``) and per rad/s (``k_r``); ``crank_action`` the normalized crank command, one for
+    every vehicle or one per vehicle (n,).
     """
 
     def __init__(self, observation_entries, *, k_psi: float = 2.0, k_r: float = 2.0, k_theta: float = 2.0,
-                 lookahead: float = 0.3, crank_action: float = 1.0):
-        names = [e.name for e in observation_entries]
+                 lookahead: float = 0.3, crank_action=1.0):
+        names = [e if isinstance(e, str) else e.name for e in observation_entries]
         self.index = {n: i for i, n in enumerate(names)}
         self.mode = ("waypoint" if "goal_x" in self.index else
                      "heading" if "heading_error" in self.index else "cruise")
         self.k_psi, self.k_r, self.k_theta = float(k_psi), float(k_r), float(k_theta)
         self.lookahead = float(lookahead)
-        self.crank_action = float(crank_action)
+        self.crank_action = np.asarray(crank_action, dtype=np.float64)
 
     @classmethod
     def for_env(cls, env, **gains) -> HeadingController:

@@ -14,41 +14,18 @@ from typing import Any
 
 import numpy as np
 
+from .rollouts import rollout_episodes
+
 
 def episode_returns(controller, n: int, *, env_id: str = "SoftJet-v0", env_kwargs: dict[str, Any] | None = None,
                     seeds=None, seed: int = 0) -> dict[str, np.ndarray]:
     """``return`` (n,) (sum of rewards until each vehicle's episode ends) and ``steps`` (n,).
 
-    ``controller``: anything with ``predict(obs, deterministic=True)`` or a callable ``(obs) ->
-    actions``; called on all n observations each step.
+    ``controller``: anything with ``predict(obs, deterministic=True)`` or a callable ``(obs, info) ->
+    actions``; called on all n observations each step (:func:`softjet_env.rl.rollouts.rollout_episodes`).
     """
-    import gymnasium as gym
-
-    import softjet_env  # noqa: F401  (registers the ids)
-
-    n = int(n)
-    kw = dict(env_kwargs or {})
-    # NEXT_STEP autoreset (the default): a finished vehicle restarts while the others swim on; its
-    # later rewards are masked out.
-    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
-    try:
-        obs, _ = venv.reset(seed=[int(s) for s in seeds] if seeds is not None else int(seed))
-        ret = np.zeros(n)
-        steps = np.zeros(n, dtype=np.int64)
-        alive = np.ones(n, dtype=bool)
-        while alive.any():
-            if hasattr(controller, "predict"):
-                a, _ = controller.predict(obs, deterministic=True)
-            else:
-                a = controller(obs)
-            a = np.asarray(a, dtype=np.float64).reshape(venv.action_space.shape)
-            obs, reward, term, trunc, _ = venv.step(a)
-            ret += np.where(alive, reward, 0.0)
-            steps += alive
-            alive &= ~(np.asarray(term) | np.asarray(trunc))
-    finally:
-        venv.close()
-    return {"return": ret, "steps": steps}
+    res = rollout_episodes(controller, n, env_id=env_id, env_kwargs=env_kwargs, seeds=seeds, seed=seed)
+    return {"return": res["return"], "steps": res["steps"]}
 
 
 def summary(returns: np.ndarray) -> dict[str, float]:
