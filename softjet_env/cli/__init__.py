@@ -11,9 +11,15 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
-from ..errors import ParameterError
+# Headless rendering (record, evaluate --video): MuJoCo reads MUJOCO_GL when it is first imported,
+# which the command modules do; a user's own setting wins.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from ..errors import ParameterError  # noqa: E402  (after MUJOCO_GL)
+from ..viz.video import VideoError  # noqa: E402
 
 #: Modules that add sub-commands through a ``register_commands(subparsers)`` function, in the
 #: order ``softjet --help`` lists them.
@@ -98,12 +104,8 @@ def main(argv: list[str] | None = None) -> int:
         # A backstop: output paths are checked before any work (atomic_files.check_output_*), but a
         # disk that fills up or a file removed under a running command must still be one line.
         return _fail(prog, os_error_message(exc))
-    except Exception as exc:
-        from ..viz.video import VideoError
-
-        if isinstance(exc, VideoError):
-            return _fail(prog, str(exc))
-        raise
+    except VideoError as exc:
+        return _fail(prog, str(exc))
 
 
 def os_error_message(exc: OSError) -> str:

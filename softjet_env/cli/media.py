@@ -2,24 +2,20 @@
 
 from __future__ import annotations
 
-import os
-
 from ..resources import available
+from ..rl.policies import resolve_policy, shipped_laws
+from ..rl.rollouts import ENV_IDS
+from ..viz.video import record_rollout
 from . import add_command
 
 
 def _cmd_record(args) -> int:
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    from ..viz.video import record_rollout
-
     policy = None
-    if args.policy:
-        from ..rl.policies import resolve_policy  # one resolution for every command (shipped laws too)
-
+    if args.policy:  # one resolution for every command (shipped laws too)
         policy = resolve_policy(args.policy, key="--policy")
     path = record_rollout(
         args.out, prototype=args.prototype, seconds=args.seconds, crank_speed=args.crank_speed,
-        policy=policy, width=args.width, height=args.height, fps=args.fps, seed=args.seed,
+        policy=policy, width=args.width, height=args.height, fps=args.fps, seed=args.seed, env_id=args.env,
     )
     print(f"wrote {path}")
     return 0
@@ -32,9 +28,13 @@ def register_commands(sub) -> None:
     p.add_argument("--seconds", type=float, default=6.0, help="simulated time to record (s)")
     p.add_argument("--crank-speed", type=float, default=7.65, metavar="RAD_S",
                    help="constant crank speed (rad/s), unless --policy drives the crank")
-    p.add_argument("--policy", metavar="ZIP",
-                   help="a shipped SoftJet-v0 policy by name (" + ", ".join(available("policy")) + ") or an SB3"
-                   " model zip; SoftJet3D-v0 policies are refused (record renders SoftJet-v0 only)")
+    p.add_argument("--env", choices=ENV_IDS,
+                   help="environment (default: the policy's, else SoftJet-v0); on SoftJet3D-v0 without a policy"
+                   " the heading controller steers at --crank-speed")
+    p.add_argument("--policy", metavar="NAME|FILE",
+                   help="a shipped policy or law by name (" + ", ".join(available("policy") + shipped_laws())
+                   + "), an SB3 model zip, a numpy policy .npz or an optimized law .json; the video is of its"
+                   " environment and task")
     p.add_argument("--width", type=int, default=640, help="frame width (pixels)")
     p.add_argument("--height", type=int, default=480, help="frame height (pixels)")
     p.add_argument("--fps", type=int, default=20, help="frames per second of the video")

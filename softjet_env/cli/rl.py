@@ -1,4 +1,5 @@
-"""``softjet train``, ``softjet evaluate``, ``softjet optimize``, ``softjet export`` and ``softjet curves``.
+"""``softjet train``, ``softjet evaluate``, ``softjet optimize``, ``softjet export`` and ``softjet curves``,
+for SoftJet-v0 and SoftJet3D-v0 alike (``--env``, or the policy's environment).
 
 train and export need the ``train`` extra (stable-baselines3, torch; export to ONNX also the
 ``export`` extra); evaluate runs without torch for a numpy policy (``.npz``) or an optimized law
@@ -8,11 +9,22 @@ train and export need the ``train`` extra (stable-baselines3, torch; export to O
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
+from ..atomic_files import check_output_dir, check_output_file
 from ..errors import ParameterError
 from ..resources import available
+from ..rl.curves import aggregate_curves, curves_report, parse_baselines, write_curves
+from ..rl.evaluation import DEFAULT_GRID, evaluate, policy_task, report_lines
+from ..rl.export import export_policy
+from ..rl.optimize import LAWS, optimize, write_result
+from ..rl.policies import needs_torch, policy_env_id, policy_env_kwargs, resolve_policy, shipped_laws
+from ..rl.rollouts import ENV_IDS
+from ..rl.training import train
+from ..viz.evaluation_plots import default_stem, write_evaluation
+from ..viz.video import record_rollout
 from . import CommandError, add_command
 
 
@@ -49,9 +61,7 @@ def parse_env_kwargs(items) -> dict:
     (``1e6`` a float), booleans, ``None``, lists, text; a non-finite number is refused here."""
     if not items:  # (evaluate runs an .npz or a law without the train extra, hence without yaml)
         return {}
-    import math
-
-    import yaml
+    import yaml  # (the train extra)
 
     out = {}
     for item in items:
@@ -69,19 +79,31 @@ def parse_env_kwargs(items) -> dict:
     return out
 
 
+def check_out_and_name(args, default_name) -> None:
+    """``--out DIR`` and ``--name STEM`` of evaluate, optimize and curves, before any work: the
+    folder can be written, the stem is a plain file name, and ``<stem>.json`` (and, without
+    ``--no-plots``, ``<stem>.png``) can be written there. ``default_name()``: the stem without --name."""
+    if args.out is None:
+        if args.name is not None:
+            raise CommandError("--name names the files written with --out DIR; give --out too")
+        return
+    out = check_output_dir(args.out, key="--out")
+    if args.name is not None and (not args.name or Path(args.name).name != args.name):
+        raise ParameterError("--name", f"must be a plain file stem, got {args.name!r}")
+    name = args.name or default_name()
+    for suffix in (".json",) + (() if args.no_plots else (".png",)):
+        check_output_file(out / f"{name}{suffix}", key="--name" if args.name else "--out")
+
+
 def _progress_log(command: str):
     return lambda s: print(f"softjet {command}: {s}", file=sys.stderr)
 
 
 def _cmd_train(args) -> int:
     require_train_extra()
-    from ..rl.training import train
-
     if args.seed is None and args.resume is None:
         args.seed = 0
     if args.out is not None:  # before the work: the run folder must be creatable and writable
-        from ..atomic_files import check_output_dir
-
         check_output_dir(args.out, key="--out")
     summary = train(
         args.config, algo=args.algo, out=args.out, resume=args.resume, seed=args.seed,
@@ -97,31 +119,24 @@ def _cmd_train(args) -> int:
 
 
 def _cmd_evaluate(args) -> int:
-    _require_evaluate_extra(args.policy)
-    from ..rl.evaluation import evaluate, report_lines
-
-    if args.out is None and args.name is not None:
-        raise CommandError("--name names the files written with --out DIR; give --out too")
-    _check_evaluate_outputs(args)
+    if needs_torch(args.policy):  # an SB3 zip without its numpy export beside it
+        require_train_extra()
+    check_out_and_name(args, lambda: _default_stem(args))
+    if args.video:
+        check_output_file(args.video, key="--video", suffixes=(".mp4", ".gif"))
     result = evaluate(
-        args.policy, task=args.task, episodes=args.episodes, prototype=args.prototype, seed=args.seed,
-        grid=args.grid, two_speed_grid_points=args.two_speed_grid, env_kwargs=parse_env_kwargs(args.env_kwargs) or None,
-        progress=not args.no_progress,
+        args.policy, env_id=args.env, task=args.task, episodes=args.episodes, prototype=args.prototype,
+        seed=args.seed, grid=args.grid, two_speed_grid_points=args.two_speed_grid,
+        env_kwargs=parse_env_kwargs(args.env_kwargs) or None, progress=not args.no_progress,
     )
     report = result.report
     if args.out is not None:
-        from ..viz.evaluation_plots import write_evaluation
-
         for path in write_evaluation(result, args.out, name=args.name, plots=not args.no_plots):
             report.setdefault("written", []).append(str(path))
     if args.video:
-        import os
-
-        os.environ.setdefault("MUJOCO_GL", "egl")
-        from ..viz.video import record_rollout
-
         video = record_rollout(args.video, prototype=args.prototype, seconds=report["episode_seconds"],
-                               policy=report["policy"], seed=args.seed, env_kwargs={"task": report["task"]})
+                               policy=report["policy"], seed=args.seed, env_id=report["env_id"],
+                               env_kwargs={**report["env_kwargs"], "task": report["task"]})
         report.setdefault("written", []).append(str(video))
     if args.json:
         print(json.dumps(report, indent=2))
@@ -132,63 +147,27 @@ def _cmd_evaluate(args) -> int:
     return 0
 
 
-def _check_evaluate_outputs(args) -> None:
-    """--out, --name and --video, before the evaluation (which takes up to a minute)."""
-    from ..atomic_files import check_output_dir, check_output_file
-
-    if args.out is not None:
-        out = check_output_dir(args.out, key="--out")
-        if args.name is not None and (not args.name or Path(args.name).name != args.name):
-            raise ParameterError("--name", f"must be a plain file stem, got {args.name!r}")
-        name = args.name or _default_stem(args)
-        for suffix in (".json",) + (() if args.no_plots else (".png",)):
-            check_output_file(out / f"{name}{suffix}", key="--name" if args.name else "--out")
-    if args.video:
-        check_output_file(args.video, key="--video", suffixes=(".mp4", ".gif"))
-
-
 def _default_stem(args) -> str:
     """The file stem ``--out`` gets without ``--name``: the policy's task as the evaluation reads it
     (``--task``, its run information's, else the environment's default)."""
-    from ..rl.evaluation import policy_task
-    from ..rl.policies import policy_env_kwargs, resolve_policy
-    from ..viz.evaluation_plots import default_stem
-
     path = resolve_policy(args.policy)
-    task = args.task or policy_task(policy_env_kwargs(path) or {})
+    task = args.task or policy_task(policy_env_kwargs(path) or {}, args.env or policy_env_id(path))
     return default_stem({"policy": str(path), "task": task})
-
-
-def _require_evaluate_extra(policy) -> None:
-    """Evaluation needs torch only for an SB3 zip that has no numpy export beside it."""
-    from ..rl.policies import needs_torch
-
-    if needs_torch(policy):
-        require_train_extra()
 
 
 def _cmd_optimize(args) -> int:
     import cma  # noqa: F401  (the optimize extra: a missing one is a one-line instruction)
     import tqdm  # noqa: F401  (the progress bar; part of the train and viz extras)
 
-    from ..rl.optimize import optimize, write_result
-
-    if args.out is not None:  # before the search
-        from ..atomic_files import check_output_dir
-
-        check_output_dir(args.out, key="--out")
-        if args.name is not None and (not args.name or Path(args.name).name != args.name):
-            raise ParameterError("--name", f"must be a plain file stem, got {args.name!r}")
-    elif args.name is not None:
-        raise CommandError("--name names the files written with --out DIR; give --out too")
+    check_out_and_name(args, lambda: f"optimized_{args.law}_{args.task}")
     result = optimize(
-        args.task, law=args.law, bins=args.bins, popsize=args.popsize, iterations=args.iterations,
-        sigma0=args.sigma0, vehicles=args.vehicles, constant_grid=args.constant_grid, seed=args.seed,
-        prototype=args.prototype, env_kwargs=parse_env_kwargs(args.env_kwargs) or None,
+        args.task, env_id=args.env, law=args.law, bins=args.bins, popsize=args.popsize,
+        iterations=args.iterations, sigma0=args.sigma0, vehicles=args.vehicles, constant_grid=args.constant_grid,
+        seed=args.seed, prototype=args.prototype, env_kwargs=parse_env_kwargs(args.env_kwargs) or None,
         progress_bar=not args.no_progress_bar, log=_progress_log("optimize"))
     d = result.to_dict()
-    summary = {k: d[k] for k in ("law", "bins", "best_return", "best_distance_m", "ratio_to_best_constant_return",
-                                 "wall_time_s")}
+    summary = {k: d[k] for k in ("env_id", "law", "bins", "best_return", "best_distance_m",
+                                 "ratio_to_best_constant_return", "wall_time_s")}
     summary["best_constant_return"] = d["constant"]["best_return"]
     summary["best_constant_speed_rad_s"] = d["constant"]["best_speed_rad_s"]
     if args.out is not None:
@@ -199,19 +178,7 @@ def _cmd_optimize(args) -> int:
 
 
 def _cmd_curves(args) -> int:
-    from ..rl.curves import aggregate_curves, curves_report, parse_baselines, write_curves
-
-    if args.out is None and args.name is not None:
-        raise CommandError("--name names the files written with --out DIR; give --out too")
-    if args.out is not None:  # before reading the runs
-        from ..atomic_files import check_output_dir, check_output_file
-
-        out = check_output_dir(args.out, key="--out")
-        name = args.name or "curves"
-        if Path(name).name != name:
-            raise ParameterError("--name", f"must be a plain file stem, got {name!r}")
-        for suffix in (".json",) + (() if args.no_plots else (".png",)):
-            check_output_file(out / f"{name}{suffix}", key="--name")
+    check_out_and_name(args, lambda: "curves")
     baselines = parse_baselines(args.baseline)
     agg = aggregate_curves(args.run_dirs)
     report = curves_report(agg, baselines)
@@ -238,19 +205,17 @@ def _cmd_export(args) -> int:
         # before anything is written: without the export extra this is one line (or use --no-onnx)
         import onnx  # noqa: F401
         import onnxruntime  # noqa: F401
-    from ..rl.export import export_policy
-
     written = export_policy(args.policy, args.out, onnx=not args.no_onnx, n_check=args.check)
     print(json.dumps({k: str(v) for k, v in written.items()}, indent=2))
     return 0
 
 
 def _register_optimize_export(sub) -> None:
-    from ..rl.optimize import LAWS
-
     p = add_command(sub, "optimize", "CMA-ES over a crank-angle feedback law or a periodic crank schedule"
                     " (the optimized baseline), on the batched simulator", _cmd_optimize)
-    p.add_argument("--task", default="cruise", help="SoftJet-v0 task (any with a scalar episode return)")
+    p.add_argument("--env", choices=ENV_IDS, default="SoftJet-v0",
+                   help="environment; on SoftJet3D-v0 the law drives the crank and the heading controller steers")
+    p.add_argument("--task", default="cruise", help="the environment's task (any with a scalar episode return)")
     p.add_argument("--law", default="crank_angle", choices=LAWS,
                    help="crank_angle: a speed per crank-angle bin and cable state; periodic: a speed per"
                    " segment of a period (the period optimized too)")
@@ -263,7 +228,7 @@ def _register_optimize_export(sub) -> None:
     p.add_argument("--constant-grid", type=int, default=11, help="constant speeds tried first (the start point)")
     p.add_argument("--seed", type=int, default=0, help="seeds CMA-ES and the vehicles")
     p.add_argument("--prototype", default="prototype3", help="prototype name or TOML path")
-    p.add_argument("--env-kwargs", nargs="*", metavar="KEY=VALUE", help="SoftJet-v0 options (values as YAML; 1e6 is a number, None null)")
+    p.add_argument("--env-kwargs", nargs="*", metavar="KEY=VALUE", help="environment options (values as YAML; 1e6 is a number, None null)")
     p.add_argument("--out", metavar="DIR", help="write <name>.json (the law) and <name>.png there (default: nothing)")
     p.add_argument("--name", help="file stem inside --out (default: optimized_<law>_<task>)")
     p.add_argument("--no-plots", action="store_true", help="with --out, write the JSON only")
@@ -291,8 +256,6 @@ def _register_optimize_export(sub) -> None:
 
 
 def register_commands(sub) -> None:
-    from ..rl.policies import shipped_laws
-
     _register_optimize_export(sub)
     p = add_command(sub, "train", "train PPO, SAC or TD3 on SoftJet-v0 or SoftJet3D-v0 (stable-baselines3, batched vehicles)",
                     _cmd_train)
@@ -321,18 +284,24 @@ def register_commands(sub) -> None:
     p.add_argument("-v", "--verbose", type=int, default=0, help="stable-baselines3 verbosity (0, 1, 2)")
 
     p = add_command(sub, "evaluate",
-                    "compare a policy with the best constant and two-speed crank schedules", _cmd_evaluate)
+                    "compare a policy with the baselines: SoftJet-v0's best constant and two-speed crank schedules,"
+                    " SoftJet3D-v0's heading controller at constant crank speeds", _cmd_evaluate)
     p.add_argument("--policy", required=True, metavar="NAME|ZIP",
                    help="a shipped policy by name (" + ", ".join(available("policy") + shipped_laws()) + "), an SB3"
                    " model zip (its normalization inside it or from a sibling *vecnormalize*.pkl; without torch,"
                    " its exported .npz),"
                    " a numpy policy .npz or an optimized law .json (softjet optimize), required")
+    p.add_argument("--env", choices=ENV_IDS,
+                   help="environment (default: the policy's, from its run information, else SoftJet-v0); a policy"
+                   " of another environment is refused")
     p.add_argument("--episodes", type=int, default=5, help="policy episodes (episode i seeded seed + i)")
     p.add_argument("--task", help="task (default: the one the policy was trained on, from its run information)")
     p.add_argument("--prototype", default="prototype3", help="prototype name or TOML path")
     p.add_argument("--seed", type=int, default=0, help="episode i uses seed + i")
-    p.add_argument("--grid", type=int, default=41, help="constant crank speeds in the baseline grid")
-    p.add_argument("--two-speed-grid", type=int, default=12, help="points per axis of the two-speed grid")
+    p.add_argument("--grid", type=int, help="constant crank speeds in the baseline grid (default: "
+                   + ", ".join(f"{v} on {k}" for k, v in DEFAULT_GRID.items())
+                   + "; on SoftJet3D-v0 the heading controller steers, each speed on --episodes vehicles)")
+    p.add_argument("--two-speed-grid", type=int, help="points per axis of SoftJet-v0's two-speed grid (default: 12)")
     p.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
     p.add_argument("--out", metavar="DIR",
                    help="also write the report (JSON) and its plot (PNG) into DIR (default: write nothing)")
@@ -340,6 +309,6 @@ def register_commands(sub) -> None:
     p.add_argument("--no-plots", action="store_true", help="with --out, write the JSON only")
     p.add_argument("--video", metavar="FILE", help="also render the policy's first episode (.mp4 or .gif)")
     p.add_argument("--env-kwargs", nargs="*", metavar="KEY=VALUE",
-                   help="SoftJet-v0 options for the evaluation episodes (values as YAML; 1e6 is a number, None null)")
+                   help="environment options for the evaluation episodes (values as YAML; 1e6 is a number, None null)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (it goes to stderr)")
 

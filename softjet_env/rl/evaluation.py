@@ -508,5 +508,5 @@ def report_lines(report: dict[str, Any]) -> list[str]:
     """A short human-readable summary of a report."""
     env_id = report.get("env_id", ENV_ID)
     head = (f"{env_id}, task {report['task']}, {report['prototype']}, {report['episodes']} episode(s) of "
-            f"{report['episode_seconds']:.0f} s")
+            f"{report['episode_seconds']:g} s")
     return [head] + (_free_lines(report) if env_id == FREE_ENV_ID else _TASK_LINES[report["task"]](report))

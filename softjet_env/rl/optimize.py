@@ -12,9 +12,11 @@ Two families of laws, each a vector of parameters in [-1, 1] (normalized actions
   piecewise-constant segments of a period T, the last parameter mapping [-1, 1] to T in
   [``PERIOD_RANGE_S``] on a log scale.
 
-:func:`optimize` runs CMA-ES (the ``cma`` package) over a law's parameters for any SoftJet-v0
-task with a scalar episode return (the sum of the task's rewards): one generation is ONE batch of
-``popsize x vehicles`` vehicles (:func:`softjet_env.rl.rollouts.rollout`), candidate c on
+:func:`optimize` runs CMA-ES (the ``cma`` package) over a law's parameters for any task of
+SoftJet-v0 or SoftJet3D-v0 with a scalar episode return (the sum of the task's rewards). On
+SoftJet3D-v0 the law drives the crank and the library's heading controller steers the nozzle
+(:class:`SteeredLaw`; on ``cruise`` it keeps the nozzle centred). One generation is ONE batch of
+``popsize x vehicles`` vehicles (:func:`softjet_env.rl.rollouts.rollout_episodes`), candidate c on
 vehicles seeded ``seed + r``, r < ``vehicles`` (with domain randomization each seed draws a
 vehicle). Before the search it evaluates a grid of constant speeds (the same batch machinery) and
 starts from the best, so the result is never worse than that constant on the same vehicles. The
@@ -38,13 +40,15 @@ import numpy as np
 
 from ..envs.tasks import VEHICLE_OBSERVATION
 from ..errors import ParameterError
-from .rollouts import episode_spec, rollout
+from .heading_controller import HeadingController
+from .rollouts import ENV_ID, check_env_id, episode_spec, rollout_episodes
 
 LAWS = ("crank_angle", "periodic")
 #: Period range (s) of the periodic schedule; the crank's own period at the top of P3's default
 #: range is 2 pi / 20.11 = 0.31 s, at 1 rad/s 6.3 s.
 PERIOD_RANGE_S = (0.2, 8.0)
-_OBS_INDEX = {e.name: i for i, e in enumerate(VEHICLE_OBSERVATION)}
+#: SoftJet-v0's observation names: a law's default (result files from before SoftJet3D-v0 laws).
+_NAMES_1DOF = tuple(e.name for e in VEHICLE_OBSERVATION)
 #: The format tag of the result JSON.
 FORMAT = "softjet-optimized-law-1"
 #: Largest search :func:`optimize` runs, in simulated vehicle-seconds ((constant_grid + popsize x
@@ -74,15 +78,22 @@ class CrankAngleLaw:
     ``params``: (2K,) for one law, or (L, 2K) for L laws, vehicle j using law ``j // repeat``
     (a population evaluated ``repeat`` vehicles per candidate). The crank angle alpha is
     atan2(sin, cos) of the observation's entries (rad, folded into [0, 2 pi)), bin
-    ``floor(K alpha / 2 pi)``; slack entries come first.
+    ``floor(K alpha / 2 pi)``; slack entries come first. ``observation_names``: the
+    environment's observation entries by name (default SoftJet-v0's).
     """
 
     kind = "crank_angle"
 
-    def __init__(self, params, bins: int, repeat: int = 1):
+    def __init__(self, params, bins: int, repeat: int = 1, observation_names=None):
         self.bins = _check_int("bins", bins, 1, 360)
         self.table = _rows(params, 2 * self.bins)
         self.repeat = _check_int("repeat", repeat, 1)
+        names = list(observation_names or _NAMES_1DOF)
+        missing = [k for k in ("sin_crank_angle", "cos_crank_angle", "cable_taut") if k not in names]
+        if missing:
+            raise ParameterError("observation_names", f"a crank-angle law reads {', '.join(missing)}, which the"
+                                 f" observation ({', '.join(names)}) lacks")
+        self.columns = {k: names.index(k) for k in ("sin_crank_angle", "cos_crank_angle", "cable_taut")}
 
     @staticmethod
     def dim(bins: int) -> int:
@@ -94,10 +105,10 @@ class CrankAngleLaw:
 
     def actions(self, obs, step: int = 0) -> np.ndarray:
         obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
-        alpha = np.mod(np.arctan2(obs[:, _OBS_INDEX["sin_crank_angle"]], obs[:, _OBS_INDEX["cos_crank_angle"]]),
-                       2.0 * math.pi)
+        col = self.columns
+        alpha = np.mod(np.arctan2(obs[:, col["sin_crank_angle"]], obs[:, col["cos_crank_angle"]]), 2.0 * math.pi)
         b = np.minimum((alpha * self.bins / (2.0 * math.pi)).astype(np.int64), self.bins - 1)
-        taut = (obs[:, _OBS_INDEX["cable_taut"]] > 0.5).astype(np.int64)
+        taut = (obs[:, col["cable_taut"]] > 0.5).astype(np.int64)
         law = _law_index(obs.shape[0], self.table.shape[0], self.repeat)
         return self.table[law, taut * self.bins + b]
 
@@ -187,13 +198,52 @@ def _check_int(key: str, value, low: int, high: int | None = None) -> int:
     return int(value)
 
 
-def make_law(law: str, params, bins: int, *, control_dt: float = 0.05, repeat: int = 1):
-    """A :class:`CrankAngleLaw` or :class:`PeriodicSchedule` by name."""
+class SteeredLaw:
+    """A crank law on SoftJet3D-v0: the law's crank action, the heading controller's nozzle actions
+    (:class:`~softjet_env.rl.heading_controller.HeadingController` of the observation's names).
+    ``actions`` and ``predict`` return (n, 3)."""
+
+    def __init__(self, law, observation_names):
+        self.law = law
+        self.kind = law.kind
+        self.steering = HeadingController(observation_names)
+
+    @property
+    def params(self) -> np.ndarray:
+        return self.law.params
+
+    def reset(self) -> None:
+        if hasattr(self.law, "reset"):
+            self.law.reset()
+
+    def actions(self, obs, step: int = 0) -> np.ndarray:
+        obs = np.atleast_2d(np.asarray(obs, dtype=np.float64))
+        a = np.asarray(self.steering(obs), dtype=np.float64)
+        a[:, 0] = self.law.actions(obs, step)
+        return a
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        single = np.ndim(observation) == 1
+        crank, _ = self.law.predict(np.atleast_2d(observation), state, episode_start, deterministic)
+        a = np.asarray(self.steering(np.atleast_2d(observation)), dtype=np.float64)
+        a[:, 0] = np.asarray(crank).reshape(-1)
+        return (a[0] if single else a), state
+
+    def describe(self) -> dict[str, Any]:
+        return {**self.law.describe(), "steering": "heading_controller"}
+
+
+def make_law(law: str, params, bins: int, *, control_dt: float = 0.05, repeat: int = 1, env_id: str = ENV_ID,
+             observation_names=None):
+    """A :class:`CrankAngleLaw` or :class:`PeriodicSchedule` by name; on SoftJet3D-v0 (``env_id``)
+    wrapped in a :class:`SteeredLaw` over ``observation_names`` (the environment's)."""
     if law == "crank_angle":
-        return CrankAngleLaw(params, bins, repeat=repeat)
-    if law == "periodic":
-        return PeriodicSchedule(params, bins, control_dt, repeat=repeat)
-    raise ParameterError("law", f"unknown law {law!r}; allowed: {', '.join(LAWS)}")
+        out = CrankAngleLaw(params, bins, repeat=repeat, observation_names=observation_names)
+    elif law == "periodic":
+        out = PeriodicSchedule(params, bins, control_dt, repeat=repeat)
+    else:
+        raise ParameterError("law", f"unknown law {law!r}; allowed: {', '.join(LAWS)}")
+    return out if check_env_id(env_id) == ENV_ID else SteeredLaw(out, observation_names)
 
 
 def law_dim(law: str, bins: int) -> int:
@@ -228,7 +278,7 @@ class OptimizationResult:
     wall_time_s: float
 
     def to_dict(self) -> dict[str, Any]:
-        return {"format": FORMAT, **self.law.describe(), "best_return": self.best_return,
+        return {"format": FORMAT, "env_id": self.settings["env_id"], **self.law.describe(), "best_return": self.best_return,
                 "best_distance_m": self.best_distance_m, "constant": self.constant,
                 "ratio_to_best_constant_return": _ratio(self.best_return, self.constant["best_return"]),
                 "history": self.history, "settings": self.settings, "env_kwargs": self.settings["env_kwargs"],
@@ -239,14 +289,24 @@ def _ratio(a: float, b: float) -> float | None:
     return float(a / b) if b > 0 else None
 
 
+def distance_of(res: dict[str, Any]) -> np.ndarray:
+    """The distance each vehicle swam in a :func:`~softjet_env.rl.rollouts.rollout_episodes` result
+    (m): SoftJet-v0's x(T) - x(0), SoftJet3D-v0's straight-line displacement |p(T) - p(0)|."""
+    start, final = res["start"], res["final"]
+    if "x_position" in final:
+        return np.asarray(final["x_position"], float) - np.asarray(start["x_position"], float)
+    return np.linalg.norm(np.asarray(final["position"], float) - np.asarray(start["position"], float), axis=1)
+
+
 def _evaluate(law_name, params, bins, spec, kw, seed, vehicles) -> tuple[np.ndarray, np.ndarray]:
     """Mean episode return and distance per candidate (rows of ``params``), one batch."""
     p = np.atleast_2d(params)
-    law = make_law(law_name, p, bins, control_dt=spec.control_dt, repeat=vehicles)
+    law = make_law(law_name, p, bins, control_dt=spec.control_dt, repeat=vehicles, env_id=spec.env_id,
+                   observation_names=spec.observation_names)
     seeds = np.tile(seed + np.arange(vehicles), p.shape[0])
-    res = rollout(_Controller(law), p.shape[0] * vehicles, env_kwargs=kw, seeds=seeds, record=False)
-    ret = res["episode_return"].reshape(p.shape[0], vehicles).mean(axis=1)
-    dist = res["distance"].reshape(p.shape[0], vehicles).mean(axis=1)
+    res = rollout_episodes(_Controller(law), p.shape[0] * vehicles, env_id=spec.env_id, env_kwargs=kw, seeds=seeds)
+    ret = res["return"].reshape(p.shape[0], vehicles).mean(axis=1)
+    dist = distance_of(res).reshape(p.shape[0], vehicles).mean(axis=1)
     if not np.all(np.isfinite(ret)):
         raise RuntimeError("a candidate's episode return is not finite")
     return ret, dist
@@ -265,18 +325,18 @@ def _duration(seconds: float) -> str:
     return f"{seconds / 3600:.1f} h"
 
 
-def optimize(task: str = "cruise", *, law: str = "crank_angle", bins: int = 12, popsize: int = 12,
+def optimize(task: str = "cruise", *, env_id: str = ENV_ID, law: str = "crank_angle", bins: int = 12, popsize: int = 12,
              iterations: int = 20, sigma0: float = 0.3, vehicles: int = 1, constant_grid: int = 11,
              seed: int = 0, prototype="prototype3", env_kwargs: dict[str, Any] | None = None,
              progress_bar: bool = True, log=None) -> OptimizationResult:
-    """CMA-ES over a crank law for a SoftJet-v0 task's mean episode return (maximized).
+    """CMA-ES over a crank law for the mean episode return of a task of ``env_id`` (maximized).
 
     ``bins`` K (crank-angle bins per cable state, or segments of the period); ``popsize``
     candidates per generation, each on ``vehicles`` vehicles (seeds ``seed + r``); ``iterations``
     generations; ``sigma0`` the initial step size in normalized-action units; ``constant_grid``
     constant speeds evaluated first, the best of which is the start point (and the timed probe
     of the time estimate). ``env_kwargs`` are
-    SoftJet-v0 options (``episode_seconds``, ``domain_randomization``, ...; unknown names are
+    the environment's options (``episode_seconds``, ``domain_randomization``, ...; unknown names are
     refused by the environment's config). The budget, :func:`budget_episodes`, is bounded by
     :data:`MAX_VEHICLE_SECONDS`; ``log`` (if given) is told it, and the time it will take as timed on the
     constant grid.
@@ -293,13 +353,13 @@ def optimize(task: str = "cruise", *, law: str = "crank_angle", bins: int = 12, 
     if isinstance(sigma0, bool) or not isinstance(sigma0, (int, float)) or not 0 < sigma0 <= 2:
         raise ParameterError("sigma0", f"must be a step size in (0, 2] (normalized action units), got {sigma0!r}")
     if env_kwargs is not None and not isinstance(env_kwargs, dict):
-        raise ParameterError("env_kwargs", f"expected a mapping of SoftJet-v0 options, got {env_kwargs!r}")
+        raise ParameterError("env_kwargs", f"expected a mapping of {env_id} options, got {env_kwargs!r}")
     episodes = budget_episodes(popsize, iterations, vehicles, constant_grid)
     if popsize * vehicles > MAX_BATCH:
         raise ParameterError("popsize", f"popsize x vehicles = {popsize * vehicles} vehicles in one batch; at most"
                              f" {MAX_BATCH}")
     kw = {**(env_kwargs or {}), "task": task, "prototype": prototype}
-    spec = episode_spec(kw)  # validates the task and every option
+    spec = episode_spec(kw, check_env_id(env_id))  # validates the task and every option
     if episodes * spec.episode_seconds > MAX_VEHICLE_SECONDS:
         raise ParameterError("iterations", f"the budget is {episodes:,} vehicle episodes ((constant_grid + popsize x"
                              f" iterations) x vehicles) of {spec.episode_seconds:g} s = {episodes * spec.episode_seconds:.3g}"
@@ -358,12 +418,14 @@ def optimize(task: str = "cruise", *, law: str = "crank_angle", bins: int = 12, 
     finally:
         if bar is not None:
             bar.close()
-    settings = {"task": task, "law": law, "bins": int(bins), "popsize": popsize, "iterations": iterations,
+    settings = {"env_id": env_id, "task": task, "law": law, "bins": int(bins), "popsize": popsize, "iterations": iterations,
                 "sigma0": float(sigma0), "vehicles": vehicles, "constant_grid": constant_grid, "seed": seed,
                 "prototype": str(prototype), "env_kwargs": {**(env_kwargs or {}), "task": task},
                 "episode_seconds": spec.episode_seconds, "control_dt_s": spec.control_dt,
-                "crank_speed_range_rad_s": [lo, hi], "cma_version": cma.__version__}
-    best_law = make_law(law, best_x, bins, control_dt=spec.control_dt)
+                "crank_speed_range_rad_s": [lo, hi], "observation_names": list(spec.observation_names),
+                "cma_version": cma.__version__}
+    best_law = make_law(law, best_x, bins, control_dt=spec.control_dt, env_id=env_id,
+                        observation_names=spec.observation_names)
     return OptimizationResult(best_law, best_r, best_d, constant, history, settings,
                               time.perf_counter() - t0)
 
@@ -392,7 +454,7 @@ def write_result(result: OptimizationResult, out_dir: str | os.PathLike, *, name
                    label=f"best constant ({result.constant['best_speed_rad_s']:.2f} rad/s)")
         ax.set_xlabel("candidate evaluations")
         ax.set_ylabel("mean episode return")
-        ax.set_title(f"CMA-ES, {s['law']} law (K = {s['bins']}), task {s['task']}, seed {s['seed']}")
+        ax.set_title(f"CMA-ES, {s['law']} law (K = {s['bins']}), {s['env_id']} task {s['task']}, seed {s['seed']}")
         ax.legend()
         written.append(atomic_savefig(fig, out / f"{stem}.png", dpi=110))
         plt.close(fig)
@@ -420,7 +482,9 @@ def load_law(path: str | os.PathLike):
         raise ParameterError("policy", f"cannot read the optimized law {p}: {exc}") from None
     if not isinstance(d, dict) or d.get("format") != FORMAT:
         raise ParameterError("policy", f"{p} is not a result of softjet optimize (format {FORMAT!r})")
-    return make_law(d["law"], d["params"], int(d["bins"]), control_dt=float(d["settings"]["control_dt_s"]))
+    settings = d["settings"]
+    return make_law(d["law"], d["params"], int(d["bins"]), control_dt=float(settings["control_dt_s"]),
+                    env_id=d.get("env_id", ENV_ID), observation_names=settings.get("observation_names"))
 
 
 def law_env_kwargs(path: str | os.PathLike) -> dict[str, Any]:
@@ -429,5 +493,12 @@ def law_env_kwargs(path: str | os.PathLike) -> dict[str, Any]:
     return dict(d["env_kwargs"])
 
 
+def law_env_id(path: str | os.PathLike) -> str:
+    """The environment an optimized law was found on (SoftJet-v0 for files from before SoftJet3D-v0)."""
+    d = json.loads(Path(path).read_text(encoding="utf-8"))
+    return str(d.get("env_id") or ENV_ID)
+
+
 __all__ = ["FORMAT", "LAWS", "MAX_BATCH", "MAX_VEHICLE_SECONDS", "PERIOD_RANGE_S", "CrankAngleLaw", "OptimizationResult", "PeriodicSchedule",
-           "budget_episodes", "is_law_file", "law_dim", "law_env_kwargs", "load_law", "make_law", "optimize", "write_result"]
+           "SteeredLaw", "budget_episodes", "distance_of", "is_law_file", "law_dim", "law_env_id", "law_env_kwargs",
+           "load_law", "make_law", "optimize", "write_result"]

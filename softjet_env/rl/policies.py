@@ -148,12 +148,13 @@ def policy_env_kwargs(model_path: str | os.PathLike) -> dict[str, Any] | None:
 
 
 def policy_env_id(model_path: str | os.PathLike) -> str:
-    """The environment id a policy was trained on (its run information's ``env_id``; SoftJet-v0
-    when it has none, as runs from before SoftJet3D-v0 and optimized laws)."""
-    from .optimize import is_law_file
+    """The environment id a policy was trained on (its run information's ``env_id``, an optimized
+    law's ``env_id``; SoftJet-v0 when it has none, as runs and laws from before SoftJet3D-v0)."""
+    from .optimize import is_law_file, law_env_id
 
-    info = None if is_law_file(model_path) else _run_info(model_path)[0]
-    return str((info or {}).get("env_id") or ENV_ID)
+    if is_law_file(model_path):
+        return law_env_id(model_path)
+    return str((_run_info(model_path)[0] or {}).get("env_id") or ENV_ID)
 
 
 def _run_info(model_path) -> tuple[dict[str, Any] | None, Path | None]:

@@ -8,6 +8,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..atomic_files import atomic_savefig, atomic_write_json
 
 
@@ -41,6 +43,8 @@ def plot_evaluation(report: dict[str, Any], d: dict[str, Any], path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    if report.get("env_id") == "SoftJet3D-v0":
+        return _plot_free(report, d, path, plt)
     const, two, pol = d["const"], d["two"], d["policy"]
     t = const["t"]
     fig, axes = plt.subplots(3, 1, figsize=(9, 10), constrained_layout=True)
@@ -106,3 +110,37 @@ def plot_evaluation(report: dict[str, Any], d: dict[str, Any], path) -> Path:
     return out
 
 
+
+
+def _plot_free(report: dict[str, Any], d: dict[str, Any], path, plt) -> Path:
+    """SoftJet3D-v0: the mean return against the heading controller's crank speed (the policy's as a
+    line), and the paths of the first episode seen from above."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
+    c, p = report["constant"], report.get("policy_result")
+    ax = axes[0]
+    ax.plot(report["constant_grid"]["speeds_rad_s"], c["mean_returns"], "o-", ms=3,
+            label="heading controller, constant crank speed")
+    if p is not None:
+        ax.axhline(p["mean_return"], color="C3", label="policy")
+    ax.set_xlabel("crank speed (rad/s)")
+    ax.set_ylabel(f"mean return ({report['episodes']} episode(s))")
+    ax.set_title(f"{report['prototype']}, SoftJet3D-v0 task {report['task']}")
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    series = [(f"heading controller {c['best_speed_rad_s']:.2f} rad/s", d["const"], "C0")]
+    if d.get("policy") is not None:
+        series.append(("policy", d["policy"], "C3"))
+    for label, res, color in series:
+        if "position" in res["trace"]:
+            xy = res["trace"]["position"][:, 0, :2]
+            start = res["start"]["position"][0, :2]
+            ax.plot(np.r_[start[0], xy[:, 0]], np.r_[start[1], xy[:, 1]], color=color, label=label)
+    ax.plot([0.0], [0.0], "ko", ms=4)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("first episode, seen from above")
+    ax.legend(fontsize=8)
+    out = atomic_savefig(fig, path, dpi=90)
+    plt.close(fig)
+    return out

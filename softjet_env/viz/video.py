@@ -9,10 +9,18 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
+import gymnasium as gym  # (the ids are registered on importing the package)
 import numpy as np
 
+from ..atomic_files import atomic_write, check_output_file
 from ..errors import ParameterError
+from ..limits import check_crank_speed
+from ..rl.baselines import to_action
+from ..rl.heading_controller import HeadingController
+from ..rl.policies import ENV_ID, load_policy, policy_env_id, policy_env_kwargs
+from ..rl.rollouts import check_env_id
 
 #: Frame sizes (pixels) the recorder accepts: MuJoCo's offscreen buffer and the encoders handle
 #: these; an H.264 MP4 needs even sizes.
@@ -28,8 +36,6 @@ class VideoError(RuntimeError):
 def check_video_options(out, *, seconds, width, height, fps, key: str = "out") -> Path:
     """The output path, if every option is valid; a ParameterError naming the first bad one
     (``key`` names the output path: a .mp4 or .gif file that can be written)."""
-    from ..atomic_files import check_output_file
-
     out = check_output_file(out, key=key, suffixes=(".mp4", ".gif"))
     if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not (
             math.isfinite(seconds) and 0 < seconds <= MAX_SECONDS):
@@ -45,59 +51,63 @@ def check_video_options(out, *, seconds, width, height, fps, key: str = "out") -
 
 
 def record_rollout(out, *, prototype="prototype3", seconds=6.0, crank_speed=7.65, policy=None,
-                   width=640, height=480, fps=20, seed=0, env_kwargs=None) -> Path:
-    """Render ``seconds`` of SoftJet-v0 at a constant crank speed (rad/s) or a policy to ``out``.
+                   width=640, height=480, fps=20, seed=0, env_kwargs=None, env_id: str | None = None) -> Path:
+    """Render ``seconds`` of SoftJet-v0 or SoftJet3D-v0 at a constant crank speed (rad/s) or under a
+    policy to ``out``.
 
-    ``policy``: the path of a SoftJet-v0 policy; one trained on another environment (SoftJet3D-v0)
-    is refused before anything is built (the recorder renders SoftJet-v0 only)."""
+    ``policy``: the path of a policy file; the video is of the environment it was trained on
+    (``env_id``, if given, must be that one), under the options of its run information (its task
+    and observation), updated by ``env_kwargs``. Without a policy, ``env_id`` (default SoftJet-v0)
+    at ``crank_speed``; on SoftJet3D-v0 the library's heading controller steers the nozzle
+    (:mod:`softjet_env.rl.heading_controller`) toward the task's goal, if it has one. SoftJet3D-v0's
+    frames carry its markers (the jet, the waypoints)."""
     out = check_video_options(out, seconds=seconds, width=width, height=height, fps=fps)
+    if env_id is not None:
+        check_env_id(env_id)
+    kwargs: dict[str, Any] = {}
     if policy is not None:
-        from ..rl.policies import ENV_ID, policy_env_id
-
-        env_id = policy_env_id(policy)
-        if env_id != ENV_ID:
-            raise ParameterError("policy", f"{Path(policy).stem} is a {env_id} policy; record renders"
-                                 f" {ENV_ID} only (a {ENV_ID} policy, or no policy)")
-    import gymnasium as gym
-
-    kwargs = dict(prototype=prototype, render_mode="rgb_array", width=width, height=height)
+        trained = policy_env_id(policy)
+        if env_id is not None and env_id != trained:
+            raise ParameterError("env", f"{Path(policy).stem} is a {trained} policy, not a {env_id} one")
+        env_id = trained
+        kwargs.update(policy_env_kwargs(policy) or {})
+    env_id = env_id or ENV_ID
     kwargs.update(env_kwargs or {})
-    env = gym.make("SoftJet-v0", **kwargs)
+    kwargs.update(prototype=prototype, render_mode="rgb_array", width=width, height=height)
+    env = gym.make(env_id, **kwargs)
     base = env.unwrapped
-    model = None
-    if policy is not None:
-        from ..rl.policies import load_policy
-
-        model = load_policy(policy)
-    lo, hi = base.crank_speed_range
-    if model is None:
-        from ..limits import check_crank_speed
-
-        check_crank_speed("crank_speed", crank_speed, base.physics_dt)
+    config = base.config
+    lo, hi = config.crank_speed_range
+    if policy is None:
+        check_crank_speed("crank_speed", crank_speed, config.physics_dt)
         if not lo <= crank_speed <= hi:
             raise ParameterError("crank_speed", f"must lie in the environment's crank_speed_range"
                                  f" [{lo:g}, {hi:g}] rad/s, got {crank_speed!r}")
-    a_const = np.array([2.0 * (crank_speed - lo) / (hi - lo) - 1.0], dtype=np.float32)
-    steps = int(round(seconds / base.control_dt))
-    every = max(1, int(round(1.0 / (fps * base.control_dt))))
+    a_const = to_action(crank_speed, (lo, hi))
+    if policy is not None:
+        model = load_policy(policy)
+        controller = lambda obs: model.predict(obs, deterministic=True)[0]  # noqa: E731
+    elif env_id == ENV_ID:
+        controller = lambda obs: np.array([a_const], dtype=np.float32)  # noqa: E731
+    else:
+        controller = HeadingController.for_env(env, crank_action=a_const)
+    steps = int(round(seconds / config.control_dt))
+    every = max(1, int(round(1.0 / (fps * config.control_dt))))
     obs, _ = env.reset(seed=seed)
     frames = [env.render()]
     for i in range(steps):
-        action = model.predict(obs, deterministic=True)[0] if model is not None else a_const
-        obs, _, term, trunc, _ = env.step(action)
-        if (i + 1) % every == 0:
+        obs, _, term, trunc, _ = env.step(controller(obs))
+        if (i + 1) % every == 0 or term or trunc:
             frames.append(env.render())
         if term or trunc:
             break
     env.close()
-    return write_frames(out, frames, 1.0 / (every * base.control_dt))
+    return write_frames(out, frames, 1.0 / (every * config.control_dt))
 
 
 def write_frames(out, frames, rate: float) -> Path:
     """Encode RGB ``frames`` at ``rate`` frames per second to ``out`` (.gif or .mp4), atomically."""
     import imageio.v2 as imageio
-
-    from ..atomic_files import atomic_write
 
     out = Path(out)
 
