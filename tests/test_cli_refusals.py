@@ -334,14 +334,13 @@ def test_record_out_is_checked_before_the_environment_is_built(tmp_path, capsys,
     assert first_line(capsys) == f"softjet record: error: out: '{tmp_path}/v.avi' must end in .mp4 or .gif"
 
 
-def test_record_refuses_a_softjet3d_policy_its_help_lists(tmp_path, capsys, no_work):
-    with pytest.raises(SystemExit):
-        main(["record", "--help"])
-    assert "ppo_heading_residual" in capsys.readouterr().out
-    out = tmp_path / "v.mp4"
-    assert main(["record", "--policy", "ppo_heading_residual", "--out", str(out)]) == 2
-    assert first_line(capsys) == ("softjet record: error: policy: ppo_heading_residual is a SoftJet3D-v0 policy;"
-                                  " record renders SoftJet-v0 only (a SoftJet-v0 policy, or no policy)")
+@pytest.mark.parametrize("command", ["record", "evaluate"])
+def test_a_policy_of_another_environment_than_env_is_refused_before_any_work(tmp_path, capsys, no_work, command):
+    out = ["--out", str(tmp_path / "v.mp4")] if command == "record" else []
+    assert main([command, "--env", "SoftJet-v0", "--policy", "ppo_heading_residual", *out]) == 2
+    line = first_line(capsys)
+    assert line.startswith(f"softjet {command}: error: env: ") and line.endswith(
+        "ppo_heading_residual is a SoftJet3D-v0 policy, not a SoftJet-v0 one"), line
     assert list(tmp_path.iterdir()) == []
 
 

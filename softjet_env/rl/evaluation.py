@@ -43,6 +43,7 @@ import dataclasses
 import math
 import os
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -286,7 +287,7 @@ def evaluate(policy=None, *, env_id: str | None = None, task: str | None = None,
     if policy_path is not None:
         trained_env = policy_env_id(policy_path)
         if env_id is not None and env_id != trained_env:
-            raise ParameterError("env", f"{policy_path} is a {trained_env} policy, not a {env_id} one")
+            raise ParameterError("env", f"{Path(policy_path).stem} is a {trained_env} policy, not a {env_id} one")
     env_id = env_id or trained_env or ENV_ID
     grid = DEFAULT_GRID[env_id] if grid is None else grid
     if env_id == FREE_ENV_ID and two_speed_grid_points is not None:
