@@ -116,10 +116,7 @@ def run(config: str = "ppo_cruise", steps: int = 20_000, seed: int = 0, n_envs: 
         def _on_step(self) -> bool:
             return True
 
-    cls = tr._algo_class(algo)
-    kwargs = tr._add_action_noise(algo, hp["algo_kwargs"], venv.action_space.shape[0])
-    model = cls(hp["policy"], venv, seed=seed, device="cpu", verbose=0,
-                policy_kwargs=hp["policy_kwargs"] or None, **kwargs)
+    model = tr.make_model(algo, hp, venv, seed=seed)
     model.train = train_clock.wrap(model.train)
     model.set_logger(tr.logger_without_folder(0))  # SB3's default leaves an empty SB3-<date> folder in /tmp
     rollouts = Rollouts()

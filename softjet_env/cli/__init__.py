@@ -19,20 +19,12 @@ import sys
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from ..errors import ParameterError  # noqa: E402  (after MUJOCO_GL)
+from ..extras import extra_of  # noqa: E402
 from ..viz.video import VideoError  # noqa: E402
 
 #: Modules that add sub-commands through a ``register_commands(subparsers)`` function, in the
 #: order ``softjet --help`` lists them.
 COMMAND_MODULES = ("model", "media", "paper", "fit", "rl", "sweep", "verify")
-
-#: Optional modules -> the extra that provides them (``pip install "softjet-env[EXTRA]"``).
-_EXTRA_OF = {
-    "torch": "train", "stable_baselines3": "train", "yaml": "train", "tensorboard": "train",
-    "ray": "ray", "pyarrow": "ray",
-    "matplotlib": "viz", "imageio": "viz", "imageio_ffmpeg": "viz", "tqdm": "viz", "rich": "viz",
-    "cma": "optimize", "onnx": "export", "onnxruntime": "export",
-}
-
 
 class CommandError(Exception):
     """A mistake at the command line that is not a library ParameterError (printed as one line)."""
@@ -63,7 +55,7 @@ def add_command(subparsers, name: str, help: str, func, description: str | None 
 def missing_extra_message(exc: ModuleNotFoundError) -> str | None:
     """The install instruction for a missing optional dependency, or None if it is not one."""
     root = (exc.name or "").split(".")[0]
-    extra = _EXTRA_OF.get(root)
+    extra = extra_of(root)
     if extra is None:
         return None
     if extra == "train":

@@ -334,12 +334,36 @@ def save_model_atomic(model, path: str | os.PathLike, run_info: dict[str, Any] |
     return atomic_write(path, write)
 
 
+def zoo_dict(value, key: str, names: dict[str, Any] | None = None) -> dict[str, Any]:
+    """An rl-zoo3 dict-valued entry as a dict: a mapping, None ({}), or a string such as
+    ``"dict(norm_obs=True)"`` evaluated as rl-zoo3 does, without builtins (``names``: what the
+    string may name besides ``dict``, e.g. torch's ``nn`` in ``policy_kwargs``)."""
+    if value is None:
+        return {}
+    if isinstance(value, dict):
+        return dict(value)
+    try:
+        out = eval(str(value), {"dict": dict, **(names or {}), "__builtins__": {}}, {})  # noqa: S307
+    except Exception as exc:
+        raise ParameterError(key, f"cannot evaluate {value!r}: {exc}") from None
+    if not isinstance(out, dict):
+        raise ParameterError(key, f"must evaluate to a dict, got {out!r}")
+    return out
+
+
+def normalize_setting(value) -> tuple[bool, dict[str, Any]]:
+    """rl-zoo3's ``normalize`` entry: (whether VecNormalize wraps the env, its keyword arguments);
+    a bool, or a dict string of VecNormalize's arguments (``"dict(norm_obs=True, norm_reward=False)"``,
+    which means True). The one reading, for training and for loading a policy."""
+    if isinstance(value, (str, dict)):
+        return True, zoo_dict(value, "normalize")
+    return bool(value), {}
+
+
 def _was_normalized(info: dict[str, Any] | None) -> bool:
     """Whether a run's information says it trained with VecNormalize on observations."""
-    value = ((info or {}).get("hyperparams") or {}).get("normalize", False)
-    if isinstance(value, str):
-        return "norm_obs=false" not in value.replace(" ", "").lower()
-    return bool(value)
+    normalized, kwargs = normalize_setting(((info or {}).get("hyperparams") or {}).get("normalize", False))
+    return normalized and bool(kwargs.get("norm_obs", True))
 
 
 def _normalization(path: Path) -> tuple[dict[str, Any] | None, Path | None]:

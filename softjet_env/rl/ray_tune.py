@@ -57,8 +57,8 @@ _CHECKPOINT_FILES = ("model.zip", "model_vecnormalize.pkl", "run_info.json", "co
 
 def _tune():
 
-    require("ray", "ray")
-    return require("ray.tune", "ray")
+    require("ray")
+    return require("ray.tune")
 
 
 def tune_space(space: dict[str, tuple]) -> dict[str, Any]:
@@ -238,7 +238,7 @@ def tune_ppo(config: str | Path, out: str | Path, *, num_trials: int = 8, max_st
     space = PPO_SPACE if space is None else space
 
     for module in ("torch", "stable_baselines3", "yaml"):  # here, not as failed trials on the workers
-        require(module, "train")
+        require(module)
     tune = _tune()
     param_space = tune_space(space)
     from ray.tune.schedulers import ASHAScheduler

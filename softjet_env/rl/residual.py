@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
+from .policies import zoo_dict
 
 #: The format tag of a residual spec.
 FORMAT = "softjet-residual-1"
@@ -59,18 +60,10 @@ _ENV_IDS = ("SoftJet-v0", "SoftJet3D-v0")
 # -- the spec -------------------------------------------------------------------------------------------
 def _eval_text(value, key: str) -> dict[str, Any]:
     """``"dict(base='x', scale=0.3)"`` (rl-zoo3's style of dict-valued strings) or a mapping -> dict."""
-    if isinstance(value, dict):
-        return dict(value)
-    if not isinstance(value, str):
+    if not isinstance(value, (dict, str)):
         raise ParameterError(key, f"expected a dict or a string such as \"dict(base='heading_controller',"
                              f" scale=0.3)\", got {value!r}")
-    try:
-        out = eval(value, {"dict": dict, "__builtins__": {}}, {})  # noqa: S307 (no builtins, as rl-zoo3)
-    except Exception as exc:
-        raise ParameterError(key, f"cannot evaluate {value!r}: {exc}") from None
-    if not isinstance(out, dict):
-        raise ParameterError(key, f"must evaluate to a dict, got {out!r}")
-    return out
+    return zoo_dict(value, key)
 
 
 def _number(key: str, value) -> float:

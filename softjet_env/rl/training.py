@@ -35,7 +35,7 @@ from typing import Any
 
 from ..atomic_files import atomic_write, atomic_write_json, check_output_dir
 from ..errors import ParameterError
-from .policies import RUN_INFO, save_model_atomic, vecnormalize_path_for
+from .policies import RUN_INFO, normalize_setting, save_model_atomic, vecnormalize_path_for, zoo_dict
 
 ENV_ID = "SoftJet-v0"
 #: The environment ids a config may train, each with its SB3 VecEnv and options class.
@@ -49,7 +49,8 @@ _ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "poli
 _SOFTJET_KEYS = ("residual",)
 
 
-def _algo_class(algo: str):
+def algo_class(algo: str):
+    """SB3's class of ``algo`` ("ppo", "sac", "td3")."""
     import stable_baselines3 as sb3
 
     algo = algo.lower()
@@ -125,7 +126,7 @@ def algo_arguments(algo: str) -> list[str]:
     """Keyword arguments the algorithm's constructor takes (what a config may set besides rl-zoo3's keys)."""
     import inspect
 
-    cls = _algo_class(algo)
+    cls = algo_class(algo)
     skip = {"self", "policy", "env", "policy_kwargs", "seed", "device", "verbose", "tensorboard_log",
             "_init_setup_model", "action_noise"}
     params = inspect.signature(cls.__init__).parameters
@@ -180,20 +181,12 @@ def check_env_kwargs(env_kwargs: dict[str, Any], env_id: str = ENV_ID) -> None:
 
 
 def _eval_dict(text, key: str) -> dict[str, Any]:
-    """rl-zoo3 evaluates dict-valued strings such as ``"dict(net_arch=[64, 64])"``."""
-    if text is None:
-        return {}
-    if isinstance(text, dict):
-        return dict(text)
-    import torch.nn as nn  # noqa: F401  (names allowed in the string, as in rl-zoo3)
+    """rl-zoo3 evaluates dict-valued strings such as ``"dict(net_arch=[64, 64])"`` (torch's ``nn`` named)."""
+    if isinstance(text, str):
+        import torch.nn as nn  # (the train extra; names allowed in the string, as in rl-zoo3)
 
-    try:
-        value = eval(str(text), {"dict": dict, "nn": nn, "__builtins__": {}}, {})  # noqa: S307
-    except Exception as exc:  # pragma: no cover - message only
-        raise ParameterError(key, f"cannot evaluate {text!r}: {exc}") from None
-    if not isinstance(value, dict):
-        raise ParameterError(key, f"must evaluate to a dict, got {value!r}")
-    return value
+        return zoo_dict(text, key, {"nn": nn})
+    return zoo_dict(text, key)
 
 
 def _schedule(value):
@@ -215,13 +208,7 @@ def parse_hyperparams(hp: dict[str, Any]) -> dict[str, Any]:
     unsupported = [k for k in ("env_wrapper", "frame_stack", "callback", "vec_env_wrapper") if hp.get(k)]
     if unsupported:
         raise ParameterError("config", f"keys not supported by `softjet train`: {unsupported}")
-    normalize = hp.get("normalize", False)
-    if isinstance(normalize, str):
-        norm_kwargs = _eval_dict(normalize, "normalize")
-        normalize = True
-    else:
-        norm_kwargs = {}
-        normalize = bool(normalize)
+    normalize, norm_kwargs = normalize_setting(hp.get("normalize", False))
     norm_kwargs.update(_eval_dict(hp.get("normalize_kwargs"), "normalize_kwargs"))
     algo_kwargs = {k: v for k, v in hp.items() if k not in _ZOO_KEYS and k not in _SOFTJET_KEYS}
     for key in ("learning_rate", "clip_range", "clip_range_vf"):
@@ -244,7 +231,7 @@ def parse_hyperparams(hp: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _add_action_noise(algo: str, algo_kwargs: dict[str, Any], n_actions: int) -> dict[str, Any]:
+def add_action_noise(algo: str, algo_kwargs: dict[str, Any], n_actions: int) -> dict[str, Any]:
     """rl-zoo3's ``noise_type``/``noise_std`` keys -> an action-noise object (TD3/SAC)."""
     kwargs = dict(algo_kwargs)
     noise_type = kwargs.pop("noise_type", None)
@@ -262,6 +249,15 @@ def _add_action_noise(algo: str, algo_kwargs: dict[str, Any], n_actions: int) ->
     else:
         raise ParameterError("noise_type", f"unknown {noise_type!r}")
     return kwargs
+
+
+def make_model(algo: str, hp: dict[str, Any], venv, *, seed: int | None, device: str = "cpu", verbose: int = 0,
+               tensorboard_log: str | None = None):
+    """A new SB3 model of ``algo`` on ``venv`` from parsed hyper-parameters (:func:`parse_hyperparams`):
+    the policy, its kwargs, the algorithm's arguments and rl-zoo3's action noise (:func:`add_action_noise`)."""
+    kwargs = add_action_noise(algo, hp["algo_kwargs"], venv.action_space.shape[0])
+    return algo_class(algo)(hp["policy"], venv, seed=seed, device=device, verbose=verbose,
+                            tensorboard_log=tensorboard_log, policy_kwargs=hp["policy_kwargs"] or None, **kwargs)
 
 
 def logger_without_folder(verbose: int):
@@ -471,7 +467,7 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
     if not algo:
         raise ParameterError("algo", f"cannot tell the algorithm from the config name {config.name!r}"
                              f" (expected it to start with {', '.join(ALGOS)}): give --algo")
-    cls = _algo_class(algo)
+    cls = algo_class(algo)
     env_id = config_env_id(config)
     raw_config = load_config(config, env_id)
     from .curves import CURVE_KEYS, resolve_eval_settings
@@ -525,9 +521,7 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
         model._last_obs = None
         model._last_original_obs = None
     else:
-        kwargs = _add_action_noise(algo, hp["algo_kwargs"], venv.action_space.shape[0])
-        model = cls(hp["policy"], venv, seed=seed, device=device, verbose=verbose,
-                    tensorboard_log=tb_dir, policy_kwargs=hp["policy_kwargs"] or None, **kwargs)
+        model = make_model(algo, hp, venv, seed=seed, device=device, verbose=verbose, tensorboard_log=tb_dir)
         if residual is not None:
             from .residual import prepare_model
 
