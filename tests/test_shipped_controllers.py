@@ -91,10 +91,11 @@ def test_shipped_waypoint_controller_swims_the_timed_courses_faster_than_the_hea
     assert ours.mean() == pytest.approx(230.46, abs=0.5)
 
 
-def test_evaluate_refuses_a_softjet3d_policy_by_name():
+def test_evaluate_refuses_a_two_speed_grid_for_a_softjet3d_policy_before_loading_it(monkeypatch):
     from softjet_env.errors import ParameterError
-    from softjet_env.rl.evaluation import evaluate
+    from softjet_env.rl import evaluation
 
-    with pytest.raises(ParameterError, match="trained on SoftJet3D-v0") as err:
-        evaluate("ppo_heading_residual", episodes=1, grid=2, two_speed_grid_points=2)
-    assert err.value.key == "policy"
+    monkeypatch.setattr(evaluation, "load_policy", lambda *a, **k: pytest.fail("loaded before refusing"))
+    with pytest.raises(ParameterError, match="SoftJet3D-v0 has no two-speed baseline") as err:
+        evaluation.evaluate("ppo_heading_residual", episodes=1, grid=2, two_speed_grid_points=2)
+    assert err.value.key == "two_speed_grid"
