@@ -23,7 +23,7 @@ from pathlib import Path
 
 from softjet_env.atomic_files import atomic_savefig, atomic_write, atomic_write_json, check_output_dir
 from softjet_env.resources import available
-from softjet_env.rl.policies import policy_env_id, resolve_policy, residual_spec_for, shipped_laws
+from softjet_env.rl.policies import policy_env_id, residual_spec_for, resolve_policy, shipped_laws
 
 ENVS = ("SoftJet-v0", "SoftJet3D-v0")
 

@@ -35,8 +35,9 @@ from typing import Any
 
 import numpy as np
 
-from ..atomic_files import atomic_savefig, atomic_write_json
+from ..atomic_files import atomic_savefig, atomic_write, atomic_write_json
 from ..errors import ParameterError
+from .policies import save_model_atomic
 
 CURVE_FILE = "curve.json"
 BEST_MODEL = "best_model.zip"
@@ -189,9 +190,6 @@ def make_curve_callback(eval_env, train_env, *, eval_freq: int, run_dir, run_inf
     ``resume`` an existing curve keeps its entries before the resumed step count and its best model.
     """
     from stable_baselines3.common.callbacks import BaseCallback
-
-    from ..atomic_files import atomic_write
-    from .policies import save_model_atomic
 
     if wrapper_chain(eval_env) != wrapper_chain(train_env):
         raise RuntimeError(f"the evaluation environment {wrapper_chain(eval_env)} is not built like the"

@@ -26,8 +26,12 @@ from typing import Any
 
 import numpy as np
 
+from ..atomic_files import atomic_write, check_output_dir, check_output_file
 from ..errors import ParameterError
 from .numpy_policy import NumpyPolicy
+from .optimize import is_law_file
+from .policies import NormalizedPolicy, load_policy, resolve_policy
+from .residual import ResidualPolicy
 
 _ACTIVATION_NAMES = {"Tanh": "tanh", "ReLU": "relu", "ELU": "elu", "LeakyReLU": "leaky_relu"}
 #: Largest |difference| allowed between an export and SB3's predict in the check.
@@ -36,8 +40,6 @@ CHECK_ATOL = 1e-5
 
 def _residual_of(policy):
     """(the network policy, the residual spec or None)."""
-    from .residual import ResidualPolicy
-
     if isinstance(policy, ResidualPolicy):
         return policy.residual, policy.spec
     return policy, None
@@ -45,8 +47,6 @@ def _residual_of(policy):
 
 def _unwrap(policy):
     """(SB3 model, normalization (mean, var, clip, epsilon) or None); a residual policy's network."""
-    from .policies import NormalizedPolicy
-
     policy = _residual_of(policy)[0]
     if isinstance(policy, NormalizedPolicy):
         return policy.model, (policy.mean, policy.var, policy.clip_obs, policy.epsilon)
@@ -154,8 +154,6 @@ def export_onnx(policy, path: str | os.PathLike) -> Path:
     import torch
 
     _refuse_onnx_residual(policy)
-    from ..atomic_files import atomic_write
-
     module = _torch_module(policy)
     n_obs = _unwrap(policy)[0].observation_space.shape[0]
     buf = io.BytesIO()
@@ -178,8 +176,6 @@ def onnx_predict(path: str | os.PathLike, obs) -> np.ndarray:
 
 
 def save_numpy_policy(npol: NumpyPolicy, path: str | os.PathLike) -> Path:
-    from ..atomic_files import atomic_write
-
     arrays = npol.arrays()
 
     def write(p: Path) -> None:
@@ -217,8 +213,6 @@ def export_targets(out: str | os.PathLike, source: str | os.PathLike | None = No
     naming ``--out``: a folder without a source to name the files after, a path under a file, an
     unwritable folder.
     """
-    from ..atomic_files import check_output_dir, check_output_file
-
     text = str(out)
     if text.endswith(("/", os.sep)) or Path(out).is_dir():
         if source is None:
@@ -235,8 +229,6 @@ def export_targets(out: str | os.PathLike, source: str | os.PathLike | None = No
 
 def _check_exportable(path: Path) -> None:
     """Export takes an SB3 model zip; a numpy export or an optimized law is refused by name."""
-    from .optimize import is_law_file
-
     if path.suffix == ".npz":
         raise ParameterError("policy", f"{path} is already a numpy export; export takes a stable-baselines3 model"
                              " zip (or a shipped policy's name)")
@@ -255,8 +247,6 @@ def export_policy(policy, out: str | os.PathLike, *, onnx: bool = True, n_check:
     ``predict(deterministic=True)`` on that many observations and a difference above
     :data:`CHECK_ATOL` is an error (the files are then removed).
     """
-    from .policies import load_policy, resolve_policy
-
     meta: dict[str, Any] = {}
     if isinstance(n_check, bool) or not isinstance(n_check, (int, np.integer)) or n_check < 0:
         raise ParameterError("check", f"must be an integer >= 0 (observations), got {n_check!r}")

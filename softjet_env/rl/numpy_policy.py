@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
+from .residual import BaseController, check_spec, residual_action
 
 #: The format tag stored in every exported file.
 FORMAT = "softjet-numpy-policy-1"
@@ -72,8 +73,6 @@ class NumpyPolicy:
         self.residual = None
         self._base = None
         if residual is not None:
-            from .residual import BaseController, check_spec
-
             self.residual = check_spec(residual)
             self._base = BaseController(self.residual)
             if self._base.n_actions != self.n_actions:
@@ -119,8 +118,6 @@ class NumpyPolicy:
             a = self.action_low + 0.5 * (a + 1.0) * (self.action_high - self.action_low)
         a = a.astype(np.float32)
         if self._base is not None:  # rounded to float32 first, as SB3's predict hands it over
-            from .residual import residual_action
-
             a = residual_action(self._base(obs2), a, self.residual["scale"]).astype(np.float32)
         return (a[0] if single else a), state
 

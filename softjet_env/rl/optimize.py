@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from ..atomic_files import atomic_savefig, atomic_write_json
 from ..envs.tasks import VEHICLE_OBSERVATION
 from ..errors import ParameterError
 from .heading_controller import HeadingController
@@ -433,8 +434,6 @@ def optimize(task: str = "cruise", *, env_id: str = ENV_ID, law: str = "crank_an
 def write_result(result: OptimizationResult, out_dir: str | os.PathLike, *, name: str | None = None,
                  plots: bool = True) -> list[Path]:
     """``<out_dir>/<name>.json`` (the law and history) and ``<name>.png`` (convergence), atomically."""
-    from ..atomic_files import atomic_savefig, atomic_write_json
-
     s = result.settings
     stem = name or f"optimized_{s['law']}_{s['task']}"
     out = Path(out_dir)

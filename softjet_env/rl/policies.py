@@ -21,6 +21,7 @@ zip (:data:`RUN_INFO_MEMBER`, written by ``softjet train``). Nothing here import
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import pickle
@@ -30,7 +31,13 @@ from typing import Any
 
 import numpy as np
 
+from ..atomic_files import atomic_write
 from ..errors import ParameterError
+from ..resources import available, resolve, resource_dir
+from .numpy_policy import NumpyPolicy
+from .optimize import is_law_file, law_env_id, law_env_kwargs, load_law
+from .residual import MODEL_ATTRIBUTE, ResidualPolicy, check_spec, spec_of_run_info, spec_of_zip
+from .zoo import normalize_setting
 
 ENV_ID = "SoftJet-v0"
 #: The run-information file ``softjet train`` writes into a run folder.
@@ -87,8 +94,6 @@ def numpy_export_for(model_path: str | os.PathLike) -> Path | None:
 
 
 def _torch_available() -> bool:
-    import importlib.util
-
     try:
         return importlib.util.find_spec("torch") is not None and importlib.util.find_spec("stable_baselines3") is not None
     except (ImportError, ValueError):  # a None entry in sys.modules (torch made unimportable)
@@ -97,17 +102,12 @@ def _torch_available() -> bool:
 
 def shipped_laws() -> list[str]:
     """Names of the shipped optimized laws (``softjet optimize`` results beside the policies)."""
-    from ..resources import resource_dir
-    from .optimize import is_law_file
-
     d = resource_dir("law")
     return sorted(p.stem for p in d.glob("*.json") if is_law_file(p)) if d is not None else []
 
 
 def resolve_policy(name_or_path, *, key: str = "policy") -> Path:
     """A shipped policy (zip) or optimized law (JSON) by name, or a user's policy file by path."""
-    from ..resources import available, resolve
-
     try:
         return resolve("policy", name_or_path, key=key)
     except ParameterError as exc:
@@ -134,8 +134,6 @@ def policy_env_kwargs(model_path: str | os.PathLike) -> dict[str, Any] | None:
     """The environment options the policy was trained with (from its run information), or None.
 
     For an optimized law (``softjet optimize`` JSON) the options it was optimized under."""
-    from .optimize import is_law_file, law_env_kwargs
-
     if is_law_file(model_path):
         return law_env_kwargs(model_path)
     info, f = _run_info(model_path)
@@ -150,8 +148,6 @@ def policy_env_kwargs(model_path: str | os.PathLike) -> dict[str, Any] | None:
 def policy_env_id(model_path: str | os.PathLike) -> str:
     """The environment id a policy was trained on (its run information's ``env_id``, an optimized
     law's ``env_id``; SoftJet-v0 when it has none, as runs and laws from before SoftJet3D-v0)."""
-    from .optimize import is_law_file, law_env_id
-
     if is_law_file(model_path):
         return law_env_id(model_path)
     return str((_run_info(model_path)[0] or {}).get("env_id") or ENV_ID)
@@ -319,8 +315,6 @@ def save_model_atomic(model, path: str | os.PathLike, run_info: dict[str, Any] |
     """``model.save`` to a temporary zip in the same folder, with its VecNormalize statistics
     (:data:`VECNORMALIZE_MEMBER`) and ``run_info`` (:func:`run_info_to_embed`,
     :data:`RUN_INFO_MEMBER`) embedded, then ``os.replace`` onto ``path``."""
-    from ..atomic_files import atomic_write
-
     vn = model.get_vec_normalize_env()
     stats = vecnormalize_stats(vn) if vn is not None else None
 
@@ -332,32 +326,6 @@ def save_model_atomic(model, path: str | os.PathLike, run_info: dict[str, Any] |
             embed_member(tmp, RUN_INFO_MEMBER, run_info_to_embed(run_info))
 
     return atomic_write(path, write)
-
-
-def zoo_dict(value, key: str, names: dict[str, Any] | None = None) -> dict[str, Any]:
-    """An rl-zoo3 dict-valued entry as a dict: a mapping, None ({}), or a string such as
-    ``"dict(norm_obs=True)"`` evaluated as rl-zoo3 does, without builtins (``names``: what the
-    string may name besides ``dict``, e.g. torch's ``nn`` in ``policy_kwargs``)."""
-    if value is None:
-        return {}
-    if isinstance(value, dict):
-        return dict(value)
-    try:
-        out = eval(str(value), {"dict": dict, **(names or {}), "__builtins__": {}}, {})  # noqa: S307
-    except Exception as exc:
-        raise ParameterError(key, f"cannot evaluate {value!r}: {exc}") from None
-    if not isinstance(out, dict):
-        raise ParameterError(key, f"must evaluate to a dict, got {out!r}")
-    return out
-
-
-def normalize_setting(value) -> tuple[bool, dict[str, Any]]:
-    """rl-zoo3's ``normalize`` entry: (whether VecNormalize wraps the env, its keyword arguments);
-    a bool, or a dict string of VecNormalize's arguments (``"dict(norm_obs=True, norm_reward=False)"``,
-    which means True). The one reading, for training and for loading a policy."""
-    if isinstance(value, (str, dict)):
-        return True, zoo_dict(value, "normalize")
-    return bool(value), {}
 
 
 def _was_normalized(info: dict[str, Any] | None) -> bool:
@@ -399,16 +367,10 @@ def load_policy(path: str | os.PathLike, algo: str | None = None, device: str = 
     if not path.is_file():
         raise ParameterError("policy", f"no such file: {path}")
     if path.suffix == ".npz":
-        from .numpy_policy import NumpyPolicy
-
         return NumpyPolicy.load(path)
     if path.suffix == ".json":
-        from .optimize import load_law
-
         return load_law(path)
     if not _torch_available() and numpy_export_for(path) is not None:
-        from .numpy_policy import NumpyPolicy
-
         return NumpyPolicy.load(numpy_export_for(path))
     import stable_baselines3 as sb3
 
@@ -435,8 +397,6 @@ def load_policy(path: str | os.PathLike, algo: str | None = None, device: str = 
                                   source=source, count=stats.get("obs_count"))
     spec = residual_spec_for(path, model)
     if spec is not None:
-        from .residual import ResidualPolicy
-
         return ResidualPolicy(policy, spec)
     return policy
 
@@ -444,7 +404,6 @@ def load_policy(path: str | os.PathLike, algo: str | None = None, device: str = 
 def residual_spec_for(path: str | os.PathLike, model=None) -> dict[str, Any] | None:
     """The residual spec of a model zip (:mod:`softjet_env.rl.residual`), or None for a plain policy:
     the one saved in the zip (the loaded ``model``'s attribute), else its run information's."""
-    from .residual import MODEL_ATTRIBUTE, check_spec, spec_of_run_info, spec_of_zip
 
     saved = getattr(model, MODEL_ATTRIBUTE, None) if model is not None else spec_of_zip(path)
     if saved is not None:

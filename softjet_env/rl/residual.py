@@ -32,6 +32,7 @@ again. Nothing here imports stable-baselines3 or torch at module level: the SB3 
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
 import os
@@ -41,8 +42,14 @@ from typing import Any
 
 import numpy as np
 
+from ..envs.softjet3d import VEHICLE_OBSERVATION_3D, SoftJet3DConfig
+from ..envs.tasks3d import TASKS3D
 from ..errors import ParameterError
-from .policies import zoo_dict
+from ..resources import available, resolve
+from .heading_controller import HeadingController
+from .optimize import CrankAngleLaw, is_law_file
+from .rollouts import ENV_IDS
+from .zoo import zoo_dict
 
 #: The format tag of a residual spec.
 FORMAT = "softjet-residual-1"
@@ -54,7 +61,6 @@ SCALE_MAX = 2.0
 #: The attribute of an SB3 model (saved in its zip's ``data``) holding the residual spec.
 MODEL_ATTRIBUTE = "softjet_residual"
 _GAINS = ("k_psi", "k_r", "k_theta", "lookahead", "crank_action")
-_ENV_IDS = ("SoftJet-v0", "SoftJet3D-v0")
 
 
 # -- the spec -------------------------------------------------------------------------------------------
@@ -81,9 +87,6 @@ def _check_scale(value, key: str = "residual.scale") -> float:
 
 def _law_file(base: str) -> Path:
     """The optimized-law JSON named ``base`` (a shipped name or a path)."""
-    from ..resources import available, resolve
-    from .optimize import is_law_file
-
     try:
         p = resolve("law", base, key="residual.base")
     except ParameterError:
@@ -110,8 +113,8 @@ def parse_residual(value, *, env_id: str = "SoftJet-v0", env_kwargs: dict[str, A
         raise ParameterError("residual.base", f"is required ({HEADING_CONTROLLER!r} or an optimized law)")
     if "scale" not in d:
         raise ParameterError("residual.scale", f"is required (0 < scale <= {SCALE_MAX:g})")
-    if env_id not in _ENV_IDS:
-        raise ParameterError("env_id", f"unknown environment {env_id!r}; allowed: {', '.join(_ENV_IDS)}")
+    if env_id not in ENV_IDS:
+        raise ParameterError("env_id", f"unknown environment {env_id!r}; allowed: {', '.join(ENV_IDS)}")
     base = d["base"]
     if not isinstance(base, (str, os.PathLike)):
         raise ParameterError("residual.base", f"must be a name or a path, got {base!r}")
@@ -139,12 +142,6 @@ def parse_residual(value, *, env_id: str = "SoftJet-v0", env_kwargs: dict[str, A
         bad = [k for k in gains if k not in _GAINS]
         if bad:
             raise ParameterError(f"residual.gains.{bad[0]}", f"unknown gain {bad[0]!r}; allowed: {', '.join(_GAINS)}")
-        import inspect
-
-        from ..envs.softjet3d import VEHICLE_OBSERVATION_3D, SoftJet3DConfig
-        from ..envs.tasks3d import TASKS3D
-        from .heading_controller import HeadingController
-
         defaults = {k: p.default for k, p in inspect.signature(HeadingController.__init__).parameters.items()
                     if k in _GAINS}
         full = {}
@@ -210,13 +207,9 @@ class BaseController:
         self.kind = spec["kind"]
         self.n_actions = int(spec["n_actions"])
         if self.kind == HEADING_CONTROLLER:
-            from .heading_controller import HeadingController
-
             self.n_obs = len(spec["observation_names"])
             self._ctrl = HeadingController([_Entry(n) for n in spec["observation_names"]], **spec["gains"])
         else:
-            from .optimize import CrankAngleLaw
-
             self.n_obs = None
             self._law = CrankAngleLaw(spec["law"]["params"], int(spec["law"]["bins"]))
 

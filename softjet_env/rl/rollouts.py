@@ -21,6 +21,7 @@ import gymnasium as gym  # (the ids are registered on importing the package, sof
 import numpy as np
 
 from ..errors import ParameterError
+from .baselines import Stacked
 
 ENV_ID = "SoftJet-v0"
 #: The environments the tools run on (``--env``).
@@ -217,8 +218,6 @@ def split(res: dict[str, Any], start: int, stop: int) -> dict[str, Any]:
 
 def rollout_stacked(parts, *, seeds, **kw) -> list[dict[str, Any]]:  # kw: rollout's options
     """Several controllers (each with an ``n``) in one batch; one result per controller."""
-    from .baselines import Stacked
-
     stacked = Stacked(parts)
     res = rollout(stacked, stacked.n, seeds=seeds, **kw)
     return [split(res, sl.start, sl.stop) for sl in stacked.slices()]

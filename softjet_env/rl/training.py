@@ -26,20 +26,29 @@ stable_baselines3 is imported lazily, inside the functions.
 from __future__ import annotations
 
 import functools
+import inspect
 import json
 import math
 import os
+import sys
 import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
-from ..atomic_files import atomic_write, atomic_write_json, check_output_dir
-from ..errors import ParameterError
-from .policies import RUN_INFO, normalize_setting, save_model_atomic, vecnormalize_path_for, zoo_dict
+import numpy as np
 
-ENV_ID = "SoftJet-v0"
-#: The environment ids a config may train, each with its SB3 VecEnv and options class.
-ENV_IDS = ("SoftJet-v0", "SoftJet3D-v0")
+from ..atomic_files import atomic_write, atomic_write_json, check_output_dir
+from ..envs.config import EnvConfig
+from ..envs.softjet3d import SoftJet3DConfig
+from ..errors import ParameterError
+from ..resources import resolve
+from .curves import CURVE_KEYS, make_curve_callback, resolve_eval_settings
+from .policies import RUN_INFO, save_model_atomic, vecnormalize_path_for
+from .residual import make_residual_vec_env, parse_residual, prepare_model, spec_of_zip
+from .rollouts import ENV_ID, ENV_IDS  # the environment ids a config may train
+from .zoo import normalize_setting, zoo_dict
+
 ALGOS = ("ppo", "sac", "td3")
 #: rl-zoo3 keys that are not algorithm arguments.
 _ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "policy_kwargs",
@@ -68,8 +77,6 @@ def algo_from_config_path(path: str | os.PathLike) -> str | None:
 
 def resolve_config(config: str | os.PathLike) -> Path:
     """A shipped config by name (``ppo_cruise``) or a user's file by path."""
-    from ..resources import resolve
-
     return resolve("config", config, key="config")
 
 
@@ -124,8 +131,6 @@ def load_config(path: str | os.PathLike, env_id: str | None = None) -> dict[str,
 
 def algo_arguments(algo: str) -> list[str]:
     """Keyword arguments the algorithm's constructor takes (what a config may set besides rl-zoo3's keys)."""
-    import inspect
-
     cls = algo_class(algo)
     skip = {"self", "policy", "env", "policy_kwargs", "seed", "device", "verbose", "tensorboard_log",
             "_init_setup_model", "action_noise"}
@@ -171,13 +176,9 @@ def check_env_kwargs(env_kwargs: dict[str, Any], env_id: str = ENV_ID) -> None:
     """Validate ``env_kwargs`` as the environment's options (:class:`~softjet_env.envs.config.EnvConfig`,
     or :class:`~softjet_env.envs.softjet3d.SoftJet3DConfig` for SoftJet3D-v0): an unknown or invalid
     keyword is refused here, before anything is trained or written."""
-    from ..envs.config import EnvConfig
-
-    if env_id == "SoftJet3D-v0":
-        from ..envs.softjet3d import SoftJet3DConfig as EnvConfig  # noqa: N814
-    elif env_id != ENV_ID:
+    if env_id not in ENV_IDS:
         raise ParameterError("env_id", f"unknown environment {env_id!r}; allowed: {', '.join(ENV_IDS)}")
-    EnvConfig.from_kwargs(**env_kwargs)
+    (SoftJet3DConfig if env_id == "SoftJet3D-v0" else EnvConfig).from_kwargs(**env_kwargs)
 
 
 def _eval_dict(text, key: str) -> dict[str, Any]:
@@ -238,7 +239,6 @@ def add_action_noise(algo: str, algo_kwargs: dict[str, Any], n_actions: int) -> 
     noise_std = float(kwargs.pop("noise_std", 0.1))
     if noise_type is None:
         return kwargs
-    import numpy as np
     from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
     mean, sigma = np.zeros(n_actions), noise_std * np.ones(n_actions)
@@ -266,8 +266,6 @@ def logger_without_folder(verbose: int):
     Without tensorboard SB3's own default logger still creates an empty ``SB3-<date>`` folder in
     the system's temporary folder on every ``learn`` (stable_baselines3.common.logger.configure).
     """
-    import sys
-
     from stable_baselines3.common.logger import HumanOutputFormat, Logger
 
     return Logger(folder=None, output_formats=[HumanOutputFormat(sys.stdout)] if verbose else [])
@@ -348,8 +346,6 @@ def make_training_env(n_envs: int, env_kwargs: dict[str, Any], *, seed: int | No
     if seed is not None:
         venv.seed(seed)
     if residual is not None:
-        from .residual import make_residual_vec_env
-
         venv = make_residual_vec_env(venv, residual)
     venv = VecMonitor(venv)
     if vecnormalize_path is not None:
@@ -366,16 +362,12 @@ def make_training_env(n_envs: int, env_kwargs: dict[str, Any], *, seed: int | No
 def _residual_spec(value, env_id: str, env_kwargs: dict[str, Any], resume_path: Path | None):
     """The run's residual spec: a resumed run keeps the one saved in its zip (the base file may
     have changed since); otherwise the config's ``residual`` entry, parsed (or None)."""
-    from .residual import spec_of_zip
-
     if resume_path is not None:
         saved = spec_of_zip(resume_path)
         if saved is not None:
             return saved
     if value is None:
         return None
-    from .residual import parse_residual
-
     return parse_residual(value, env_id=env_id, env_kwargs=env_kwargs)
 
 
@@ -398,8 +390,6 @@ def _read_info(run_dir: Path) -> dict[str, Any]:
 
 def _saved_num_timesteps(model_zip: Path) -> int:
     """num_timesteps stored in an SB3 model zip, without loading the model."""
-    import zipfile
-
     try:
         with zipfile.ZipFile(model_zip) as zf:
             return int(json.loads(zf.read("data")).get("num_timesteps", 0))
@@ -470,8 +460,6 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
     cls = algo_class(algo)
     env_id = config_env_id(config)
     raw_config = load_config(config, env_id)
-    from .curves import CURVE_KEYS, resolve_eval_settings
-
     hp = parse_hyperparams({k: v for k, v in raw_config.items() if k not in CURVE_KEYS})
     check_hyperparams(algo, {k: v for k, v in hp["algo_kwargs"].items()}, source=f"config {config}")
     requested = int(n_timesteps) if n_timesteps is not None else hp["n_timesteps"]
@@ -523,8 +511,6 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
     else:
         model = make_model(algo, hp, venv, seed=seed, device=device, verbose=verbose, tensorboard_log=tb_dir)
         if residual is not None:
-            from .residual import prepare_model
-
             prepare_model(model, residual)
     if tb_dir is None:
         model.set_logger(logger_without_folder(verbose))
@@ -554,8 +540,6 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
     callbacks = [ckpt]
     eval_env = None
     if curve_freq > 0:
-        from .curves import make_curve_callback
-
         eval_env = build_env(curve_episodes, seed=None)
         callbacks.append(make_curve_callback(
             eval_env, venv, eval_freq=curve_freq, run_dir=run_dir, t0=t0, prev_wall_s=prev_wall,
