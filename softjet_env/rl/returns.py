@@ -1,11 +1,11 @@
 """Episode returns of any controller on SoftJet-v0 or SoftJet3D-v0, one episode per vehicle, as data.
 
-The comparison behind docs/TRAINING.md's table for tasks that :mod:`softjet_env.rl.evaluation`
-has no metrics for (SoftJet3D-v0's): a policy (``predict``), a baseline controller
-(``controller(obs) -> actions``, e.g. :class:`~softjet_env.rl.heading_controller.HeadingController`)
-on the same vehicles, nominal or domain-randomized (vehicle i seeded ``seeds[i]``), through
-``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``. Episodes that end early
-(a 3-D waypoint course completed) keep their return; the vehicle's later steps do not count.
+The returns behind docs/TRAINING.md's controllers table: a policy (``predict``) or a baseline
+controller (``controller(obs, info) -> actions``, e.g.
+:class:`~softjet_env.rl.heading_controller.HeadingController`) on the same vehicles, nominal or
+domain-randomized (vehicle i seeded ``seeds[i]``), through
+:func:`softjet_env.rl.rollouts.rollout_episodes`. Episodes that end early (a 3-D waypoint course
+completed) keep their return; the vehicle's later steps do not count.
 """
 
 from __future__ import annotations
