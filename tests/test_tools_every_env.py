@@ -149,3 +149,14 @@ def test_optimize_then_evaluate_the_law(env_id, tmp_path, capsys):
     report = json.loads(capsys.readouterr().out)
     assert report["env_id"] == env_id
     assert report["policy_result"]["episode_return"][0] == pytest.approx(got, rel=1e-6, abs=1e-6)
+
+
+def test_record_a_shipped_policy_in_its_own_task(tmp_path, headless_gl):
+    """ppo_track observes its target speed (8 entries, cruise 7): record builds its env from the
+    policy's run information (it used to build the default task and fail on the observation's size)."""
+    import imageio.v2 as imageio
+
+    gif = tmp_path / "t.gif"
+    assert main(["record", "--policy", "ppo_track", "--seconds", "0.1", "--width", "32", "--height", "32",
+                 "--out", str(gif)]) == 0
+    assert len(imageio.mimread(gif)) == 1 + 2
