@@ -373,7 +373,7 @@ FREE_METRICS: dict[str, tuple[tuple[str, ...], Any]] = {
                                                                  - res["start"]["position"], axis=1)),
     "distance_along_initial_heading_m": (("position", "initial_heading"), _distance_along_heading),
     "waypoints_reached": (("waypoints_reached",), _final("waypoints_reached")),
-    "course_completed": (("task_done",), _final("task_done")),
+    "course_completed": (("task_done", "waypoints_reached"), _final("task_done")),
     "final_heading_error_rad": (("target_heading", "euler"), _heading_error),
     "final_depth_error_m": (("target_depth", "position"), _depth_error),
     "jet_energy_J": (("jet_energy",), _final("jet_energy")),
