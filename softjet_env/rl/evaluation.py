@@ -154,7 +154,8 @@ def _pooled_rms(per_episode: np.ndarray) -> float:
 
 
 # -- per-task metrics -----------------------------------------------------------------------------------
-def _cruise_metrics(report: dict, const, two, pol, grids, episode_seconds: float, targets=None) -> dict:
+def _cruise_metrics(report: dict, const, two, pol, grids, episode_seconds: float, targets=None,
+                    env_kwargs=None) -> dict:
     speeds, axis, wt, ws = grids
     i = int(np.argmax(const["distance"]))
     j = int(np.argmax(two["distance"]))
@@ -178,7 +179,8 @@ def _cruise_metrics(report: dict, const, two, pol, grids, episode_seconds: float
     return {"i_const": i, "i_two": j}
 
 
-def _track_metrics(report: dict, const, two, pol, grids, episode_seconds: float, targets=None) -> dict:
+def _track_metrics(report: dict, const, two, pol, grids, episode_seconds: float, targets=None,
+                   env_kwargs=None) -> dict:
     speeds, axis, wt, ws = grids
     cyc_c = cycle_speeds(const)
     cyc_2 = cycle_speeds(two)
@@ -246,7 +248,10 @@ def _efficient_metrics(report: dict, const, two, pol, grids, episode_seconds: fl
     return {"i_const": i, "i_two": j}
 
 
-#: Task name -> the function that fills the report's metrics (and returns what the plot marks).
+#: Task name -> the function that fills the report's metrics (and returns what the plot marks);
+#: each takes the same arguments (the evaluation's env kwargs too). The one place SoftJet-v0's
+#: evaluation is keyed by task (with :data:`_TASK_LINES` and viz.evaluation_plots.PANELS): the
+#: task declarations will carry these.
 #: When the task registry of softjet_env.envs.tasks declares evaluation metrics, this table is read
 #: from it; a task without an entry cannot be evaluated against the baselines.
 TASK_METRICS = {"cruise": _cruise_metrics, "track": _track_metrics, "efficient_cruise": _efficient_metrics}
@@ -336,9 +341,8 @@ def evaluate(policy=None, *, env_id: str | None = None, task: str | None = None,
         targets = pol["target"] if pol is not None else rollout(
             lambda o, i: -np.ones(int(episodes)), int(episodes), record=False, seed=seed,
             env_kwargs=kw)["target"]
-    extra = {"env_kwargs": kw} if task == "efficient_cruise" else {}
     marks = TASK_METRICS[task](report, const, two, pol, (speeds, axis, wt, ws), spec.episode_seconds,
-                               targets, **extra)
+                               targets, env_kwargs=kw)
     report["evaluation_seconds"] = time.perf_counter() - t_start
     return Evaluation(report, {"const": const, "two": two, "policy": pol, **marks})
 

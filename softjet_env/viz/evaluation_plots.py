@@ -45,58 +45,10 @@ def plot_evaluation(report: dict[str, Any], d: dict[str, Any], path) -> Path:
 
     if report.get("env_id") == "SoftJet3D-v0":
         return _plot_free(report, d, path, plt)
-    const, two, pol = d["const"], d["two"], d["policy"]
-    t = const["t"]
+    t = d["const"]["t"]
     fig, axes = plt.subplots(3, 1, figsize=(9, 10), constrained_layout=True)
     win = t > t[-1] - 4.0  # the last 4 s, to see the cycles
-    if report["task"] == "cruise":
-        i, j = d["i_const"], d["i_two"]
-        series = [
-            (f"best constant {report['constant']['best_speed_rad_s']:.2f} rad/s", const, i, "C0"),
-            (f"best two-speed {report['two_speed']['best_taut_speed_rad_s']:.2f}/"
-             f"{report['two_speed']['best_slack_speed_rad_s']:.2f} rad/s", two, j, "C1")]
-        if pol is not None:
-            series.append(("policy", pol, 0, "C3"))
-        for label, res, k, c in series:
-            axes[0].plot(t, res["step_speed"][:, k], color=c, lw=0.8, label=f"{label}: {res['distance'][k]:.2f} m")
-            axes[1].plot(t[win], res["command"][win, k], color=c, lw=1.0, label=f"{label} (command)")
-            axes[1].plot(t[win], res["crank_speed"][win, k], color=c, lw=0.6, ls=":")
-        axes[0].set_title(f"{report['prototype']}, cruise: control-step mean speed")
-        axes[2].plot(report["constant_grid"]["speeds_rad_s"], report["constant"]["distances_m"], "o-",
-                     ms=3, label="constant crank speed")
-        axes[2].axhline(report["two_speed"]["best_distance_m"], color="C1", ls="--", label="best two-speed")
-        if pol is not None:
-            axes[2].axhline(report["policy_result"]["mean_distance_m"], color="C3", ls="-", label="policy")
-        axes[2].set_xlabel("crank speed (rad/s)")
-        axes[2].set_ylabel(f"distance in {report['episode_seconds']:.0f} s (m)")
-        axes[2].legend(fontsize=8)
-    else:
-        targets = d["targets"]
-        k_show = min(len(targets), 3)
-        for e in range(k_show):
-            c = f"C{e}"
-            tg = targets[e]
-            if pol is not None:
-                axes[0].plot(t, pol["step_speed"][:, e], color=c, lw=0.7, label=f"policy, target {tg:.3f} m/s")
-                axes[1].plot(t[win], pol["command"][win, e], color=c, lw=1.0, label=f"policy, target {tg:.3f}")
-            k = d["i_two"][e]
-            axes[0].plot(t, two["step_speed"][:, k], color=c, lw=0.5, ls="--", alpha=0.6,
-                         label=f"two-speed oracle {report['two_speed']['per_target_best_taut_speed_rad_s'][e]:.1f}/"
-                               f"{report['two_speed']['per_target_best_slack_speed_rad_s'][e]:.1f} rad/s")
-            axes[1].plot(t[win], two["command"][win, k], color=c, lw=0.6, ls="--")
-            if pol is not None:
-                axes[1].plot(t[win], pol["crank_speed"][win, e], color=c, lw=0.6, ls=":")
-            axes[0].axhline(tg, color=c, lw=0.8, ls=":")
-        axes[0].set_title(f"{report['prototype']}, track: control-step mean speed (dotted: targets)")
-        names = ["constant (oracle)", "two-speed (oracle)"] + (["policy"] if pol is not None else [])
-        vals = [report["constant"]["relative_rms_error"], report["two_speed"]["relative_rms_error"]]
-        if pol is not None:
-            vals.append(report["policy_result"]["relative_rms_error"])
-        axes[2].bar(names, [100 * v for v in vals], color=["C0", "C1", "C3"][: len(vals)])
-        axes[2].axhline(15, color="k", ls=":", label="15 % target")
-        axes[2].set_ylabel("RMS speed error (%)")
-        axes[2].set_title("cycle-averaged RMS speed error, % of the mean target speed")
-        axes[2].legend(fontsize=8)
+    PANELS[report["task"]](report, d, axes, t, win)
     axes[0].set_xlabel("time (s)")
     axes[0].set_ylabel("speed (m/s)")
     axes[0].legend(fontsize=7, loc="lower right")
@@ -110,6 +62,76 @@ def plot_evaluation(report: dict[str, Any], d: dict[str, Any], path) -> Path:
     return out
 
 
+def _schedules_panels(report, d, axes, t, win, *, metric: str, label: str, unit: str) -> None:
+    """cruise and efficient_cruise: the speed traces and crank schedules of the best constant, the
+    best two-speed schedule and the policy; the baseline grid's ``metric`` against crank speed."""
+    const, two, pol = d["const"], d["two"], d["policy"]
+    i, j = d["i_const"], d["i_two"]
+    series = [
+        (f"best constant {report['constant']['best_speed_rad_s']:.2f} rad/s", const, i, "C0"),
+        (f"best two-speed {report['two_speed']['best_taut_speed_rad_s']:.2f}/"
+         f"{report['two_speed']['best_slack_speed_rad_s']:.2f} rad/s", two, j, "C1")]
+    if pol is not None:
+        series.append(("policy", pol, 0, "C3"))
+    for name, res, k, c in series:
+        axes[0].plot(t, res["step_speed"][:, k], color=c, lw=0.8, label=f"{name}: {res['distance'][k]:.2f} m")
+        axes[1].plot(t[win], res["command"][win, k], color=c, lw=1.0, label=f"{name} (command)")
+        axes[1].plot(t[win], res["crank_speed"][win, k], color=c, lw=0.6, ls=":")
+    axes[0].set_title(f"{report['prototype']}, {report['task']}: control-step mean speed")
+    c, two_best, p = report["constant"], report["two_speed"], report.get("policy_result")
+    values = c["distances_m"] if metric == "distance" else c["episode_returns"]
+    axes[2].plot(report["constant_grid"]["speeds_rad_s"], values, "o-", ms=3, label="constant crank speed")
+    axes[2].axhline(two_best["best_distance_m"] if metric == "distance" else two_best["best_return"], color="C1",
+                    ls="--", label="best two-speed")
+    if p is not None:
+        axes[2].axhline(p["mean_distance_m"] if metric == "distance" else p["mean_return"], color="C3", ls="-",
+                        label="policy")
+    axes[2].set_xlabel("crank speed (rad/s)")
+    axes[2].set_ylabel(f"{label} in {report['episode_seconds']:.0f} s ({unit})")
+    axes[2].legend(fontsize=8)
+
+
+def _cruise_panels(report, d, axes, t, win) -> None:
+    _schedules_panels(report, d, axes, t, win, metric="distance", label="distance", unit="m")
+
+
+def _efficient_panels(report, d, axes, t, win) -> None:
+    _schedules_panels(report, d, axes, t, win, metric="return", label="episode return", unit="-")
+
+
+def _track_panels(report, d, axes, t, win) -> None:
+    """track: the policy's and the two-speed oracle's speed traces against three targets; the RMS errors."""
+    two, pol = d["two"], d["policy"]
+    targets = d["targets"]
+    k_show = min(len(targets), 3)
+    for e in range(k_show):
+        c = f"C{e}"
+        tg = targets[e]
+        if pol is not None:
+            axes[0].plot(t, pol["step_speed"][:, e], color=c, lw=0.7, label=f"policy, target {tg:.3f} m/s")
+            axes[1].plot(t[win], pol["command"][win, e], color=c, lw=1.0, label=f"policy, target {tg:.3f}")
+        k = d["i_two"][e]
+        axes[0].plot(t, two["step_speed"][:, k], color=c, lw=0.5, ls="--", alpha=0.6,
+                     label=f"two-speed oracle {report['two_speed']['per_target_best_taut_speed_rad_s'][e]:.1f}/"
+                           f"{report['two_speed']['per_target_best_slack_speed_rad_s'][e]:.1f} rad/s")
+        axes[1].plot(t[win], two["command"][win, k], color=c, lw=0.6, ls="--")
+        if pol is not None:
+            axes[1].plot(t[win], pol["crank_speed"][win, e], color=c, lw=0.6, ls=":")
+        axes[0].axhline(tg, color=c, lw=0.8, ls=":")
+    axes[0].set_title(f"{report['prototype']}, track: control-step mean speed (dotted: targets)")
+    names = ["constant (oracle)", "two-speed (oracle)"] + (["policy"] if pol is not None else [])
+    vals = [report["constant"]["relative_rms_error"], report["two_speed"]["relative_rms_error"]]
+    if pol is not None:
+        vals.append(report["policy_result"]["relative_rms_error"])
+    axes[2].bar(names, [100 * v for v in vals], color=["C0", "C1", "C3"][: len(vals)])
+    axes[2].axhline(15, color="k", ls=":", label="15 % target")
+    axes[2].set_ylabel("RMS speed error (%)")
+    axes[2].set_title("cycle-averaged RMS speed error, % of the mean target speed")
+    axes[2].legend(fontsize=8)
+
+
+#: Task -> the three panels of its evaluation plot (speed traces, crank schedules, the comparison).
+PANELS = {"cruise": _cruise_panels, "track": _track_panels, "efficient_cruise": _efficient_panels}
 
 
 def _plot_free(report: dict[str, Any], d: dict[str, Any], path, plt) -> Path:
