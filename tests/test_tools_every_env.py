@@ -17,7 +17,7 @@ import pytest
 
 import softjet_env  # noqa: F401  (registers the ids)
 from softjet_env.cli import main
-from softjet_env.rl.policies import load_policy
+from softjet_env.rl.policies import load_policy, policy_env_id, policy_env_kwargs
 
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("cma")
@@ -82,6 +82,8 @@ def test_train_export_and_curves(run, tmp_path, capsys):
     obs = np.stack([env.observation_space.sample() * 0.1 + env.reset(seed=s)[0] for s in range(8)])
     np.testing.assert_allclose(npol.predict(obs)[0], pol.predict(obs, deterministic=True)[0], atol=1e-5)
     assert npol.predict(obs)[0].shape == (8, env.action_space.shape[0])
+    # the .npz alone (no run information beside it) knows its environment and task
+    assert policy_env_id(written["npz"]) == env_id and policy_env_kwargs(written["npz"])["task"] == ENVS[env_id]
     # curves: one run aggregates to that run's own curve
     curve = json.loads((out / "curve.json").read_text())["entries"]
     assert main(["curves", str(out), "--out", str(tmp_path), "--no-plots"]) == 0

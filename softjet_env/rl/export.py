@@ -30,7 +30,7 @@ from ..atomic_files import atomic_write, check_output_dir, check_output_file
 from ..errors import ParameterError
 from .numpy_policy import NumpyPolicy
 from .optimize import is_law_file
-from .policies import NormalizedPolicy, load_policy, resolve_policy
+from .policies import NormalizedPolicy, load_policy, resolve_policy, run_info, run_info_to_embed
 from .residual import ResidualPolicy
 
 _ACTIVATION_NAMES = {"Tanh": "tanh", "ReLU": "relu", "ELU": "elu", "LeakyReLU": "leaky_relu"}
@@ -255,6 +255,9 @@ def export_policy(policy, out: str | os.PathLike, *, onnx: bool = True, n_check:
         path = resolve_policy(policy)
         _check_exportable(path)
         meta["source"] = path.name
+        info = run_info(path)
+        if info is not None:  # the .npz knows its environment and task wherever it is copied
+            meta["run_info"] = run_info_to_embed(info)
     targets = export_targets(out, path, onnx=onnx)
     if path is not None:
         policy = load_policy(path)

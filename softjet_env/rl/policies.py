@@ -16,7 +16,8 @@ base controller reads it raw, and ``predict`` returns clip(base + scale * residu
 :func:`policy_env_kwargs` reads the environment options a policy was trained with from its run
 information: ``run_info.json`` of its run folder (written by ``softjet train``), or a
 ``<stem>_run_info.json`` beside the zip (the shipped policies carry one), else the copy inside the
-zip (:data:`RUN_INFO_MEMBER`, written by ``softjet train``). Nothing here imports the training code.
+zip (:data:`RUN_INFO_MEMBER`, written by ``softjet train``) or, for a numpy export, inside its
+metadata (``softjet export`` copies it there). Nothing here imports the training code.
 """
 
 from __future__ import annotations
@@ -153,12 +154,19 @@ def policy_env_id(model_path: str | os.PathLike) -> str:
     return str((_run_info(model_path)[0] or {}).get("env_id") or ENV_ID)
 
 
+def run_info(model_path: str | os.PathLike) -> dict[str, Any] | None:
+    """A policy file's run information (:func:`policy_env_kwargs` says where it is looked for), or None."""
+    return _run_info(model_path)[0]
+
+
 def _run_info(model_path) -> tuple[dict[str, Any] | None, Path | None]:
     """(run information, its file): the file beside the zip or of its run folder, else the copy
-    inside the zip (:data:`RUN_INFO_MEMBER`; the file is then the zip)."""
+    inside the zip (:data:`RUN_INFO_MEMBER`) or inside a numpy export's metadata (``run_info``,
+    written by ``softjet export``); the file is then the zip or the ``.npz``."""
     f = run_info_path_for(model_path)
     if f is None:
-        embedded = _member_json(model_path, RUN_INFO_MEMBER)
+        embedded = (NumpyPolicy.load(model_path).metadata.get("run_info") if Path(model_path).suffix == ".npz"
+                    else _member_json(model_path, RUN_INFO_MEMBER))
         if not isinstance(embedded, dict):
             return None, None
         return embedded, Path(model_path)
