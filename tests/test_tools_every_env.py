@@ -57,14 +57,16 @@ def single_env_return(policy, env_id: str, seed: int, **kwargs) -> float:
 
 @pytest.fixture(scope="module", params=list(ENVS))
 def run(request, tmp_path_factory):
-    """``softjet train`` of a tiny PPO config on each environment: (env id, run folder)."""
+    """``softjet train`` of a tiny PPO config on each environment: (env id, run folder). The config
+    is written for SoftJet-v0's cruise; ``--env`` and ``--task`` train its hyper-parameters on the
+    other environment and task."""
     env_id = request.param
     d = tmp_path_factory.mktemp(env_id)
     cfg = d / "ppo_tiny.yaml"
-    cfg.write_text(CONFIG.format(env=env_id, task=ENVS[env_id], seconds=SECONDS))
+    cfg.write_text(CONFIG.format(env="SoftJet-v0", task="cruise", seconds=SECONDS))
     out = d / "run"
-    assert main(["train", "--config", str(cfg), "--out", str(out), "--seed", "0", "--no-progress-bar",
-                 "--no-tensorboard"]) == 0
+    assert main(["train", "--config", str(cfg), "--env", env_id, "--task", ENVS[env_id], "--out", str(out),
+                 "--seed", "0", "--no-progress-bar", "--no-tensorboard"]) == 0
     return env_id, out
 
 

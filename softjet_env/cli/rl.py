@@ -105,15 +105,20 @@ def _cmd_train(args) -> int:
         args.seed = 0
     if args.out is not None:  # before the work: the run folder must be creatable and writable
         check_output_dir(args.out, key="--out")
+    env_kwargs = parse_env_kwargs(args.env_kwargs)
+    if args.task is not None:
+        if env_kwargs.get("task", args.task) != args.task:
+            raise CommandError(f"--task {args.task} and --env-kwargs task={env_kwargs['task']} disagree; give one")
+        env_kwargs["task"] = args.task
     summary = train(
         args.config, algo=args.algo, out=args.out, resume=args.resume, seed=args.seed,
         n_timesteps=args.n_timesteps, n_envs=args.n_envs, checkpoint_freq=args.checkpoint_freq,
         progress_bar=not args.no_progress_bar, tensorboard=not args.no_tensorboard,
-        env_kwargs=parse_env_kwargs(args.env_kwargs) or None, verbose=args.verbose,
+        env_kwargs=env_kwargs or None, verbose=args.verbose,
         log=lambda s: print(f"softjet train: {s}", file=sys.stderr),
-        eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
+        eval_freq=args.eval_freq, eval_episodes=args.eval_episodes, env_id=args.env,
     )
-    print(json.dumps({k: summary[k] for k in ("algo", "model", "num_timesteps", "n_timesteps_requested",
+    print(json.dumps({k: summary[k] for k in ("algo", "env_id", "model", "num_timesteps", "n_timesteps_requested",
                                               "wall_time_s", "steps_per_second")}, indent=2))
     return 0
 
@@ -263,6 +268,9 @@ def register_commands(sub) -> None:
                    help="rl-zoo3 hyper-parameter file, or a shipped config by name: "
                    + ", ".join(available("config")) + " (required unless --resume finds one)")
     p.add_argument("--algo", choices=["ppo", "sac", "td3"], help="algorithm (default: from the config's name)")
+    p.add_argument("--env", choices=ENV_IDS,
+                   help="environment (default: the config's top-level key); the config's hyper-parameters train on it")
+    p.add_argument("--task", help="the environment's task (default: the config's env_kwargs task), as --env-kwargs task=TASK")
     p.add_argument("--out", metavar="DIR", help="run folder (default: runs/<algo>_<config>_s<seed>)")
     p.add_argument("--resume", metavar="ZIP", help="model zip (checkpoint or final) of a run to continue")
     p.add_argument("--seed", type=int, default=None, help="random seed (default: 0; on --resume, the run's)")

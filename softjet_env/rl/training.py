@@ -46,7 +46,7 @@ from ..resources import resolve
 from .curves import CURVE_KEYS, make_curve_callback, resolve_eval_settings
 from .policies import RUN_INFO, save_model_atomic, vecnormalize_path_for
 from .residual import make_residual_vec_env, parse_residual, prepare_model, spec_of_zip
-from .rollouts import ENV_ID, ENV_IDS  # the environment ids a config may train
+from .rollouts import ENV_ID, ENV_IDS, check_env_id  # the environment ids a config may train
 from .zoo import normalize_setting, zoo_dict
 
 ALGOS = ("ppo", "sac", "td3")
@@ -402,8 +402,12 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
           n_envs: int | None = None, checkpoint_freq: int = 100_000, progress_bar: bool = True,
           tensorboard: bool = True, env_kwargs: dict[str, Any] | None = None, device: str = "cpu",
           verbose: int = 0, torch_threads: int | None = 1, log=None, eval_freq: int | None = None,
-          eval_episodes: int | None = None) -> dict[str, Any]:
+          eval_episodes: int | None = None, env_id: str | None = None) -> dict[str, Any]:
     """Train (or resume) one run; returns the run summary also written to ``run_info.json``.
+
+    ``env_id``: the environment to train on (default: the config's top-level key); the config's
+    hyper-parameters then train on it (e.g. ``ppo_cruise`` on SoftJet3D-v0). A resumed run keeps
+    its environment (another ``env_id`` is refused).
 
     ``resume``: a model zip (a checkpoint or a final model) of a run directory; the run continues
     with the same step count (``reset_num_timesteps=False``) and normalization statistics up to the
@@ -446,6 +450,9 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
             eval_freq = info["eval_freq_override"]
         if eval_episodes is None and info.get("eval_episodes_override") is not None:
             eval_episodes = info["eval_episodes_override"]
+        if env_id is not None and info.get("env_id") and env_id != info["env_id"]:
+            raise ParameterError("env", f"{resume_path} is a run on {info['env_id']}; it cannot resume on {env_id}")
+        env_id = env_id or info.get("env_id")
         prev_wall = float(info.get("wall_time_s", 0.0))
     else:
         info = {}
@@ -458,8 +465,9 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
         raise ParameterError("algo", f"cannot tell the algorithm from the config name {config.name!r}"
                              f" (expected it to start with {', '.join(ALGOS)}): give --algo")
     cls = algo_class(algo)
-    env_id = config_env_id(config)
-    raw_config = load_config(config, env_id)
+    config_env = config_env_id(config)
+    env_id = check_env_id(env_id) if env_id is not None else config_env
+    raw_config = load_config(config, config_env)
     hp = parse_hyperparams({k: v for k, v in raw_config.items() if k not in CURVE_KEYS})
     check_hyperparams(algo, {k: v for k, v in hp["algo_kwargs"].items()}, source=f"config {config}")
     requested = int(n_timesteps) if n_timesteps is not None else hp["n_timesteps"]
