@@ -19,7 +19,7 @@ import numpy as np
 
 import softjet_env  # noqa: F401  (registers SoftJet3D-v0)
 from softjet_env.rl.heading_controller import HeadingController
-from softjet_env.viz.video import check_video_options, write_frames
+from softjet_env.viz.video import check_video_options, render_episode, write_frames
 
 
 def record(out, *, prototype="prototype1", seed=0, width=256, height=192, fps=10, seconds=40.0,
@@ -27,23 +27,11 @@ def record(out, *, prototype="prototype1", seed=0, width=256, height=192, fps=10
     """Record one waypoint episode to ``out``; return its summary (goals reached, time)."""
     out = check_video_options(out, seconds=seconds, width=width, height=height, fps=fps)
     env = gym.make("SoftJet3D-v0", prototype=prototype, task="waypoint", render_mode="rgb_array",
-                   width=width, height=height, camera_name=camera, episode_seconds=seconds).unwrapped
-    ctrl = HeadingController.for_env(env)
-    every = max(1, int(round(1.0 / (fps * env.control_dt))))
-    obs, info = env.reset(seed=seed)
-    frames = [env.render()]
-    k = 0
-    while True:
-        obs, _, term, trunc, info = env.step(ctrl(obs))
-        k += 1
-        if k % every == 0 or term or trunc:
-            frames.append(env.render())
-        if term or trunc:
-            break
+                   width=width, height=height, camera_name=camera, episode_seconds=seconds)
+    frames, rate, info = render_episode(env, HeadingController.for_env(env), seconds=seconds, fps=fps, seed=seed)
     env.close()
-    # hold the last frame for a second
-    frames.extend([frames[-1]] * int(round(1.0 / (every * env.control_dt))))
-    write_frames(out, frames, 1.0 / (every * env.control_dt))
+    frames.extend([frames[-1]] * int(round(rate)))  # hold the last frame for a second
+    write_frames(out, frames, rate)
     return {"out": str(out), "frames": len(frames), "time_s": float(info["time"]),
             "waypoints_reached": int(info["waypoints_reached"]), "final_position_m": np.round(info["position"], 3).tolist(),
             "bytes": out.stat().st_size}

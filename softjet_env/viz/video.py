@@ -91,18 +91,26 @@ def record_rollout(out, *, prototype="prototype3", seconds=6.0, crank_speed=7.65
         controller = lambda obs: np.array([a_const], dtype=np.float32)  # noqa: E731
     else:
         controller = HeadingController.for_env(env, crank_action=a_const)
-    steps = int(round(seconds / config.control_dt))
-    every = max(1, int(round(1.0 / (fps * config.control_dt))))
-    obs, _ = env.reset(seed=seed)
+    frames, rate, _ = render_episode(env, controller, seconds=seconds, fps=fps, seed=seed)
+    env.close()
+    return write_frames(out, frames, rate)
+
+
+def render_episode(env, controller, *, seconds: float, fps: int, seed: int = 0) -> tuple[list, float, dict]:
+    """Step ``env`` (render_mode "rgb_array") from ``reset(seed)`` under ``controller(obs) -> action``
+    for ``seconds`` or until the episode ends, rendering every k-th control step, k = round(1 /
+    (fps control_dt)), and the last one: (frames, their rate (frames/s), the last step's info)."""
+    dt = env.unwrapped.config.control_dt
+    every = max(1, int(round(1.0 / (fps * dt))))
+    obs, info = env.reset(seed=seed)
     frames = [env.render()]
-    for i in range(steps):
-        obs, _, term, trunc, _ = env.step(controller(obs))
+    for i in range(int(round(seconds / dt))):
+        obs, _, term, trunc, info = env.step(controller(obs))
         if (i + 1) % every == 0 or term or trunc:
             frames.append(env.render())
         if term or trunc:
             break
-    env.close()
-    return write_frames(out, frames, 1.0 / (every * config.control_dt))
+    return frames, 1.0 / (every * dt), info
 
 
 def write_frames(out, frames, rate: float) -> Path:
