@@ -54,7 +54,7 @@ def test_efficient_metrics_without_forward_travel_save_none(tmp_path):
     # Issue 26 item 3: baselines that never move forward have an inf cost of transport; the report
     # holds None there (the atomic JSON writer refuses a non-finite number), not a crash.
     from softjet_env.atomic_files import atomic_write_json
-    from softjet_env.rl.evaluation import TASK_METRICS
+    from softjet_env.rl.evaluation import task_evaluation
 
     def fake(n):  # 3 recorded steps of n vehicles, all ending at x <= 0
         x = np.tile(np.linspace(0.0, -0.01, 3)[:, None], (1, n))
@@ -62,8 +62,9 @@ def test_efficient_metrics_without_forward_travel_save_none(tmp_path):
                 "episode_return": -np.arange(1.0, n + 1.0)}
 
     report = {}
-    TASK_METRICS["efficient_cruise"](report, fake(3), fake(4), fake(2), (np.arange(3.0), None, np.arange(2.0),
-                                     np.arange(2.0)), 0.15, env_kwargs={"task": "efficient_cruise"})
+    task_evaluation("SoftJet-v0", "efficient_cruise").metrics(
+        report, fake(3), fake(4), fake(2), (np.arange(3.0), None, np.arange(2.0), np.arange(2.0)), 0.15,
+        env_kwargs={"task": "efficient_cruise"})
     assert report["constant"]["lowest_cost_of_transport_J_per_kg_m"] is None
     assert report["constant"]["best"]["cost_of_transport_J_per_kg_m"] is None
     assert report["two_speed"]["best"]["cost_of_transport_J_per_kg_m"] is None

@@ -1,13 +1,13 @@
 """SoftJet3D-v0: the soft pulsed-jet vehicle free in six DOF, steered by its nozzle.
 
-The same shape as SoftJet-v0: the options are a :class:`SoftJet3DConfig` (an
-:class:`~softjet_env.envs.config.EnvConfig` with the 3-D options; unknown keywords raise), the
-logic is one :class:`Core3D` of N vehicles over :class:`~softjet_env.sim.free_body.FreeBodyPhysics`
-(N = 1) or :class:`~softjet_env.sim.free_body.FreeBodyBatch`, and thin adapters: the Gymnasium Env
-:class:`SoftJet3DEnv` and the VectorEnv :class:`SoftJet3DVectorEnv` (the auto-reset logic of
-:class:`~softjet_env.envs.vector_env.SoftJetVectorEnv`). The physics is docs/MODEL_6DOF.md; the
-tasks are :mod:`softjet_env.envs.tasks3d`. Seeding, the order of draws and the action checks are
-SoftJet-v0's (:mod:`softjet_env.envs.core`).
+A configuration of the one environment core: the options are a :class:`SoftJet3DConfig` (an
+:class:`~softjet_env.envs.config.EnvConfig` with the free body's options; unknown keywords raise),
+the logic is :class:`~softjet_env.envs.core.EnvCore` on the free vehicle
+(:class:`~softjet_env.envs.vehicles.FreeVehicle`) over the 6-DOF backends
+(:mod:`~softjet_env.sim.free_body`), the tasks are :mod:`softjet_env.envs.tasks3d`'s (the one
+registry), and the adapters are SoftJet-v0's: :class:`SoftJet3DEnv` is the shared Gymnasium Env
+adapter (:class:`~softjet_env.envs.adapter.CoreEnvAdapter`) with these options and docs,
+:class:`SoftJet3DVectorEnv` the shared VectorEnv. The physics is docs/MODEL_6DOF.md.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from ..errors import ParameterError
 from ..physics.free_hull import FreeHull
 from .adapter import CoreEnvAdapter
 from .config import EnvConfig, VectorEnvConfig, check_number
-from .core import EnvCore, make_simulator
+from .core import make_simulator
 from .docs import document
 from .tasks3d import TASKS3D
 from .vector_env import SoftJetVectorEnv
@@ -93,11 +93,6 @@ def make_free_simulator(config: SoftJet3DConfig, num_envs: int = 1, *, nthread: 
                         batched: bool | None = None):
     """The free-body simulator for ``config`` (:func:`~softjet_env.envs.core.make_simulator`, kind "6dof")."""
     return make_simulator(config, num_envs, nthread=nthread, batched=batched)
-
-
-#: SoftJet3D-v0's core is the one environment core (envs/core.py) on the free vehicle; the name stays
-#: for callers that build it directly.
-Core3D = EnvCore
 
 
 class SoftJet3DEnv(CoreEnvAdapter):
@@ -271,5 +266,5 @@ class SoftJet3DVectorEnv(SoftJetVectorEnv):
 
 document(SoftJet3DEnv, FreeVehicle, TASKS3D)
 
-__all__ = ["Core3D", "SoftJet3DConfig", "SoftJet3DEnv", "SoftJet3DVectorConfig", "SoftJet3DVectorEnv",
+__all__ = ["SoftJet3DConfig", "SoftJet3DEnv", "SoftJet3DVectorConfig", "SoftJet3DVectorEnv",
            "VEHICLE_OBSERVATION_3D", "make_free_simulator", "vehicle_markers"]

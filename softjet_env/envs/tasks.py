@@ -119,6 +119,11 @@ class Task:
     reward_doc: ClassVar[str] = ""
     #: The info keys ``infos`` adds (the value expressions unused: the task computes them).
     info_entries: ClassVar[tuple[InfoEntry, ...]] = ()
+    #: How ``softjet evaluate`` compares the task's policies with the baselines and reports it:
+    #: None, the generic comparison (ranked by episode return, with the task's ``metrics``); or
+    #: an ``rl.evaluation.TaskEvaluation`` (its metrics, report lines and plot panels), given
+    #: itself or by its "module:name" (rl/ sits above envs/, so a built-in task names it).
+    evaluation: ClassVar[Any] = None
 
     def __init__(self, config, n: int = 1):
         self.n = n
@@ -183,6 +188,7 @@ class CruiseTask(Task):
 
     name = "cruise"
     reward_terms = ("reward_progress", "reward_command_change")
+    evaluation = "softjet_env.rl.evaluation:CRUISE_EVALUATION"
     reward_doc = ("mean forward speed over the step in units of 0.1 m/s, dx / (0.1 dt), minus "
                   "``command_change_cost * (a - a_prev)^2`` (default 0.01) on the normalized command a.")
 
@@ -205,6 +211,7 @@ class TrackTask(Task):
     """
 
     name = "track"
+    evaluation = "softjet_env.rl.evaluation:TRACK_EVALUATION"
     parameters = {"target_speed": SPEED_SCALE}
     observation_entries = (ObservationEntry("target_speed", "target speed", "/ 0.1", "m/s"),)
     reward_terms = ("reward_speed_error", "reward_command_change")

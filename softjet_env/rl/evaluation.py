@@ -40,16 +40,18 @@ or given by the caller; it is never guessed from the observation size.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..envs.config import EnvConfig
-from ..envs.tasks import make_task
+from ..envs.tasks import make_task, tasks_for
 from ..envs.tasks3d import wrap_angle
 from ..errors import ParameterError
 from ..physics.energy import finite_or_none
@@ -181,6 +183,7 @@ def _cruise_metrics(report: dict, const, two, pol, grids, episode_seconds: float
 
 def _track_metrics(report: dict, const, two, pol, grids, episode_seconds: float, targets=None,
                    env_kwargs=None) -> dict:
+    targets = np.asarray(targets["target_speed"], dtype=float)  # the policy's episodes' targets
     speeds, axis, wt, ws = grids
     cyc_c = cycle_speeds(const)
     cyc_2 = cycle_speeds(two)
@@ -214,12 +217,13 @@ def _track_metrics(report: dict, const, two, pol, grids, episode_seconds: float,
     return {"i_const": ic, "i_two": i2, "targets": targets}
 
 
-def _efficient_metrics(report: dict, const, two, pol, grids, episode_seconds: float, targets=None,
-                       env_kwargs=None) -> dict:
-    """efficient_cruise (docs/ENERGY.md section 5): the baselines ranked by the task's own objective
-    (episode return), with the task's metrics (envs/tasks.py: distance, jet energy, cost of
-    transport, distance per joule, and the electrical energy under the motor reading)."""
-    task = make_task(EnvConfig(**{k: v for k, v in (env_kwargs or {}).items()}))
+def _generic_metrics(report: dict, const, two, pol, grids, episode_seconds: float, targets=None,
+                     env_kwargs=None) -> dict:
+    """Any task without its own evaluation (efficient_cruise, docs/ENERGY.md section 5, among them):
+    the baselines ranked by the task's own objective (episode return), with the task's metrics
+    (``Task.metrics``; efficient_cruise's: distance, jet energy, cost of transport, distance per
+    joule, and the electrical energy under the motor reading)."""
+    task = make_task(EnvConfig.from_kwargs(**dict(env_kwargs or {})))
     speeds, axis, wt, ws = grids
 
     def table(res):
@@ -230,10 +234,11 @@ def _efficient_metrics(report: dict, const, two, pol, grids, episode_seconds: fl
     j = int(np.argmax(two["episode_return"]))
     report["constant"] = {"episode_returns": const["episode_return"].tolist(), "best_speed_rad_s": float(speeds[i]),
                           "best_return": float(const["episode_return"][i]),
-                          "best": {k: finite_or_none(v[i]) for k, v in mc.items()},
-                          # None if no speed moved the vehicle forward (every cost inf)
-                          "lowest_cost_of_transport_J_per_kg_m":
-                              finite_or_none(np.min(mc["cost_of_transport_J_per_kg_m"]))}
+                          "best": {k: finite_or_none(v[i]) for k, v in mc.items()}}
+    for k, v in mc.items():  # the lowest cost of any kind the task reports over the grid
+        if k.startswith("cost_of_transport") or k.startswith("electrical_cost_of_transport"):
+            # None if no speed moved the vehicle forward (every cost inf)
+            report["constant"][f"lowest_{k}"] = finite_or_none(np.min(v))
     report["two_speed"] = {"best_taut_speed_rad_s": float(wt[j]), "best_slack_speed_rad_s": float(ws[j]),
                            "best_return": float(two["episode_return"][j]),
                            "best": {k: finite_or_none(v[j]) for k, v in m2.items()}}
@@ -248,13 +253,35 @@ def _efficient_metrics(report: dict, const, two, pol, grids, episode_seconds: fl
     return {"i_const": i, "i_two": j}
 
 
-#: Task name -> the function that fills the report's metrics (and returns what the plot marks);
-#: each takes the same arguments (the evaluation's env kwargs too). The one place SoftJet-v0's
-#: evaluation is keyed by task (with :data:`_TASK_LINES` and viz.evaluation_plots.PANELS): the
-#: task declarations will carry these.
-#: When the task registry of softjet_env.envs.tasks declares evaluation metrics, this table is read
-#: from it; a task without an entry cannot be evaluated against the baselines.
-TASK_METRICS = {"cruise": _cruise_metrics, "track": _track_metrics, "efficient_cruise": _efficient_metrics}
+@dataclasses.dataclass(frozen=True)
+class TaskEvaluation:
+    """How a SoftJet-v0 task is evaluated against the baselines, declared by the task
+    (``Task.evaluation``): ``metrics(report, const, two, pol, grids, episode_seconds, params,
+    env_kwargs)`` fills the report (``params``: the policy's episodes' parameters by name) and returns
+    what the plot marks; ``lines(report)`` the summary lines; ``panels`` the plot's panels
+    (``viz.evaluation_plots``, by its "module:name": viz sits beside rl)."""
+
+    metrics: Callable[..., dict]
+    lines: Callable[[dict], list[str]]
+    panels: str = "softjet_env.viz.evaluation_plots:return_panels"
+
+
+def resolve_hook(value):
+    """A declared hook: the object itself, or the attribute a "module:name" string names."""
+    if isinstance(value, str):
+        module, _, name = value.partition(":")
+        return getattr(importlib.import_module(module), name)
+    return value
+
+
+def task_evaluation(env_id: str, task: str) -> TaskEvaluation:
+    """The evaluation task ``task`` of ``env_id`` declares, or the generic one (:data:`GENERIC_EVALUATION`)."""
+    kind = "6dof" if env_id == FREE_ENV_ID else "surge"
+    tasks = tasks_for(kind)
+    if task not in tasks:
+        raise ParameterError("task", f"unknown task {task!r}; allowed: {', '.join(map(repr, tasks))}")
+    declared = tasks[task].evaluation
+    return GENERIC_EVALUATION if declared is None else resolve_hook(declared)
 
 
 @dataclasses.dataclass
@@ -312,8 +339,7 @@ def evaluate(policy=None, *, env_id: str | None = None, task: str | None = None,
                                  else "give a task when evaluating the baselines without a policy")
     elif trained_task is not None and trained_task != task:
         raise ParameterError("task", f"the policy was trained on task {trained_task!r}, not {task!r}")
-    if env_id == ENV_ID and task not in TASK_METRICS:
-        raise ParameterError("task", f"no evaluation metrics for task {task!r}; evaluable: {', '.join(TASK_METRICS)}")
+    hooks = task_evaluation(env_id, task)
     kw = {**(env_kwargs or {}), "task": task, "prototype": prototype}
     spec = episode_spec(kw, env_id)  # validates the task and every option before the policy loads
     if policy is None and policy_path is not None:
@@ -336,13 +362,13 @@ def evaluate(policy=None, *, env_id: str | None = None, task: str | None = None,
         "constant_grid": {"n": int(grid), "speeds_rad_s": speeds.tolist()},
         "two_speed_grid": {"n": int(two_speed_grid_points), "speeds_rad_s": axis.tolist()},
     }
-    targets = None
-    if spec.has_target:
-        targets = pol["target"] if pol is not None else rollout(
-            lambda o, i: -np.ones(int(episodes)), int(episodes), record=False, seed=seed,
-            env_kwargs=kw)["target"]
-    marks = TASK_METRICS[task](report, const, two, pol, (speeds, axis, wt, ws), spec.episode_seconds,
-                               targets, env_kwargs=kw)
+    params = {}  # the episode parameters of the policy's episodes (seeds seed, seed + 1, ...)
+    if spec.parameters:
+        res = pol if pol is not None else rollout(lambda o, i: -np.ones(int(episodes)), int(episodes), record=False,
+                                                  seed=seed, env_kwargs=kw)
+        params = {k: res[k] for k in spec.parameters}
+    marks = hooks.metrics(report, const, two, pol, (speeds, axis, wt, ws), spec.episode_seconds, params,
+                          env_kwargs=kw)
     report["evaluation_seconds"] = time.perf_counter() - t_start
     return Evaluation(report, {"const": const, "two": two, "policy": pol, **marks})
 
@@ -475,12 +501,11 @@ def _track_lines(report: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _efficient_lines(report: dict[str, Any]) -> list[str]:
+def _generic_lines(report: dict[str, Any]) -> list[str]:
     c, t2, p = report["constant"], report["two_speed"], report.get("policy_result")
 
     def row(m):
-        return (f"{m['distance_m']:.3f} m, {m['jet_energy_J']:.3f} J, cost of transport "
-                f"{m['cost_of_transport_J_per_kg_m']:.3f} J/(kg m), {m['distance_per_joule_m_per_J']:.2f} m/J")
+        return ", ".join(f"{k} {v:.4g}" if v is not None else f"{k} -" for k, v in m.items())
 
     lines = [f"  best constant   {c['best_speed_rad_s']:6.2f} rad/s  return {c['best_return']:.2f}: {row(c['best'])}",
              f"  best two-speed  {t2['best_taut_speed_rad_s']:6.2f} / {t2['best_slack_speed_rad_s']:5.2f} rad/s"
@@ -506,7 +531,10 @@ def _free_lines(report: dict[str, Any]) -> list[str]:
     return lines
 
 
-_TASK_LINES = {"cruise": _cruise_lines, "track": _track_lines, "efficient_cruise": _efficient_lines}
+#: The built-in tasks' evaluations (envs/tasks.py names them); any other task gets the generic one.
+CRUISE_EVALUATION = TaskEvaluation(_cruise_metrics, _cruise_lines, "softjet_env.viz.evaluation_plots:cruise_panels")
+TRACK_EVALUATION = TaskEvaluation(_track_metrics, _track_lines, "softjet_env.viz.evaluation_plots:track_panels")
+GENERIC_EVALUATION = TaskEvaluation(_generic_metrics, _generic_lines)
 
 
 def report_lines(report: dict[str, Any]) -> list[str]:
@@ -514,4 +542,6 @@ def report_lines(report: dict[str, Any]) -> list[str]:
     env_id = report.get("env_id", ENV_ID)
     head = (f"{env_id}, task {report['task']}, {report['prototype']}, {report['episodes']} episode(s) of "
             f"{report['episode_seconds']:g} s")
-    return [head] + (_free_lines(report) if env_id == FREE_ENV_ID else _TASK_LINES[report["task"]](report))
+    if env_id == FREE_ENV_ID:
+        return [head] + _free_lines(report)
+    return [head] + task_evaluation(env_id, report["task"]).lines(report)

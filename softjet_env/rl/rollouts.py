@@ -37,7 +37,8 @@ class EpisodeSpec:
     """The constants of one episode of an environment under some options (SI units)."""
 
     task: str
-    has_target: bool
+    #: The task's episode parameters by name (the info reports them; a rollout records them).
+    parameters: tuple[str, ...]
     crank_speed_range: tuple[float, float]
     control_dt: float
     episode_seconds: float
@@ -48,6 +49,11 @@ class EpisodeSpec:
     observation_names: tuple[str, ...] = ()
     #: Actions per vehicle (1: the crank; 3 on SoftJet3D-v0: crank, nozzle pitch, nozzle yaw).
     action_dim: int = 1
+
+    @property
+    def has_target(self) -> bool:
+        """The task has episode parameters."""
+        return bool(self.parameters)
 
 
 def check_env_id(env_id, key: str = "env") -> str:
@@ -64,7 +70,7 @@ def episode_spec(env_kwargs: dict[str, Any] | None = None, env_id: str = ENV_ID)
         base = env.unwrapped
         task, config = base.task, base.config
         lo, hi = config.crank_speed_range
-        return EpisodeSpec(task=str(task.name), has_target=bool(getattr(task, "has_target", False)),
+        return EpisodeSpec(task=str(task.name), parameters=tuple(task.parameters),
                            crank_speed_range=(float(lo), float(hi)), control_dt=float(config.control_dt),
                            episode_seconds=float(config.episode_seconds),
                            max_episode_steps=int(config.max_episode_steps),
@@ -83,7 +89,7 @@ def rollout(controller, n: int, *, env_kwargs: dict[str, Any] | None = None, see
     (m from the start), ``step_speed`` (m/s, the control step's mean), ``command`` and
     ``crank_speed`` (rad/s), ``taut``, ``pulses``, and ``jet_energy`` / ``electrical_energy`` (J
     since the reset) where the info has them; plus ``distance`` (n,), ``episode_return``
-    (n,) and, for a task with a target, ``target`` (n,). ``progress``: a label for a progress bar
+    (n,) and the task's episode parameters (n,) by name (``track``: ``target_speed``). ``progress``: a label for a progress bar
     on stderr (tqdm, simulated seconds), or None for none.
     """
     kw = dict(env_kwargs or {})
@@ -96,7 +102,7 @@ def rollout(controller, n: int, *, env_kwargs: dict[str, Any] | None = None, see
         x_prev = x0.copy()
         rec: dict[str, list] = {k: [] for k in _RECORDED + _ENERGIES if k in _RECORDED or k in info}
         ret = np.zeros(n)
-        target = np.asarray(info["target_speed"], float).copy() if spec.has_target else None
+        params = {k: np.asarray(info[k], float).copy() for k in spec.parameters}
         bar = _progress_bar(progress, n, spec)
         for _ in range(spec.max_episode_steps):
             if bar is not None:
@@ -127,8 +133,7 @@ def rollout(controller, n: int, *, env_kwargs: dict[str, Any] | None = None, see
     out["distance"] = x_prev - x0
     out["episode_return"] = ret
     out["spec"] = spec
-    if target is not None:
-        out["target"] = target
+    out.update(params)  # the episode parameters (n,) by name
     return out
 
 
@@ -210,7 +215,7 @@ def split(res: dict[str, Any], start: int, stop: int) -> dict[str, Any]:
     for k in _RECORDED + _ENERGIES:
         if k in res and np.ndim(res[k]) == 2:
             out[k] = res[k][:, start:stop]
-    for k in ("distance", "episode_return", "target"):
+    for k in ("distance", "episode_return", *res["spec"].parameters):
         if k in res:
             out[k] = res[k][start:stop]
     return out

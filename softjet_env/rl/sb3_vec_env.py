@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from ..envs.core import EnvCore
+from ..envs.softjet3d import SoftJet3DVectorConfig
 from ..envs.vector_env import batched_core
 
 
@@ -101,11 +103,9 @@ class SoftJetVecEnv(VecEnv):
 
 class SoftJet3DVecEnv(SoftJetVecEnv):
     """N SoftJet3D-v0 vehicles on FreeBodyBatch as one SB3 VecEnv (options as SoftJet3DEnv's plus
-    ``nthread``), with :class:`SoftJetVecEnv`'s conventions."""
+    ``nthread``), with :class:`SoftJetVecEnv`'s conventions: the same core on the free vehicle."""
 
     @staticmethod
     def _make_core(num_envs: int, **kwargs: Any):
-        from ..envs.softjet3d import Core3D, SoftJet3DVectorConfig
-
         config = SoftJet3DVectorConfig.from_kwargs(num_envs=num_envs, **kwargs)
-        return Core3D(config, num_envs=config.num_envs, nthread=config.nthread, batched=True)
+        return EnvCore(config, num_envs=config.num_envs, nthread=config.nthread, batched=True)

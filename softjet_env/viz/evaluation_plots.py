@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..atomic_files import atomic_savefig, atomic_write_json
+from ..rl.evaluation import resolve_hook, task_evaluation
 
 
 def default_stem(report: dict[str, Any]) -> str:
@@ -48,7 +49,8 @@ def plot_evaluation(report: dict[str, Any], d: dict[str, Any], path) -> Path:
     t = d["const"]["t"]
     fig, axes = plt.subplots(3, 1, figsize=(9, 10), constrained_layout=True)
     win = t > t[-1] - 4.0  # the last 4 s, to see the cycles
-    PANELS[report["task"]](report, d, axes, t, win)
+    # the task's panels, as its evaluation declares them (envs/tasks.py Task.evaluation)
+    resolve_hook(task_evaluation(report.get("env_id", "SoftJet-v0"), report["task"]).panels)(report, d, axes, t, win)
     axes[0].set_xlabel("time (s)")
     axes[0].set_ylabel("speed (m/s)")
     axes[0].legend(fontsize=7, loc="lower right")
@@ -91,15 +93,17 @@ def _schedules_panels(report, d, axes, t, win, *, metric: str, label: str, unit:
     axes[2].legend(fontsize=8)
 
 
-def _cruise_panels(report, d, axes, t, win) -> None:
+def cruise_panels(report, d, axes, t, win) -> None:
+    """cruise: the schedules' speed traces and distances."""
     _schedules_panels(report, d, axes, t, win, metric="distance", label="distance", unit="m")
 
 
-def _efficient_panels(report, d, axes, t, win) -> None:
+def return_panels(report, d, axes, t, win) -> None:
+    """Any task without its own panels (efficient_cruise among them): traces and episode returns."""
     _schedules_panels(report, d, axes, t, win, metric="return", label="episode return", unit="-")
 
 
-def _track_panels(report, d, axes, t, win) -> None:
+def track_panels(report, d, axes, t, win) -> None:
     """track: the policy's and the two-speed oracle's speed traces against three targets; the RMS errors."""
     two, pol = d["two"], d["policy"]
     targets = d["targets"]
@@ -131,7 +135,6 @@ def _track_panels(report, d, axes, t, win) -> None:
 
 
 #: Task -> the three panels of its evaluation plot (speed traces, crank schedules, the comparison).
-PANELS = {"cruise": _cruise_panels, "track": _track_panels, "efficient_cruise": _efficient_panels}
 
 
 def _plot_free(report: dict[str, Any], d: dict[str, Any], path, plt) -> Path:
