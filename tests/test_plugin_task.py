@@ -128,7 +128,7 @@ def test_the_plugin_task_trains_evaluates_and_records(plugin, tmp_path, headless
     # the task's own metrics: the paces the two episodes drew, within the option's range
     assert 0.03 <= pol["mean_pace_m_s"] <= 0.05 and math.isfinite(pol["mean_distance_m"])
     lines = evaluation.report_lines(report)
-    assert lines[0].startswith(f"SoftJet-v0, task {NAME}") and "pace_m_s" in lines[-1]
+    assert f"task {NAME}, prototype3" in lines[0] and "pace_m_s" in lines[-1]
     written = write_evaluation(result, tmp_path / "eval", name="pace")
     assert {p.suffix for p in written} == {".json", ".png"}
     gif = record_rollout(tmp_path / "pace.gif", policy=out / "model.zip", seconds=0.5, width=64, height=48, fps=10)

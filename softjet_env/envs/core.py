@@ -274,11 +274,13 @@ class EnvCore:
         # (the fast path skips the task's calls where it has nothing to add)
         self._task_observes = bool(self.task.observation_entries)
         self._task_reports = bool(self.task.parameters) or type(self.task).infos is not Task.infos
+        self._task_finishes = type(self.task).finished is not Task.finished
         self._info = table_function(self.info_entries, "dict")
 
     def __getstate__(self):
         state = self.__dict__.copy()
-        for k in ("observation_entries", "info_entries", "_observe", "_info"):
+        for k in ("observation_entries", "info_entries", "_observe", "_info", "_task_observes", "_task_reports",
+                  "_task_finishes"):
             state.pop(k, None)
         return state
 
@@ -476,7 +478,8 @@ class EnvCore:
             a = float(as_actions(action, 1)[0])
         a = 1.0 if a > 1.0 else (-1.0 if a < -1.0 else a)
         vehicle, sim = self.vehicle, self.simulator
-        omega = vehicle.crank_speed(a)
+        lo, hi = self.crank_speed_range
+        omega = lo + 0.5 * (a + 1.0) * (hi - lo)  # vehicle.crank_speed on a float, inlined
         x0 = sim.x.item(0)
         u_before = sim.u.item(0)
         res = sim.step(omega, self.frame_skip)
@@ -513,7 +516,7 @@ class EnvCore:
         check = self._is_unstable_one
         unstable = (check() if check is not None else bool(sim.unstable[0])) or not all(map(math.isfinite, raw))
         self.unstable[0] = unstable
-        done = self.task.finished()
+        done = self.task.finished() if self._task_finishes else None
         self.done[0] = done = done is not None and bool(done[0]) and not unstable
         if unstable:
             reward = 0.0

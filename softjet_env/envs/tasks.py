@@ -78,7 +78,7 @@ ENERGY_OPTIONS: tuple[TaskOption, ...] = (
 )
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(slots=True)
 class StepSummary:
     """What a task sees of one control step (SI units; floats, or arrays over a batch)."""
 
