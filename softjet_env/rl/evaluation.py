@@ -512,6 +512,6 @@ _TASK_LINES = {"cruise": _cruise_lines, "track": _track_lines, "efficient_cruise
 def report_lines(report: dict[str, Any]) -> list[str]:
     """A short human-readable summary of a report."""
     env_id = report.get("env_id", ENV_ID)
-    head = (f"{env_id}, task {report['task']}, {report['prototype']}, {report['episodes']} episode(s) of "
-            f"{report['episode_seconds']:g} s")
+    head = (("" if env_id == ENV_ID else f"{env_id}, ") + f"task {report['task']}, {report['prototype']},"
+            f" {report['episodes']} episode(s) of {report['episode_seconds']:g} s")
     return [head] + (_free_lines(report) if env_id == FREE_ENV_ID else _TASK_LINES[report["task"]](report))
