@@ -540,8 +540,8 @@ GENERIC_EVALUATION = TaskEvaluation(_generic_metrics, _generic_lines)
 def report_lines(report: dict[str, Any]) -> list[str]:
     """A short human-readable summary of a report."""
     env_id = report.get("env_id", ENV_ID)
-    head = (f"{env_id}, task {report['task']}, {report['prototype']}, {report['episodes']} episode(s) of "
-            f"{report['episode_seconds']:g} s")
+    head = (("" if env_id == ENV_ID else f"{env_id}, ") + f"task {report['task']}, {report['prototype']},"
+            f" {report['episodes']} episode(s) of {report['episode_seconds']:g} s")
     if env_id == FREE_ENV_ID:
         return [head] + _free_lines(report)
     return [head] + task_evaluation(env_id, report["task"]).lines(report)
