@@ -16,8 +16,11 @@ returns an :class:`Evaluation`: the comparison report (a JSON-ready dict) and th
 it. Nothing here plots, writes files or knows a repository path: ``softjet evaluate --out DIR``
 writes the report and its plot (:mod:`softjet_env.viz.evaluation_plots`).
 
-Metrics, per task (:data:`TASK_METRICS`)
-----------------------------------------
+Metrics, per task (each task's declared evaluation, ``Task.evaluation``: a :class:`TaskEvaluation`)
+-----------------------------------------------------------------------------------------------
+A task without its own evaluation gets :data:`GENERIC_EVALUATION`: the baselines ranked by the
+episode return, with the task's ``metrics`` (``efficient_cruise``, and any plug-in task).
+
 ``cruise``: the distance swum in the episode (25 s by default), ``x(T) - x(0)``, under the
 caller's environment options (by default the environment's defaults, so the command-change cost a
 policy was trained with does not matter).
