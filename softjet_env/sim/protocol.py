@@ -47,6 +47,7 @@ class ShellState:
         self._prototype = prototype
         self._thrust = np.zeros(actuator.n)
         self._flow = np.zeros(actuator.n)
+        self._stroke_one = None  # (inputs, vehicle 0's stroke ratio): stroke_ratio_one's cache
         self.loaded_speed = actuator.loaded_speed
 
     # -- the backend's side -----------------------------------------------------------------
@@ -98,8 +99,15 @@ class ShellState:
         return stroke_ratio(self._actuator.pulse_volume, self._prototype.nozzle_area)
 
     def stroke_ratio_one(self) -> float:
-        """Vehicle 0's :attr:`stroke_ratio` as a Python float."""
-        return self.stroke_ratio.item(0)
+        """Vehicle 0's :attr:`stroke_ratio` as a Python float; kept until its inputs change (the
+        pulse count, the contraction the pulse tightened at, the full pull C_s 2 l): the volume's
+        two table lookups cost ~20 us, the single-vehicle step reads it every step."""
+        a = self._actuator
+        key = (a.pulses.item(0), a.pulse_eps.item(0), a.eps_max.item(0))
+        cached = self._stroke_one
+        if cached is None or cached[0] != key:
+            cached = self._stroke_one = (key, self.stroke_ratio.item(0))
+        return cached[1]
 
     def one(self) -> tuple[float, float, float, float, float, bool]:
         """Vehicle 0's (alpha rad, eps m, eps_rate m/s, eps_max m, crank speed rad/s, taut) as
