@@ -41,3 +41,21 @@ def test_each_reading_reaches_the_free_body(reading, default_1d):
     u3 = _speeds("SoftJet3D-v0", **reading)
     assert np.abs(u1 - default_1d).max() > 0.03  # the reading changes the swim
     assert np.abs(u3 - u1).max() < 2e-4          # and the free body follows it
+
+
+def test_the_free_body_reports_softjet_v0_s_energy_keys_with_its_values():
+    """At nozzle angle 0 in pure surge the free body's energy info is SoftJet-v0's: the jet's terms
+    are the same shell's (equal), the hull's (tau U, k |U|^3, the cost of transport) follow U within
+    the two models' speed agreement (measured 3e-5, 1e-4, 9e-5 relative after 6 s)."""
+    one = gym.make("SoftJet-v0", prototype="prototype3", task="cruise").unwrapped
+    free = gym.make("SoftJet3D-v0", prototype="prototype3", task="cruise", steerable_nozzle=False,
+                    cb_offset=0.0).unwrapped
+    one.reset(seed=0)
+    free.reset(seed=0)
+    for _ in range(120):
+        i1 = one.step(np.array([0.3], dtype=np.float32))[4]
+        i3 = free.step(np.array([0.3, 0.0, 0.0], dtype=np.float32))[4]
+    for key in ("jet_power", "jet_energy", "stroke_ratio"):
+        assert i3[key] == i1[key] != 0.0
+    for key in ("useful_power", "drag_power", "cost_of_transport"):
+        assert i3[key] == pytest.approx(i1[key], rel=1e-3)

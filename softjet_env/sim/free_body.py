@@ -587,12 +587,14 @@ class FreeBodyPhysics(_FreeBodyBase, SingleData):
                 rate = rates[j, 0].tolist()
                 fluid[_FLUID_VIRTUAL.start:_FLUID_VIRTUAL.start + 3] = steps[j, 0] / RHO_WATER
             mujoco.mj_step1(model, data)
-            R = xflat.tolist()
-            _added_mass_force_one(model, data, R, qvel.tolist(), bias.tolist(), passive.tolist(),
+            R, v = xflat.tolist(), qvel.tolist()
+            if j:  # the previous step's end: U along the body x axis (mj_step1 moved nothing)
+                speeds[j - 1] = R[0] * v[0] + R[3] * v[1] + R[6] * v[2]
+            _added_mass_force_one(model, data, R, v, bias.tolist(), passive.tolist(),
                                   fl[j], ml[j], bl[j], a_one, w_one, rate, half_dt, y, x, qfrc)
             mujoco.mj_step2(model, data)
-            vx, vy, vz = qvel[:3].tolist()
-            speeds[j] = R[0] * vx + R[3] * vy + R[6] * vz  # U along the body x axis (step start's)
+        v = qvel.tolist()  # the last step's end, on the attitude at its start (xmat's)
+        speeds[-1] = R[0] * v[0] + R[3] * v[1] + R[6] * v[2]
         res.hull_speed = np.array(speeds)[:, None]
         self.last = res
         self.last_nozzle = angles
@@ -708,10 +710,12 @@ class FreeBodyBatch(_FreeBodyBase, BatchBackend):
                 self._fluid[:, geom, v0:v0 + 3] = a_lin / RHO_WATER
             b.forward(stage=vel_stage)  # M, qfrc_bias and qfrc_passive at the current state
             R = xmat[:, hb].reshape(-1, 3, 3)
+            if j:  # the previous step's end: U along the body x axis
+                np.einsum("ni,ni->n", R[:, :, 0], qvel[:, :3], out=speeds[j - 1])
             qfrc[:] = _added_mass_force(R, qvel, qM[:, dense], bias, passive, f[j], m[j], buoy[j], a_lin, wind,
                                         None if rates is None else rates[j], 0.5 * self.physics_dt)
             b.step()
-            np.einsum("ni,ni->n", R[:, :, 0], qvel[:, :3], out=speeds[j])  # U along the body x axis
+        np.einsum("ni,ni->n", R[:, :, 0], qvel[:, :3], out=speeds[-1])  # the last, on its start attitude
         res.hull_speed = speeds
         # the warning counters accumulate until a reset: one read per interval sees every step
         self._bad |= (b.warning[:, BAD_STATE_WARNINGS, 1] > 0).any(axis=1)
