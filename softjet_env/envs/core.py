@@ -226,6 +226,7 @@ class EnvCore:
         self._is_unstable_one = getattr(self.simulator, "is_unstable", None)
         self.scalar_path = vehicle.scalar_path and n == 1
         self._info_cache: dict[str, Any] | None = None  # step_one's info, for the info_one after it
+        self._state = None  # the vehicles' state since the simulator last changed (lazy, vehicles.py)
         self.frame_skip = config.frame_skip
         self.control_dt = config.control_dt
         self.physics_dt = config.physics_dt
@@ -282,6 +283,7 @@ class EnvCore:
         for k in ("observation_entries", "info_entries", "_observe", "_info", "_task_observes", "_task_reports",
                   "_task_finishes"):
             state.pop(k, None)
+        state["_state"] = None
         return state
 
     def __setstate__(self, state):
@@ -322,6 +324,7 @@ class EnvCore:
         if ids.size == 0:
             return
         self._info_cache = None
+        self._state = None
         nominal = nominal_values(self.prototype, self.motor_time_constant)
         draws = {k: np.full(ids.size, v) for k, v in nominal.items()}
         alpha0 = np.zeros(ids.size)
@@ -383,8 +386,9 @@ class EnvCore:
         self._info_cache = None
         vehicle, sim = self.vehicle, self.simulator
         omega, extra = vehicle.commands(a, self.num_envs)
-        before = vehicle.pose(sim)
-        u_before = vehicle.surge_speed(sim)
+        prev = self._state if self._state is not None else vehicle.state(sim)
+        before = np.array(vehicle.pose(prev))  # read now, before the step (copies: an info may hold them)
+        u_before = np.array(vehicle.surge_speed(prev))
         res = sim.step(omega, self.frame_skip, *extra)
         self.steps += 1
         self.command = omega
@@ -401,7 +405,9 @@ class EnvCore:
             e_el = res.electrical_power.sum(axis=0) * self.physics_dt
             self.electrical_power = e_el / self.control_dt
             self.electrical_energy = self.electrical_energy + e_el
-        state = vehicle.state(sim)
+        # this step's state, read lazily and kept until the simulator next changes (the infos and
+        # the next step's "before" read it again)
+        self._state = state = vehicle.state(sim)
         summary = StepSummary(control_dt=self.control_dt, action=a, previous_action=self.prev_action,
                               params=self.params, speed=res.hull_speed, u0=u_before, jet_power=jet,
                               physics_dt=self.physics_dt, interval=res, **vehicle.motion(before, state))
@@ -424,9 +430,15 @@ class EnvCore:
         cols += self.task.columns(state, self.params, ARRAYS)
         return np.stack(cols, axis=1)
 
+    def _current_state(self):
+        """The vehicles' state now: the last step's (unchanged since), or read afresh."""
+        if self._state is None:
+            self._state = self.vehicle.state(self.simulator)
+        return self._state
+
     def observations(self) -> np.ndarray:
         """The current observations (N, n_obs), float32, always finite."""
-        return finite_observation(self._columns(self.vehicle.state(self.simulator)))
+        return finite_observation(self._columns(self._current_state()))
 
     def _bookkeeping(self, s, copy) -> None:
         """The core's per-vehicle values the info entries read, into state ``s`` (``copy`` maps
@@ -448,7 +460,7 @@ class EnvCore:
 
     def infos(self) -> dict[str, np.ndarray]:
         """Per-vehicle state (SI units) as arrays over vehicles; see the env's Info section."""
-        s = self.vehicle.state(self.simulator)  # fresh arrays: the info keeps this step's values
+        s = self._current_state()  # fresh arrays: the info keeps this step's values
         self._bookkeeping(s, np.copy)
         s.nozzle_command = self.extra_commands[0].copy() if self.extra_commands else np.zeros((self.num_envs, 2))
         info = self._info(s, ARRAYS)
@@ -478,6 +490,7 @@ class EnvCore:
             a = float(as_actions(action, 1)[0])
         a = 1.0 if a > 1.0 else (-1.0 if a < -1.0 else a)
         vehicle, sim = self.vehicle, self.simulator
+        self._state = None
         lo, hi = self.crank_speed_range
         omega = lo + 0.5 * (a + 1.0) * (hi - lo)  # vehicle.crank_speed on a float, inlined
         x0 = sim.x.item(0)

@@ -218,11 +218,13 @@ class SurgeVehicle(Vehicle):
     def reset_simulator(self, sim, sel, ids, alpha0, u0) -> None:
         sim.reset(sel, alpha0=alpha0, u0=u0)
 
-    def pose(self, sim):
-        return sim.x.copy()
+    def pose(self, state):
+        """The positions a task's progress is measured from, of ``state`` (read before the step)."""
+        return state.x
 
-    def surge_speed(self, sim) -> np.ndarray:
-        return sim.u.copy()
+    def surge_speed(self, state) -> np.ndarray:
+        """The surge speeds U (N,) (m/s) of ``state``, for the energy accounting."""
+        return state.u
 
     def motion(self, before, state) -> dict[str, Any]:
         """The step summary's geometry (tasks.StepSummary): ``dx`` the progress (m)."""
@@ -357,12 +359,11 @@ class FreeVehicle(Vehicle):
     def start_pose(self):
         return self.start.copy(), np.eye(3)
 
-    def pose(self, sim):
-        return sim.qpos[:, :3].copy()
+    def pose(self, state):
+        return state.p
 
-    def surge_speed(self, sim) -> np.ndarray:
-        R = quat_to_mat(sim.qpos[:, 3:7])
-        return np.einsum("ni,ni->n", R[:, :, 0], sim.qvel[:, :3])
+    def surge_speed(self, state) -> np.ndarray:
+        return state.v_body[:, 0]
 
     def motion(self, before, state) -> dict[str, Any]:
         """``p0``, ``p1`` (N, 3) positions before and after (m), ``R1`` the attitude after, ``dx``
