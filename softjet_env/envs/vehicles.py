@@ -363,7 +363,8 @@ class FreeVehicle(Vehicle):
         return state.p
 
     def surge_speed(self, state) -> np.ndarray:
-        return state.v_body[:, 0]
+        """The world-x velocity of O (the initial heading), as the free body records U per step."""
+        return state.qvel[:, 0]
 
     def motion(self, before, state) -> dict[str, Any]:
         """``p0``, ``p1`` (N, 3) positions before and after (m), ``R1`` the attitude after, ``dx``

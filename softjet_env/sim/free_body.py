@@ -376,6 +376,10 @@ class _FreeBodyBase:
         self.external_moment = np.zeros((self.n, 3))  # body-frame moment about O (N m)
         self.last: IntervalResult | None = None
         self.last_nozzle: np.ndarray | None = None
+        #: None, or a list to which :meth:`FreeBodyPhysics.step` appends each physics step's
+        #: rotation, velocities before and after, mass matrix and forces (sim/energy_runs.py's 6-DOF
+        #: energy account; docs/ENERGY.md section 8)
+        self.energy_log: list | None = None
 
     def _step_inputs(self, omega_command, n_steps, nozzle_command):
         if int(n_steps) != n_steps or n_steps < 1:
@@ -577,7 +581,8 @@ class FreeBodyPhysics(_FreeBodyBase, SingleData):
         a_one = a_lin[0].tolist()
         w_one = wind[0].tolist()
         half_dt = 0.5 * self.physics_dt
-        speeds = [0.0] * n_steps
+        speeds = np.empty(n_steps)
+        log = self.energy_log  # None, or a list that collects each step's state and forces
         for j in range(n_steps):
             bm[b] = massl[j]
             bi[b] = inertial[j]
@@ -587,15 +592,18 @@ class FreeBodyPhysics(_FreeBodyBase, SingleData):
                 rate = rates[j, 0].tolist()
                 fluid[_FLUID_VIRTUAL.start:_FLUID_VIRTUAL.start + 3] = steps[j, 0] / RHO_WATER
             mujoco.mj_step1(model, data)
-            R, v = xflat.tolist(), qvel.tolist()
-            if j:  # the previous step's end: U along the body x axis (mj_step1 moved nothing)
-                speeds[j - 1] = R[0] * v[0] + R[3] * v[1] + R[6] * v[2]
-            _added_mass_force_one(model, data, R, v, bias.tolist(), passive.tolist(),
+            _added_mass_force_one(model, data, xflat.tolist(), qvel.tolist(), bias.tolist(), passive.tolist(),
                                   fl[j], ml[j], bl[j], a_one, w_one, rate, half_dt, y, x, qfrc)
+            if log is not None:  # the step's state and forces for the 6-DOF energy account
+                log.append([xflat.copy(), qvel.copy(), data.M[self._dense], bias.copy(), passive.copy(),
+                            fl[j], ml[j], bl[j], list(a_one), rate, None])
             mujoco.mj_step2(model, data)
-        v = qvel.tolist()  # the last step's end, on the attitude at its start (xmat's)
-        speeds[-1] = R[0] * v[0] + R[3] * v[1] + R[6] * v[2]
-        res.hull_speed = np.array(speeds)[:, None]
+            speeds[j] = qvel[0]
+            if log is not None:
+                log[-1][-1] = qvel.copy()
+        # the world-x velocity of O at every step's end (m/s): the surge speed of a hull that keeps
+        # its initial heading (nozzle angle 0), for the energy account (physics/energy.py)
+        res.hull_speed = speeds[:, None]
         self.last = res
         self.last_nozzle = angles
         self.update_visuals()
@@ -710,12 +718,11 @@ class FreeBodyBatch(_FreeBodyBase, BatchBackend):
                 self._fluid[:, geom, v0:v0 + 3] = a_lin / RHO_WATER
             b.forward(stage=vel_stage)  # M, qfrc_bias and qfrc_passive at the current state
             R = xmat[:, hb].reshape(-1, 3, 3)
-            if j:  # the previous step's end: U along the body x axis
-                np.einsum("ni,ni->n", R[:, :, 0], qvel[:, :3], out=speeds[j - 1])
             qfrc[:] = _added_mass_force(R, qvel, qM[:, dense], bias, passive, f[j], m[j], buoy[j], a_lin, wind,
                                         None if rates is None else rates[j], 0.5 * self.physics_dt)
             b.step()
-        np.einsum("ni,ni->n", R[:, :, 0], qvel[:, :3], out=speeds[-1])  # the last, on its start attitude
+            speeds[j] = qvel[:, 0]
+        # the world-x velocity of O at every step's end (m/s), as FreeBodyPhysics records it
         res.hull_speed = speeds
         # the warning counters accumulate until a reset: one read per interval sees every step
         self._bad |= (b.warning[:, BAD_STATE_WARNINGS, 1] > 0).any(axis=1)
