@@ -30,9 +30,9 @@ def default_1d():
     return _speeds("SoftJet-v0")
 
 
-# Measured max |u_3D - u_1D| over these 120 steps (m/s): defaults 8.6e-5, ratchet 1.1e-4, free
-# refill 8.0e-5, drop 8.7e-5, drop of 3 rad/s 5.6e-5, motor 5.6e-5; each reading moves
-# SoftJet-v0 by 0.06-0.15 m/s from the defaults (the vehicle swims at up to 0.25 m/s).
+# Measured max |u_3D - u_1D| over these 120 steps (m/s): defaults 7.0e-5, ratchet 1.1e-4, free
+# refill 7.0e-5, drop 8.7e-5, drop of 3 rad/s 5.6e-5, motor 5.4e-5; each reading moves
+# SoftJet-v0 by 0.044-0.112 m/s from the defaults (the vehicle swims at up to 0.25 m/s).
 @pytest.mark.parametrize("reading", [{"reengagement": "ratchet"}, {"refill": "free"}, {"loaded_speed": "drop"},
                                      {"loaded_speed": "drop", "speed_drop": 3.0}, {"loaded_speed": "motor"}],
                          ids=["ratchet", "free_refill", "drop", "speed_drop", "motor"])
