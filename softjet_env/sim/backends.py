@@ -2,8 +2,8 @@
 
 A backend is a factory ``factory(prototype, n, **options) -> simulator`` registered under a name
 for one kind of hull: ``"surge"`` (SoftJet-v0; the simulator satisfies
-:class:`~softjet_env.sim.protocol.Simulator`) or ``"6dof"`` (SoftJet3D-v0; the free-body surface
-of :mod:`~softjet_env.sim.free_body`). The options the environments pass (SI units):
+:class:`~softjet_env.sim.protocol.Simulator`) or ``"6dof"`` (SoftJet3D-v0; the always-N
+:class:`~softjet_env.sim.protocol.FreeBodySimulator` of :mod:`~softjet_env.sim.free_body`). The options the environments pass (SI units):
 
 * surge: ``physics_dt``, ``motor_time_constant``, ``added_mass_law``, ``nthread`` and the
   readings ``reengagement``, ``refill``, ``loaded_speed``, ``speed_drop``;
