@@ -112,12 +112,12 @@ def test_simulator_and_env_read_the_file(p1_data, tmp_path):
     assert sim.model.body_ipos[sim.hull_body][2] == pytest.approx(-8e-3, rel=1e-12)  # r_G in MuJoCo
     env = gym.make("SoftJet3D-v0", prototype=str(path), task="cruise").unwrapped
     assert env.config.hull.cb_offset == pytest.approx(8e-3, rel=1e-12)
-    assert env.core.steerable is False  # the file's fixed nozzle, not the env's default
-    assert env.core.nozzle_limit == pytest.approx(math.radians(20.0), rel=1e-12)
+    assert env.core.vehicle.steerable is False  # the file's fixed nozzle, not the env's default
+    assert env.core.vehicle.nozzle_limit == pytest.approx(math.radians(20.0), rel=1e-12)
     over = gym.make("SoftJet3D-v0", prototype=str(path), task="cruise", steerable_nozzle=True, cb_offset=0.003).unwrapped
-    assert over.core.steerable is True and over.config.hull.cb_offset == 0.003
+    assert over.core.vehicle.steerable is True and over.config.hull.cb_offset == 0.003
     default = gym.make("SoftJet3D-v0", prototype="prototype1", task="cruise").unwrapped
-    assert default.core.steerable is True  # the env's default without the key
+    assert default.core.vehicle.steerable is True  # the env's default without the key
     assert default.config.hull.cb_offset == 5e-3
 
 

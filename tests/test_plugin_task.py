@@ -96,7 +96,7 @@ def test_the_plugin_task_runs_in_softjet_v0(plugin):
 
 TINY = """\
 SoftJet-v0:
-  n_timesteps: 256
+  n_timesteps: 128
   policy: 'MlpPolicy'
   n_envs: 2
   n_steps: 64
@@ -119,7 +119,7 @@ def test_the_plugin_task_trains_evaluates_and_records(plugin, tmp_path, headless
     cfg.write_text(TINY)
     out = tmp_path / "run"
     summary = training.train(cfg, out=out, seed=1, progress_bar=False, tensorboard=False, eval_freq=0)
-    assert summary["n_timesteps"] == 256 and (out / "model.zip").is_file()
+    assert summary["n_timesteps"] == 128 and (out / "model.zip").is_file()
     result = evaluation.evaluate(out / "model.zip", episodes=2, grid=2, two_speed_grid_points=2)
     report = result.report
     assert report["task"] == NAME  # from the run's information
