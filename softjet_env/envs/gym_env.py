@@ -1,19 +1,21 @@
 """The Gymnasium environment SoftJet-v0: choose the crank speed of a soft pulsed-jet vehicle.
 
-A thin adapter: the options are an :class:`~softjet_env.envs.config.EnvConfig`, the logic is the
-:class:`~softjet_env.envs.core.EnvCore` over one :class:`~softjet_env.sim.single.MujocoSimulator`.
+A configuration of the one core: the options are an :class:`~softjet_env.envs.config.EnvConfig`,
+the logic the :class:`~softjet_env.envs.core.EnvCore` of the surge vehicle
+(:class:`~softjet_env.envs.vehicles.SurgeVehicle`) over one
+:class:`~softjet_env.sim.single.MujocoSimulator`, the Gymnasium side the shared adapter
+(:class:`~softjet_env.envs.adapter.CoreEnvAdapter`).
 """
 
 from __future__ import annotations
-
-from typing import Any
 
 import numpy as np
 
 from .adapter import CoreEnvAdapter
 from .config import DEFAULT_CRANK_SPEED_RANGE, EnvConfig
-from .core import EnvCore, check_reset_options
-from .rendering import check_camera
+from .docs import document
+from .tasks import TASKS
+from .vehicles import SurgeVehicle
 
 
 class SoftJetEnv(CoreEnvAdapter):
@@ -39,32 +41,11 @@ class SoftJetEnv(CoreEnvAdapter):
 
     ## Observation Space
 
-    ``Box(-inf, inf, (7 + k,), float32)``: the vehicle's 7 entries, then the k entries of the task
-    (``cruise``: none, ``track``: the target speed; see :mod:`softjet_env.envs.tasks`). Always finite.
-
-    | Num | Observation                              | Scaling                      | Unit  |
-    |-----|------------------------------------------|------------------------------|-------|
-    | 0   | surge speed U                            | / 0.1                        | m/s   |
-    | 1   | shell contraction eps                    | / eps_max (C_s 2 l)          | m     |
-    | 2   | contraction rate d eps / dt              | / (eps_max * max crank speed) | m/s   |
-    | 3   | sin of the crank angle alpha             | -                            | -     |
-    | 4   | cos of the crank angle alpha             | -                            | -     |
-    | 5   | actual crank speed (C_tau omega if loaded) | / max crank speed          | rad/s |
-    | 6   | cable taut (1) or slack (0)              | -                            | -     |
-    | 7   | target speed (``track`` only)            | / 0.1                        | m/s   |
+    @@OBSERVATIONS@@
 
     ## Rewards
 
-    ``cruise``: mean forward speed over the step in units of 0.1 m/s, minus
-    ``command_change_cost * (a - a_prev)^2`` (default 0.01) on the normalized command a.
-    ``track``: ``-|U_mean - U_target| / 0.1`` minus the same command-change cost; the target is drawn
-    per episode from ``target_speed_range`` (default 0.02-0.06 m/s).
-    ``efficient_cruise`` (``physics.energy.efficient_cruise_reward`` on the step's physics steps,
-    docs/ENERGY.md section 5): with d the step's distance (trapezoid of U) and E its jet energy over
-    T = control_dt, ``energy_reward="speed_minus_power"`` (default) scores
-    ``(d / T - energy_price * E / T) / 0.1`` (price in (m/s)/W, default 3), ``"distance_per_joule"``
-    scores ``d / (E + energy_floor)`` (m/J, floor default 1e-4 J); both minus the command-change
-    cost. An unstable step scores 0.
+    @@REWARDS@@
 
     ## Starting State
 
@@ -82,22 +63,10 @@ class SoftJetEnv(CoreEnvAdapter):
 
     ## Info
 
-    ``x_position`` (m), ``x_velocity`` (m/s), ``thrust`` (N, mean over the step), ``thrust_last`` (N),
-    ``ejected_volume`` (m^3), ``water_volume`` (m^3), ``shell_contraction`` (m), ``crank_speed``
-    (rad/s, actual), ``crank_command`` (rad/s), ``crank_angle`` (rad), ``cable_taut`` (bool),
-    ``pulses`` (count so far), ``idle_time`` (s), ``time`` (s), ``unstable`` (bool), the task's
-    episode parameters (``track``: ``target_speed``, m/s) and, after a step, the reward terms.
-    Energy (docs/ENERGY.md; 0 after a reset):
+    @@INFO@@
 
-    | Key | Unit | Meaning |
-    |-----|------|---------|
-    | ``jet_power`` | W | jet kinetic-energy flux 1/2 rho abs(Q) q^2, mean over the last control step (>= 0 in both phases) |
-    | ``useful_power`` | W | tau U, mean over the last control step (negative in ingestion) |
-    | ``drag_power`` | W | k abs(U)^3, k = 1/2 rho C_d A_ref, mean over the last control step |
-    | ``jet_energy`` | J | int P_jet dt since the reset |
-    | ``cost_of_transport`` | J/(kg m) | jet_energy / (M_th x_position) so far; inf until the vehicle has moved forward |
-
-    Per-step means use U at every physics step's end (trapezoid), the simulators record it.
+    Per-step means use U at every physics step's end (trapezoid), the simulators record it
+    (docs/ENERGY.md).
 
     ## Arguments
 
@@ -115,11 +84,8 @@ class SoftJetEnv(CoreEnvAdapter):
     | ``episode_seconds`` | float | ``25.0`` | episode length (s) |
     | ``reset_noise_scale`` | float | ``0.0`` | s >= 0, see Starting State |
     | ``domain_randomization`` | None, bool or mapping | ``None`` | True: +-10% on C_s, V_e, C_d, X_AM, C_tau; or a mapping name -> (low, high), names C_s, V_e, C_d, X_AM, C_tau, motor_time_constant in any case, the bounds absolute values in SI units (-, m/s^2, -, kg, -, s), not factors of the nominal |
-    | ``target_speed_range`` | (float, float) | ``(0.02, 0.06)`` | ``track`` targets (m/s) |
+    @@TASK_OPTIONS@@
     | ``command_change_cost`` | float | ``0.01`` | weight of (a - a_prev)^2 in the reward |
-    | ``energy_reward`` | str | ``"speed_minus_power"`` | ``efficient_cruise``'s reward: or ``"distance_per_joule"`` |
-    | ``energy_price`` | float | ``3.0`` | ``efficient_cruise``: price on the mean jet power ((m/s)/W), >= 0 |
-    | ``energy_floor`` | float | ``1e-4`` | ``efficient_cruise``, distance per joule: energy floor E_0 (J), > 0 |
     | ``render_mode`` | str or None | ``None`` | ``"rgb_array"`` (headless: EGL if no display) or ``"human"`` (needs a display) |
     | ``width`` | int | ``640`` | frame width (px), in [1, 1280] |
     | ``height`` | int | ``480`` | frame height (px), in [1, 960] |
@@ -145,62 +111,18 @@ class SoftJetEnv(CoreEnvAdapter):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
-
-    def __init__(self, prototype=None, *, config: EnvConfig | None = None, **kwargs: Any):
-        super().__init__()
-        if prototype is not None:  # the one positional option, as before
-            kwargs["prototype"] = prototype
-        if config is None:
-            config = EnvConfig.from_kwargs(**kwargs)
-        elif kwargs:
-            config = config.replace(**kwargs)
-        self.config = config
-        self.core = EnvCore(config, num_envs=1)
-        self.metadata = {**type(self).metadata, "task": config.task}
-        self.prototype = config.loaded_prototype
-        self.task = self.core.task
-        self.frame_skip = config.frame_skip
-        self.control_dt = config.control_dt
-        self.physics_dt = config.physics_dt
-        self.crank_speed_range = config.crank_speed_range
-        self.episode_seconds = config.episode_seconds
-        self.max_episode_steps = config.max_episode_steps
-        self.reset_noise_scale = config.reset_noise_scale
-        self.motor_time_constant = config.motor_time_constant
-        self.randomization = config.randomization
-        self.action_space = self.core.single_action_space
-        self.observation_space = self.core.single_observation_space
-        self.render_mode = config.render_mode
-        self.width, self.height, self.camera_name = config.width, config.height, config.camera_name
-        check_camera(self.model, self.camera_name)
-        self.check_renderable()
-        self.mujoco_renderer = None
+    config_class = EnvConfig
 
     @property
     def physics(self):
         return self.core.simulator
-
-    # -- core API -------------------------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        check_reset_options(options)  # no reset options: an unknown key is refused, not ignored
-        super().reset(seed=seed)
-        self.core.rngs[0] = self.np_random  # one generator: the env's, as Gymnasium documents it
-        self.core.reset()
-        if self.render_mode == "human":
-            self.render()
-        return self.core.observations()[0], self.core.info_one(with_terms=False)
 
     def action_to_crank_speed(self, action) -> float:
         """Map a normalized action in [-1, 1] (clipped) to a crank speed (rad/s)."""
         a = float(np.clip(action, -1.0, 1.0))
         return self.core.action_to_crank_speed(a)
 
-    def step(self, action):
-        obs, reward, terminated, truncated = self.core.step_one(action)
-        if self.render_mode == "human":
-            self.render()
-        return obs, reward, terminated, truncated, self.core.info_one()
 
-
+document(SoftJetEnv, SurgeVehicle, TASKS)
 
 __all__ = ["DEFAULT_CRANK_SPEED_RANGE", "SoftJetEnv"]
