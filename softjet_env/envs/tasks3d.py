@@ -19,14 +19,26 @@ up; depth = -z.
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from typing import Any, ClassVar
 
 import numpy as np
 
-from .config import ENERGY_OPTIONS
-from .tasks import SPEED_SCALE, ObservationEntry
+from ..errors import ParameterError
+from ..physics import energy as en
+from .config import check_integer, check_number, check_pair
+from .tasks import (
+    ENERGY_OPTIONS,
+    SPEED_SCALE,
+    ObservationEntry,
+    StepSummary,
+    Task,
+    TaskOption,
+    register_task,
+    tasks_for,
+)
+from .vehicles import InfoEntry
+
+_HEADING0 = InfoEntry("initial_heading", "-", "unit vector of the heading at reset (world)", "")
 
 #: Depth scale (m) of the heading task's depth error in its reward.
 DEPTH_SCALE = 0.1
@@ -42,52 +54,32 @@ def heading_of(R: np.ndarray) -> np.ndarray:
     return np.arctan2(R[:, 1, 0], R[:, 0, 0])
 
 
-@dataclasses.dataclass
-class Step3D:
-    """What a 3-D task sees of one control step for N vehicles (SI units, world frame)."""
-
-    p0: np.ndarray          # (N, 3) position of O before the step (m)
-    p1: np.ndarray          # (N, 3) after (m)
-    R1: np.ndarray          # (N, 3, 3) body-to-world rotation after the step
-    control_dt: float       # (s)
-    action: np.ndarray      # (N, 3) clipped normalized action
-    previous_action: np.ndarray
+def _distance_range(key, value):
+    lo, hi = check_pair(key, value, "m")
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi <= 100):
+        raise ParameterError(key, f"expected (low, high) m with 0 < low <= high <= 100, got {value!r}")
+    return lo, hi
 
 
-class Task3D:
-    """Base of the 3-D tasks. Per-vehicle state lives in arrays the task owns (``state``)."""
+def _number(unit: str, *, positive: bool = False, upper: float = math.inf):
+    return lambda key, value: check_number(key, value, unit, positive=positive, upper=upper)
 
-    name: ClassVar[str]
-    observation_entries: ClassVar[tuple[ObservationEntry, ...]] = ()
-    reward_terms: ClassVar[tuple[str, ...]] = ()
-    #: The task-specific options it reads (config.ENERGY_OPTIONS); the others keep their defaults.
-    options: ClassVar[tuple[str, ...]] = ()
 
-    def __init__(self, config, n: int):
-        self.n = n
-        self.command_change_cost = config.command_change_cost
+class Task3D(Task):
+    """Base of the tasks of the free body (vehicle "6dof"); per-vehicle state lives in arrays the
+    task owns, set by ``reset``."""
+
+    vehicle = "6dof"
+
+    def __init__(self, config, n: int = 1):
+        super().__init__(config, n)
         self.start = np.array([0.0, 0.0, -config.start_depth])
 
-    def command_cost(self, s: Step3D) -> np.ndarray:
-        d = s.action - s.previous_action
-        return self.command_change_cost * np.sum(d * d, axis=1)
-
-    def draw(self, rng: np.random.Generator) -> dict[str, Any]:
-        """This episode's parameters for one vehicle, drawn from its generator."""
-        return {}
-
-    def reset(self, i: int, params: dict[str, Any], p0: np.ndarray, R0: np.ndarray) -> None:
-        """Start vehicle i's episode with its drawn parameters, at position p0 and attitude R0."""
-
-    def reward(self, s: Step3D) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
-        """(reward (N,), {term: (N,)}, done (N,) bool: the task is complete)."""
-        raise NotImplementedError
-
-    def columns(self, p: np.ndarray, R: np.ndarray) -> list[np.ndarray]:
-        """The task's observation entries (N,) each, at positions p (N, 3) and attitudes R."""
+    def columns(self, state, params, m) -> list[np.ndarray]:
+        """The task's observation entries (N,) each, from the free state (vehicles.FreeState)."""
         return []
 
-    def infos(self) -> dict[str, np.ndarray]:
+    def infos(self, params) -> dict[str, np.ndarray]:
         """Per-vehicle task state for the info (arrays over vehicles)."""
         return {}
 
@@ -97,6 +89,9 @@ class Cruise3D(Task3D):
 
     name = "cruise"
     reward_terms = ("reward_progress", "reward_command_change")
+    reward_doc = ("(p1 - p0) . h0 / (0.1 dt) - c |a - a_prev|^2, h0 the initial heading: the step's mean speed "
+                  "along it in units of 0.1 m/s.")
+    info_entries = (_HEADING0,)
 
     def __init__(self, config, n):
         super().__init__(config, n)
@@ -108,9 +103,9 @@ class Cruise3D(Task3D):
     def reward(self, s):
         progress = np.sum((s.p1 - s.p0) * self.heading0, axis=1) / (SPEED_SCALE * s.control_dt)
         cost = self.command_cost(s)
-        return progress - cost, {"reward_progress": progress, "reward_command_change": -cost}, np.zeros(self.n, bool)
+        return progress - cost, {"reward_progress": progress, "reward_command_change": -cost}
 
-    def infos(self):
+    def infos(self, params):
         return {"initial_heading": self.heading0.copy()}
 
 
@@ -129,6 +124,25 @@ class Waypoint3D(Task3D):
         ObservationEntry("goal_z", "vector to the current goal, body z", "-", "m"),
     )
     reward_terms = ("reward_progress", "reward_bonus", "reward_time", "reward_command_change")
+    options = (
+        TaskOption("waypoint_count", 3, lambda k, v: check_integer(k, v, 1, 1000), "int", "goals per episode"),
+        TaskOption("waypoint_distance_range", (0.4, 0.7), _distance_range, "(float, float)",
+                   "distance between goals (m)"),
+        TaskOption("waypoint_angle", math.pi / 4, _number("rad", upper=math.pi), "float",
+                   "bearing spread between legs (rad)"),
+        TaskOption("waypoint_radius", 0.15, _number("m", positive=True, upper=100), "float",
+                   "a goal is reached within this distance (m)"),
+        TaskOption("waypoint_bonus", 10.0, _number("reward units"), "float", "reward on reaching a goal"),
+        TaskOption("waypoint_time_cost", 0.0, _number("reward units per second", upper=1e3), "float",
+                   "w: the reward's cost per second until the course is done (reward units/s)"),
+    )
+    reward_doc = ("(d0 - d1) / (0.1 dt) + ``waypoint_bonus`` on reaching the current goal (d1 < ``waypoint_radius``)"
+                  " - w dt - c |a - a_prev|^2, d0, d1 the distances of O from the current goal before and after the"
+                  " step, w = ``waypoint_time_cost``; the next goal then becomes current, and reaching the last one"
+                  " ends the episode (``info[\"task_done\"]``).")
+    info_entries = (InfoEntry("goal", "m", "the current goal (world)", ""),
+                    InfoEntry("waypoint_index", "-", "index of the current goal", ""),
+                    InfoEntry("waypoints_reached", "-", "goals reached so far", ""))
 
     def __init__(self, config, n):
         super().__init__(config, n)
@@ -176,13 +190,16 @@ class Waypoint3D(Task3D):
         time = np.full(progress.shape, -self.time_cost * s.control_dt)
         terms = {"reward_progress": progress, "reward_bonus": bonus, "reward_time": time,
                  "reward_command_change": -cost}
-        return progress + bonus + time - cost, terms, self.index >= self.count
+        return progress + bonus + time - cost, terms
 
-    def columns(self, p, R):
-        rel = np.einsum("nji,nj->ni", R, self.current_goal() - p)  # R^T (g - p): body axes
+    def finished(self):
+        return self.index >= self.count
+
+    def columns(self, state, params, m):
+        rel = np.einsum("nji,nj->ni", state.R, self.current_goal() - state.p)  # R^T (g - p): body axes
         return [rel[:, 0], rel[:, 1], rel[:, 2]]
 
-    def infos(self):
+    def infos(self, params):
         return {"goal": self.current_goal(), "waypoint_index": self.index.copy(),
                 "waypoints_reached": np.minimum(self.index, self.count)}
 
@@ -200,6 +217,15 @@ class Heading3D(Task3D):
         ObservationEntry("depth_error", "z* - depth, commanded minus actual depth", "/ 0.1", "m"),
     )
     reward_terms = ("reward_progress", "reward_heading_error", "reward_depth_error", "reward_command_change")
+    options = (
+        TaskOption("heading_range", math.pi / 2, _number("rad", upper=math.pi), "float",
+                   "commanded heading spread (rad)"),
+        TaskOption("depth_range", 0.3, _number("m", upper=1e3), "float", "commanded depth spread (m)"),
+    )
+    reward_doc = ("(p1 - p0) . e(psi*) / (0.1 dt) - |wrap(psi* - psi)| / pi - |z* - depth| / 0.1 - c |a - a_prev|^2,"
+                  " e(psi*) the horizontal unit vector of the commanded heading.")
+    info_entries = (InfoEntry("target_heading", "rad", "the commanded heading psi*", ""),
+                    InfoEntry("target_depth", "m", "the commanded depth z*", ""))
 
     def __init__(self, config, n):
         super().__init__(config, n)
@@ -231,32 +257,14 @@ class Heading3D(Task3D):
         cost = self.command_cost(s)
         terms = {"reward_progress": progress, "reward_heading_error": heading, "reward_depth_error": depth,
                  "reward_command_change": -cost}
-        return progress + heading + depth - cost, terms, np.zeros(self.n, bool)
+        return progress + heading + depth - cost, terms
 
-    def columns(self, p, R):
-        eh, ed = self.errors(p, R)
+    def columns(self, state, params, m):
+        eh, ed = self.errors(state.p, state.R)
         return [eh / math.pi, ed / DEPTH_SCALE]
 
-    def infos(self):
+    def infos(self, params):
         return {"target_heading": self.target_heading.copy(), "target_depth": self.target_depth.copy()}
-
-
-#: The registered 3-D tasks by name.
-TASKS3D: dict[str, type[Task3D]] = {}
-
-
-def register_task3d(cls: type[Task3D]) -> type[Task3D]:
-    """Add a 3-D task class to :data:`TASKS3D` under ``cls.name``."""
-    TASKS3D[cls.name] = cls
-    return cls
-
-
-for _cls in (Cruise3D, Waypoint3D, Heading3D):
-    register_task3d(_cls)
-
-
-__all__ = ["Cruise3D", "DEPTH_SCALE", "Heading3D", "Step3D", "TASKS3D", "Task3D", "Waypoint3D",
-           "heading_of", "register_task3d", "wrap_angle"]
 
 
 # -- efficient_cruise (issue 13; docs/ENERGY.md section 5) -------------------------------------------
@@ -281,43 +289,44 @@ class EfficientCruise3D(Task3D):
     name = "efficient_cruise"
     options = ENERGY_OPTIONS
     reward_terms = ("reward_efficiency", "reward_command_change")
+    reward_doc = ("the distance d = (p1 - p0) . h0 along the initial heading against the jet's kinetic energy E of "
+                  "the step, int 1/2 rho |Q| q^2 dt over its physics steps (J): ``energy_reward="
+                  "\"speed_minus_power\"`` (default) scores (d / dt - lambda E / dt) / 0.1, lambda = ``energy_price``"
+                  " ((m/s)/W, default 3); ``\"distance_per_joule\"`` scores d / (E + E_0) (m/J), E_0 = "
+                  "``energy_floor`` (J, default 1e-4); both - c |a - a_prev|^2 (docs/ENERGY.md section 5).")
+    info_entries = (_HEADING0,)
 
-    def __init__(self, config, n):
-        from ..physics import energy as en
-
+    def __init__(self, config, n=1):
         super().__init__(config, n)
         self.heading0 = np.tile([1.0, 0.0, 0.0], (n, 1))
         self.mode = config.energy_reward
         self.price = config.energy_price
         self.floor = config.energy_floor
         self.physics_dt = config.physics_dt
-        self.constants = en.EnergyConstants.from_prototype(config.loaded_prototype)
-        self.jet_energy = np.zeros(n)
 
     def reset(self, i, params, p0, R0):
         self.heading0[i] = R0[:, 0]
-        self.jet_energy[i] = 0.0
 
     def reward(self, s):
-        from ..physics import energy as en
-
-        res = getattr(s, "interval", None)
-        if res is None:
-            raise ValueError("efficient_cruise needs the step's per-step flows (Step3D.interval)")
-        flow = np.asarray(res.flow, dtype=float).reshape(np.shape(res.flow)[0], -1)
-        energy = en.jet_power(flow, self.constants).sum(axis=0) * self.physics_dt
-        self.jet_energy = self.jet_energy + energy
+        if s.jet_power is None:
+            raise ValueError("efficient_cruise needs the step's per-step jet power (StepSummary.jet_power)")
+        energy = np.asarray(s.jet_power).sum(axis=0) * self.physics_dt  # the core's accounting (W per step)
         distance = np.sum((s.p1 - s.p0) * self.heading0, axis=1)
         r = en.cruise_reward(distance, energy, s.control_dt, mode=self.mode, power_price=self.price,
                              energy_floor=self.floor)
         if self.mode == "speed_minus_power":
             r = r / SPEED_SCALE
         cost = self.command_cost(s)
-        return r - cost, {"reward_efficiency": r, "reward_command_change": -cost}, np.zeros(self.n, bool)
+        return r - cost, {"reward_efficiency": r, "reward_command_change": -cost}
 
-    def infos(self):
-        return {"initial_heading": self.heading0.copy(), "jet_energy": self.jet_energy.copy()}
+    def infos(self, params):
+        return {"initial_heading": self.heading0.copy()}
 
 
-register_task3d(EfficientCruise3D)
-__all__ += ["EfficientCruise3D"]
+#: SoftJet3D-v0's tasks by name (the free body's view of the one registry, envs/tasks.py).
+TASKS3D = tasks_for("6dof")
+for _cls in (Cruise3D, Waypoint3D, Heading3D, EfficientCruise3D):
+    register_task(_cls)
+
+__all__ = ["Cruise3D", "DEPTH_SCALE", "EfficientCruise3D", "Heading3D", "StepSummary", "TASKS3D", "Task3D",
+           "Waypoint3D", "heading_of", "wrap_angle"]

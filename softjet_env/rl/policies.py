@@ -16,11 +16,13 @@ base controller reads it raw, and ``predict`` returns clip(base + scale * residu
 :func:`policy_env_kwargs` reads the environment options a policy was trained with from its run
 information: ``run_info.json`` of its run folder (written by ``softjet train``), or a
 ``<stem>_run_info.json`` beside the zip (the shipped policies carry one), else the copy inside the
-zip (:data:`RUN_INFO_MEMBER`, written by ``softjet train``). Nothing here imports the training code.
+zip (:data:`RUN_INFO_MEMBER`, written by ``softjet train``) or, for a numpy export, inside its
+metadata (``softjet export`` copies it there). Nothing here imports the training code.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import pickle
@@ -30,7 +32,13 @@ from typing import Any
 
 import numpy as np
 
+from ..atomic_files import atomic_write
 from ..errors import ParameterError
+from ..resources import available, resolve, resource_dir
+from .numpy_policy import NumpyPolicy
+from .optimize import is_law_file, law_env_id, law_env_kwargs, load_law
+from .residual import MODEL_ATTRIBUTE, ResidualPolicy, check_spec, spec_of_run_info, spec_of_zip
+from .zoo import normalize_setting
 
 ENV_ID = "SoftJet-v0"
 #: The run-information file ``softjet train`` writes into a run folder.
@@ -87,8 +95,6 @@ def numpy_export_for(model_path: str | os.PathLike) -> Path | None:
 
 
 def _torch_available() -> bool:
-    import importlib.util
-
     try:
         return importlib.util.find_spec("torch") is not None and importlib.util.find_spec("stable_baselines3") is not None
     except (ImportError, ValueError):  # a None entry in sys.modules (torch made unimportable)
@@ -97,17 +103,12 @@ def _torch_available() -> bool:
 
 def shipped_laws() -> list[str]:
     """Names of the shipped optimized laws (``softjet optimize`` results beside the policies)."""
-    from ..resources import resource_dir
-    from .optimize import is_law_file
-
     d = resource_dir("law")
     return sorted(p.stem for p in d.glob("*.json") if is_law_file(p)) if d is not None else []
 
 
 def resolve_policy(name_or_path, *, key: str = "policy") -> Path:
     """A shipped policy (zip) or optimized law (JSON) by name, or a user's policy file by path."""
-    from ..resources import available, resolve
-
     try:
         return resolve("policy", name_or_path, key=key)
     except ParameterError as exc:
@@ -134,8 +135,6 @@ def policy_env_kwargs(model_path: str | os.PathLike) -> dict[str, Any] | None:
     """The environment options the policy was trained with (from its run information), or None.
 
     For an optimized law (``softjet optimize`` JSON) the options it was optimized under."""
-    from .optimize import is_law_file, law_env_kwargs
-
     if is_law_file(model_path):
         return law_env_kwargs(model_path)
     info, f = _run_info(model_path)
@@ -148,20 +147,26 @@ def policy_env_kwargs(model_path: str | os.PathLike) -> dict[str, Any] | None:
 
 
 def policy_env_id(model_path: str | os.PathLike) -> str:
-    """The environment id a policy was trained on (its run information's ``env_id``; SoftJet-v0
-    when it has none, as runs from before SoftJet3D-v0 and optimized laws)."""
-    from .optimize import is_law_file
+    """The environment id a policy was trained on (its run information's ``env_id``, an optimized
+    law's ``env_id``; SoftJet-v0 when it has none, as runs and laws from before SoftJet3D-v0)."""
+    if is_law_file(model_path):
+        return law_env_id(model_path)
+    return str((_run_info(model_path)[0] or {}).get("env_id") or ENV_ID)
 
-    info = None if is_law_file(model_path) else _run_info(model_path)[0]
-    return str((info or {}).get("env_id") or ENV_ID)
+
+def run_info(model_path: str | os.PathLike) -> dict[str, Any] | None:
+    """A policy file's run information (:func:`policy_env_kwargs` says where it is looked for), or None."""
+    return _run_info(model_path)[0]
 
 
 def _run_info(model_path) -> tuple[dict[str, Any] | None, Path | None]:
     """(run information, its file): the file beside the zip or of its run folder, else the copy
-    inside the zip (:data:`RUN_INFO_MEMBER`; the file is then the zip)."""
+    inside the zip (:data:`RUN_INFO_MEMBER`) or inside a numpy export's metadata (``run_info``,
+    written by ``softjet export``); the file is then the zip or the ``.npz``."""
     f = run_info_path_for(model_path)
     if f is None:
-        embedded = _member_json(model_path, RUN_INFO_MEMBER)
+        embedded = (NumpyPolicy.load(model_path).metadata.get("run_info") if Path(model_path).suffix == ".npz"
+                    else _member_json(model_path, RUN_INFO_MEMBER))
         if not isinstance(embedded, dict):
             return None, None
         return embedded, Path(model_path)
@@ -318,8 +323,6 @@ def save_model_atomic(model, path: str | os.PathLike, run_info: dict[str, Any] |
     """``model.save`` to a temporary zip in the same folder, with its VecNormalize statistics
     (:data:`VECNORMALIZE_MEMBER`) and ``run_info`` (:func:`run_info_to_embed`,
     :data:`RUN_INFO_MEMBER`) embedded, then ``os.replace`` onto ``path``."""
-    from ..atomic_files import atomic_write
-
     vn = model.get_vec_normalize_env()
     stats = vecnormalize_stats(vn) if vn is not None else None
 
@@ -335,10 +338,8 @@ def save_model_atomic(model, path: str | os.PathLike, run_info: dict[str, Any] |
 
 def _was_normalized(info: dict[str, Any] | None) -> bool:
     """Whether a run's information says it trained with VecNormalize on observations."""
-    value = ((info or {}).get("hyperparams") or {}).get("normalize", False)
-    if isinstance(value, str):
-        return "norm_obs=false" not in value.replace(" ", "").lower()
-    return bool(value)
+    normalized, kwargs = normalize_setting(((info or {}).get("hyperparams") or {}).get("normalize", False))
+    return normalized and bool(kwargs.get("norm_obs", True))
 
 
 def _normalization(path: Path) -> tuple[dict[str, Any] | None, Path | None]:
@@ -374,16 +375,10 @@ def load_policy(path: str | os.PathLike, algo: str | None = None, device: str = 
     if not path.is_file():
         raise ParameterError("policy", f"no such file: {path}")
     if path.suffix == ".npz":
-        from .numpy_policy import NumpyPolicy
-
         return NumpyPolicy.load(path)
     if path.suffix == ".json":
-        from .optimize import load_law
-
         return load_law(path)
     if not _torch_available() and numpy_export_for(path) is not None:
-        from .numpy_policy import NumpyPolicy
-
         return NumpyPolicy.load(numpy_export_for(path))
     import stable_baselines3 as sb3
 
@@ -410,8 +405,6 @@ def load_policy(path: str | os.PathLike, algo: str | None = None, device: str = 
                                   source=source, count=stats.get("obs_count"))
     spec = residual_spec_for(path, model)
     if spec is not None:
-        from .residual import ResidualPolicy
-
         return ResidualPolicy(policy, spec)
     return policy
 
@@ -419,7 +412,6 @@ def load_policy(path: str | os.PathLike, algo: str | None = None, device: str = 
 def residual_spec_for(path: str | os.PathLike, model=None) -> dict[str, Any] | None:
     """The residual spec of a model zip (:mod:`softjet_env.rl.residual`), or None for a plain policy:
     the one saved in the zip (the loaded ``model``'s attribute), else its run information's."""
-    from .residual import MODEL_ATTRIBUTE, check_spec, spec_of_run_info, spec_of_zip
 
     saved = getattr(model, MODEL_ATTRIBUTE, None) if model is not None else spec_of_zip(path)
     if saved is not None:

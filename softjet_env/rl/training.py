@@ -26,20 +26,29 @@ stable_baselines3 is imported lazily, inside the functions.
 from __future__ import annotations
 
 import functools
+import inspect
 import json
 import math
 import os
+import sys
 import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
-from ..atomic_files import atomic_write, atomic_write_json, check_output_dir
-from ..errors import ParameterError
-from .policies import RUN_INFO, save_model_atomic, vecnormalize_path_for
+import numpy as np
 
-ENV_ID = "SoftJet-v0"
-#: The environment ids a config may train, each with its SB3 VecEnv and options class.
-ENV_IDS = ("SoftJet-v0", "SoftJet3D-v0")
+from ..atomic_files import atomic_write, atomic_write_json, check_output_dir
+from ..envs.config import EnvConfig
+from ..envs.softjet3d import SoftJet3DConfig
+from ..errors import ParameterError
+from ..resources import resolve
+from .curves import CURVE_KEYS, make_curve_callback, resolve_eval_settings
+from .policies import RUN_INFO, save_model_atomic, vecnormalize_path_for
+from .residual import make_residual_vec_env, parse_residual, prepare_model, spec_of_zip
+from .rollouts import ENV_ID, ENV_IDS, check_env_id  # the environment ids a config may train
+from .zoo import normalize_setting, zoo_dict
+
 ALGOS = ("ppo", "sac", "td3")
 #: rl-zoo3 keys that are not algorithm arguments.
 _ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "policy_kwargs",
@@ -49,7 +58,8 @@ _ZOO_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "env_kwargs", "poli
 _SOFTJET_KEYS = ("residual",)
 
 
-def _algo_class(algo: str):
+def algo_class(algo: str):
+    """SB3's class of ``algo`` ("ppo", "sac", "td3")."""
     import stable_baselines3 as sb3
 
     algo = algo.lower()
@@ -67,8 +77,6 @@ def algo_from_config_path(path: str | os.PathLike) -> str | None:
 
 def resolve_config(config: str | os.PathLike) -> Path:
     """A shipped config by name (``ppo_cruise``) or a user's file by path."""
-    from ..resources import resolve
-
     return resolve("config", config, key="config")
 
 
@@ -123,9 +131,7 @@ def load_config(path: str | os.PathLike, env_id: str | None = None) -> dict[str,
 
 def algo_arguments(algo: str) -> list[str]:
     """Keyword arguments the algorithm's constructor takes (what a config may set besides rl-zoo3's keys)."""
-    import inspect
-
-    cls = _algo_class(algo)
+    cls = algo_class(algo)
     skip = {"self", "policy", "env", "policy_kwargs", "seed", "device", "verbose", "tensorboard_log",
             "_init_setup_model", "action_noise"}
     params = inspect.signature(cls.__init__).parameters
@@ -170,30 +176,18 @@ def check_env_kwargs(env_kwargs: dict[str, Any], env_id: str = ENV_ID) -> None:
     """Validate ``env_kwargs`` as the environment's options (:class:`~softjet_env.envs.config.EnvConfig`,
     or :class:`~softjet_env.envs.softjet3d.SoftJet3DConfig` for SoftJet3D-v0): an unknown or invalid
     keyword is refused here, before anything is trained or written."""
-    from ..envs.config import EnvConfig
-
-    if env_id == "SoftJet3D-v0":
-        from ..envs.softjet3d import SoftJet3DConfig as EnvConfig  # noqa: N814
-    elif env_id != ENV_ID:
+    if env_id not in ENV_IDS:
         raise ParameterError("env_id", f"unknown environment {env_id!r}; allowed: {', '.join(ENV_IDS)}")
-    EnvConfig.from_kwargs(**env_kwargs)
+    (SoftJet3DConfig if env_id == "SoftJet3D-v0" else EnvConfig).from_kwargs(**env_kwargs)
 
 
 def _eval_dict(text, key: str) -> dict[str, Any]:
-    """rl-zoo3 evaluates dict-valued strings such as ``"dict(net_arch=[64, 64])"``."""
-    if text is None:
-        return {}
-    if isinstance(text, dict):
-        return dict(text)
-    import torch.nn as nn  # noqa: F401  (names allowed in the string, as in rl-zoo3)
+    """rl-zoo3 evaluates dict-valued strings such as ``"dict(net_arch=[64, 64])"`` (torch's ``nn`` named)."""
+    if isinstance(text, str):
+        import torch.nn as nn  # (the train extra; names allowed in the string, as in rl-zoo3)
 
-    try:
-        value = eval(str(text), {"dict": dict, "nn": nn, "__builtins__": {}}, {})  # noqa: S307
-    except Exception as exc:  # pragma: no cover - message only
-        raise ParameterError(key, f"cannot evaluate {text!r}: {exc}") from None
-    if not isinstance(value, dict):
-        raise ParameterError(key, f"must evaluate to a dict, got {value!r}")
-    return value
+        return zoo_dict(text, key, {"nn": nn})
+    return zoo_dict(text, key)
 
 
 def _schedule(value):
@@ -215,13 +209,7 @@ def parse_hyperparams(hp: dict[str, Any]) -> dict[str, Any]:
     unsupported = [k for k in ("env_wrapper", "frame_stack", "callback", "vec_env_wrapper") if hp.get(k)]
     if unsupported:
         raise ParameterError("config", f"keys not supported by `softjet train`: {unsupported}")
-    normalize = hp.get("normalize", False)
-    if isinstance(normalize, str):
-        norm_kwargs = _eval_dict(normalize, "normalize")
-        normalize = True
-    else:
-        norm_kwargs = {}
-        normalize = bool(normalize)
+    normalize, norm_kwargs = normalize_setting(hp.get("normalize", False))
     norm_kwargs.update(_eval_dict(hp.get("normalize_kwargs"), "normalize_kwargs"))
     algo_kwargs = {k: v for k, v in hp.items() if k not in _ZOO_KEYS and k not in _SOFTJET_KEYS}
     for key in ("learning_rate", "clip_range", "clip_range_vf"):
@@ -244,14 +232,13 @@ def parse_hyperparams(hp: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _add_action_noise(algo: str, algo_kwargs: dict[str, Any], n_actions: int) -> dict[str, Any]:
+def add_action_noise(algo: str, algo_kwargs: dict[str, Any], n_actions: int) -> dict[str, Any]:
     """rl-zoo3's ``noise_type``/``noise_std`` keys -> an action-noise object (TD3/SAC)."""
     kwargs = dict(algo_kwargs)
     noise_type = kwargs.pop("noise_type", None)
     noise_std = float(kwargs.pop("noise_std", 0.1))
     if noise_type is None:
         return kwargs
-    import numpy as np
     from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
     mean, sigma = np.zeros(n_actions), noise_std * np.ones(n_actions)
@@ -264,14 +251,21 @@ def _add_action_noise(algo: str, algo_kwargs: dict[str, Any], n_actions: int) ->
     return kwargs
 
 
+def make_model(algo: str, hp: dict[str, Any], venv, *, seed: int | None, device: str = "cpu", verbose: int = 0,
+               tensorboard_log: str | None = None):
+    """A new SB3 model of ``algo`` on ``venv`` from parsed hyper-parameters (:func:`parse_hyperparams`):
+    the policy, its kwargs, the algorithm's arguments and rl-zoo3's action noise (:func:`add_action_noise`)."""
+    kwargs = add_action_noise(algo, hp["algo_kwargs"], venv.action_space.shape[0])
+    return algo_class(algo)(hp["policy"], venv, seed=seed, device=device, verbose=verbose,
+                            tensorboard_log=tensorboard_log, policy_kwargs=hp["policy_kwargs"] or None, **kwargs)
+
+
 def logger_without_folder(verbose: int):
     """An SB3 logger that writes no files: printing only when ``verbose``.
 
     Without tensorboard SB3's own default logger still creates an empty ``SB3-<date>`` folder in
     the system's temporary folder on every ``learn`` (stable_baselines3.common.logger.configure).
     """
-    import sys
-
     from stable_baselines3.common.logger import HumanOutputFormat, Logger
 
     return Logger(folder=None, output_formats=[HumanOutputFormat(sys.stdout)] if verbose else [])
@@ -352,8 +346,6 @@ def make_training_env(n_envs: int, env_kwargs: dict[str, Any], *, seed: int | No
     if seed is not None:
         venv.seed(seed)
     if residual is not None:
-        from .residual import make_residual_vec_env
-
         venv = make_residual_vec_env(venv, residual)
     venv = VecMonitor(venv)
     if vecnormalize_path is not None:
@@ -370,16 +362,12 @@ def make_training_env(n_envs: int, env_kwargs: dict[str, Any], *, seed: int | No
 def _residual_spec(value, env_id: str, env_kwargs: dict[str, Any], resume_path: Path | None):
     """The run's residual spec: a resumed run keeps the one saved in its zip (the base file may
     have changed since); otherwise the config's ``residual`` entry, parsed (or None)."""
-    from .residual import spec_of_zip
-
     if resume_path is not None:
         saved = spec_of_zip(resume_path)
         if saved is not None:
             return saved
     if value is None:
         return None
-    from .residual import parse_residual
-
     return parse_residual(value, env_id=env_id, env_kwargs=env_kwargs)
 
 
@@ -402,8 +390,6 @@ def _read_info(run_dir: Path) -> dict[str, Any]:
 
 def _saved_num_timesteps(model_zip: Path) -> int:
     """num_timesteps stored in an SB3 model zip, without loading the model."""
-    import zipfile
-
     try:
         with zipfile.ZipFile(model_zip) as zf:
             return int(json.loads(zf.read("data")).get("num_timesteps", 0))
@@ -416,8 +402,12 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
           n_envs: int | None = None, checkpoint_freq: int = 100_000, progress_bar: bool = True,
           tensorboard: bool = True, env_kwargs: dict[str, Any] | None = None, device: str = "cpu",
           verbose: int = 0, torch_threads: int | None = 1, log=None, eval_freq: int | None = None,
-          eval_episodes: int | None = None) -> dict[str, Any]:
+          eval_episodes: int | None = None, env_id: str | None = None) -> dict[str, Any]:
     """Train (or resume) one run; returns the run summary also written to ``run_info.json``.
+
+    ``env_id``: the environment to train on (default: the config's top-level key); the config's
+    hyper-parameters then train on it (e.g. ``ppo_cruise`` on SoftJet3D-v0). A resumed run keeps
+    its environment (another ``env_id`` is refused).
 
     ``resume``: a model zip (a checkpoint or a final model) of a run directory; the run continues
     with the same step count (``reset_num_timesteps=False``) and normalization statistics up to the
@@ -460,6 +450,9 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
             eval_freq = info["eval_freq_override"]
         if eval_episodes is None and info.get("eval_episodes_override") is not None:
             eval_episodes = info["eval_episodes_override"]
+        if env_id is not None and info.get("env_id") and env_id != info["env_id"]:
+            raise ParameterError("env", f"{resume_path} is a run on {info['env_id']}; it cannot resume on {env_id}")
+        env_id = env_id or info.get("env_id")
         prev_wall = float(info.get("wall_time_s", 0.0))
     else:
         info = {}
@@ -471,11 +464,10 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
     if not algo:
         raise ParameterError("algo", f"cannot tell the algorithm from the config name {config.name!r}"
                              f" (expected it to start with {', '.join(ALGOS)}): give --algo")
-    cls = _algo_class(algo)
-    env_id = config_env_id(config)
-    raw_config = load_config(config, env_id)
-    from .curves import CURVE_KEYS, resolve_eval_settings
-
+    cls = algo_class(algo)
+    config_env = config_env_id(config)
+    env_id = check_env_id(env_id) if env_id is not None else config_env
+    raw_config = load_config(config, config_env)
     hp = parse_hyperparams({k: v for k, v in raw_config.items() if k not in CURVE_KEYS})
     check_hyperparams(algo, {k: v for k, v in hp["algo_kwargs"].items()}, source=f"config {config}")
     requested = int(n_timesteps) if n_timesteps is not None else hp["n_timesteps"]
@@ -525,12 +517,8 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
         model._last_obs = None
         model._last_original_obs = None
     else:
-        kwargs = _add_action_noise(algo, hp["algo_kwargs"], venv.action_space.shape[0])
-        model = cls(hp["policy"], venv, seed=seed, device=device, verbose=verbose,
-                    tensorboard_log=tb_dir, policy_kwargs=hp["policy_kwargs"] or None, **kwargs)
+        model = make_model(algo, hp, venv, seed=seed, device=device, verbose=verbose, tensorboard_log=tb_dir)
         if residual is not None:
-            from .residual import prepare_model
-
             prepare_model(model, residual)
     if tb_dir is None:
         model.set_logger(logger_without_folder(verbose))
@@ -560,8 +548,6 @@ def train(config: str | os.PathLike | None = None, *, algo: str | None = None, o
     callbacks = [ckpt]
     eval_env = None
     if curve_freq > 0:
-        from .curves import make_curve_callback
-
         eval_env = build_env(curve_episodes, seed=None)
         callbacks.append(make_curve_callback(
             eval_env, venv, eval_freq=curve_freq, run_dir=run_dir, t0=t0, prev_wall_s=prev_wall,
