@@ -58,6 +58,8 @@ class CoreEnvAdapter(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         check_reset_options(options)  # no reset options: an unknown key is refused, not ignored
         super().reset(seed=seed)
+        if seed is not None:  # (the realism streams too: vehicle 0's seed is this one)
+            self.core.seed_vehicle(0, seed)
         self.core.rngs[0] = self.np_random  # one generator: the env's, as Gymnasium documents it
         self.core.reset()
         if self.render_mode == "human":

@@ -27,6 +27,7 @@ from ..physics.readings import check_reading
 from ..prototypes.prototype import Prototype, load_prototype
 from ..sim.backends import check_backend
 from ..sim.mjcf import OFFSCREEN_HEIGHT, OFFSCREEN_WIDTH
+from ..realism.config import Realism, load_realism, realism_from_mapping
 from .randomization import DomainRandomization
 from .rendering import check_render_mode
 
@@ -130,6 +131,11 @@ class EnvConfig:
     episode_seconds: float = 25.0
     reset_noise_scale: float = 0.0
     domain_randomization: Any = None
+    #: None (the exact observation, the command as given, still water), or a realism file (a
+    #: shipped name such as ``"default"``, a path, a mapping, or a Realism; docs/REALISM.md)
+    realism: Any = None
+    #: with ``realism``: the exact observation first, then the readings (a privileged critic)
+    realism_keep_exact: bool = False
     command_change_cost: float = 0.01
     render_mode: str | None = None
     width: int = 640
@@ -313,6 +319,28 @@ class EnvConfig:
             )
         set_(self, "_randomization", DomainRandomization(dr, proto, self.motor_time_constant))
 
+        r = self.realism
+        if isinstance(r, os.PathLike):
+            r = os.fspath(r)
+        if r is None or isinstance(r, Realism):
+            model = r
+        elif isinstance(r, str):
+            model = load_realism(r)
+        elif isinstance(r, Mapping):
+            model = realism_from_mapping(r, "realism")
+            r = model  # frozen: a caller's dict changed later cannot reach us
+        else:
+            raise ParameterError("realism", f"expected None, a realism file (shipped name or path), a mapping or a"
+                                 f" Realism, got {r!r}")
+        set_(self, "realism", r)
+        set_(self, "_realism", model)
+        if model is None and self._randomization.realism_ranges is not None:
+            first = next(iter(self._randomization.realism_ranges.ranges))
+            raise ParameterError("domain_randomization", f"the file draws {first!r} (a sensor, delay or current"
+                                 " statistic): give realism= a realism file too (e.g. realism=\"default\")")
+        if not isinstance(self.realism_keep_exact, bool):
+            raise ParameterError("realism_keep_exact", f"expected True or False, got {self.realism_keep_exact!r}")
+
         c = self.command_change_cost
         if isinstance(c, bool) or not isinstance(c, (int, float)) or not (math.isfinite(c) and c >= 0):
             raise ParameterError("command_change_cost", f"must be a finite number >= 0, got {c!r}")
@@ -339,6 +367,11 @@ class EnvConfig:
     @property
     def loaded_prototype(self) -> Prototype:
         return self._prototype  # type: ignore[attr-defined]
+
+    @property
+    def realism_model(self) -> Realism | None:
+        """The validated realism file (None: no realism)."""
+        return self._realism  # type: ignore[attr-defined]
 
     @property
     def randomization(self):

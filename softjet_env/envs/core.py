@@ -27,6 +27,19 @@ One control step, from action to observation:
    ``terminated``, zeros in place of non-finite observation entries;
 6. ``truncated`` once ``max_episode_steps`` control steps have run.
 
+With ``realism`` (a realism file, docs/REALISM.md section 6) the same step runs the realism
+models of :class:`~softjet_env.realism.runtime.RealismRuntime`, vectorized over the N vehicles:
+the checked actions pass the actuation path (dead time, lag: eqs D1, D2; the task scores the
+delayed action the vehicle received) before step 1; on the free body the current at each
+vehicle's depth (eqs C1-C3) is set on the simulator (``set_current``) before step 2; after step 5
+the sensors read the true state (the sensing path after them) and the observation is the task's
+own entries (what the controller is told: a target speed, a waypoint) followed by the readings,
+each divided by its :data:`~softjet_env.realism.runtime.READING_SCALES` scale
+(``realism_keep_exact``: the whole exact observation first). The realism streams are seeded with
+the vehicle's seed (vehicle i of a batch seeded with s as a single environment seeded s + i),
+apart from the environment's own draws; a partial reset restarts only its vehicles' sensors,
+delay lines and currents.
+
 Vehicle i draws its episode parameters from its own generator, in the order coefficients (domain
 randomization), initial crank angle and speed (reset noise), task parameters; so vehicle i of a
 batch seeded with ``s`` follows a single environment reset with ``s + i``.
@@ -52,6 +65,7 @@ from ..physics import energy as en
 from ..physics.actuator import IntervalResult
 from ..physics.jet import power_of as jet_power_of
 from ..prototypes.prototype import RHO_WATER
+from ..realism.runtime import READING_SCALES, RealismRuntime
 from ..sim import backends
 from ..sim.protocol import Simulator
 from .config import EnvConfig
@@ -228,7 +242,8 @@ class EnvCore:
         # the single-vehicle fast path (floats) where the vehicle has one and the simulator is
         # MujocoSimulator (its scalar ``is_unstable``)
         self._is_unstable_one = getattr(self.simulator, "is_unstable", None)
-        self.scalar_path = vehicle.scalar_path and n == 1
+        self.realism = self._make_realism(config, n)
+        self.scalar_path = vehicle.scalar_path and n == 1 and self.realism is None
         self._info_cache: dict[str, Any] | None = None  # step_one's info, for the info_one after it
         self._state = None  # the vehicles' state since the simulator last changed (lazy, vehicles.py)
         self.frame_skip = config.frame_skip
@@ -241,8 +256,10 @@ class EnvCore:
         self.motor_time_constant = config.motor_time_constant
         self._bind_tables()
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(vehicle.action_width,), dtype=np.float32)
-        self.single_observation_space = spaces.Box(-np.inf, np.inf, shape=(len(self.observation_entries),),
-                                                   dtype=np.float32)
+        width = len(self.observation_entries)
+        if self.realism is not None:
+            width = (width if config.realism_keep_exact else len(self.task.observation_entries)) + self.realism.dim
+        self.single_observation_space = spaces.Box(-np.inf, np.inf, shape=(width,), dtype=np.float32)
         self.rngs = [seeding.np_random(None)[0] for _ in range(n)]
         self.steps = np.zeros(n, dtype=np.int64)
         self.prev_action = vehicle.initial_actions(n)
@@ -267,6 +284,27 @@ class EnvCore:
         self.electrical_power = np.zeros(n)
         self.electrical_energy = np.zeros(n)
         self.energy_constants = self._energy_constants()
+
+    def _make_realism(self, config: EnvConfig, n: int) -> RealismRuntime | None:
+        """The realism models of the N vehicles (None without ``realism``)."""
+        model = config.realism_model
+        if model is None:
+            return None
+        runtime = RealismRuntime(model, self.prototype, n, config.control_dt,
+                                 kind="surge" if config.backend_kind == "surge" else "6dof",
+                                 ranges=config.randomization.realism_ranges, seeds=[None] * n,
+                                 action_dim=self.vehicle.action_width)
+        self._realism_seeds: list[int | None] = [None] * n  # seeds given since each vehicle's last reset
+        self.readings = np.zeros((n, runtime.dim))  # the last readings, each divided by its scale
+        self._reading_scales = np.array([READING_SCALES[r] for r in runtime.names])
+        self._keep_exact = config.realism_keep_exact
+        self._n_task_obs = len(self.task.observation_entries)
+        return runtime
+
+    @property
+    def reading_names(self) -> tuple[str, ...]:
+        """The readings at the end of the observation, in order (empty without ``realism``)."""
+        return () if self.realism is None else self.realism.names
 
     def _bind_tables(self) -> None:
         """The observation and info tables of this vehicle and task (their functions are looked up
@@ -319,8 +357,11 @@ class EnvCore:
             self.seed_vehicle(int(i), None if seed is None else int(seed) + int(i))
 
     def seed_vehicle(self, i: int, seed: int | None) -> None:
-        """Seed vehicle i's generator with exactly ``seed``, as a single env's reset(seed=seed)."""
+        """Seed vehicle i's generator with exactly ``seed``, as a single env's reset(seed=seed)
+        (and, with ``realism``, its realism streams at its next reset)."""
         self.rngs[i] = seeding.np_random(None if seed is None else int(seed))[0]
+        if self.realism is not None:
+            self._realism_seeds[i] = None if seed is None else int(seed)
 
     def reset(self, index=None) -> None:
         """Start new episodes for vehicles ``index`` (all by default), drawing from their generators."""
@@ -373,6 +414,27 @@ class EnvCore:
             v[ids] = 0.0
         for v in self.reward_terms.values():
             v[ids] = 0.0
+        if self.realism is not None:
+            self._reset_realism(ids)
+
+    def _reset_realism(self, ids: np.ndarray) -> None:
+        """New realism episodes for vehicles ``ids`` (after the simulator's reset): their streams
+        reseeded where a seed was given, their delay lines full of the resting command (what the
+        vehicle did before the episode, not the first action), their first readings; the other
+        vehicles' sensors, lines and currents stay as they are."""
+        rt, sim = self.realism, self.simulator
+        seeded = [i for i in ids.tolist() if self._realism_seeds[i] is not None]
+        plain = [i for i in ids.tolist() if self._realism_seeds[i] is None]
+        if seeded:
+            rt.reset(seeded, seeds=[self._realism_seeds[i] for i in seeded], sim=sim)
+            for i in seeded:
+                self._realism_seeds[i] = None
+        if plain:
+            rt.reset(plain, sim=sim)
+        rest = np.broadcast_to(self.vehicle.initial_actions(1)[0], self.prev_action.shape)
+        rt.actuate(rest, ids)
+        truth = rt.truth(sim, self.command, index=ids)
+        self.readings[ids] = rt.observe(truth, sim.shell.time, index=ids)[ids] / self._reading_scales
 
     # -- stepping: N vehicles ------------------------------------------------------------------------
     def check_actions(self, actions) -> np.ndarray:
@@ -388,11 +450,15 @@ class EnvCore:
         """One control step of every vehicle: (obs (N, n_obs) float32, rewards, terminated, truncated)."""
         a = self.check_actions(actions)
         self._info_cache = None
-        vehicle, sim = self.vehicle, self.simulator
+        vehicle, sim, rt = self.vehicle, self.simulator, self.realism
+        if rt is not None:  # what the vehicle receives: the actions after the actuation path
+            a = rt.actuate(a)
         omega, extra = vehicle.commands(a, self.num_envs)
         prev = self._state if self._state is not None else vehicle.state(sim)
         before = np.array(vehicle.pose(prev))  # read now, before the step (copies: an info may hold them)
         u_before = np.array(vehicle.surge_speed(prev))
+        if rt is not None and rt.current is not None:  # the water over this interval, at each depth
+            sim.set_current(rt.water(-sim.position[:, 2]))
         res = sim.step(omega, self.frame_skip, *extra)
         self.steps += 1
         self.command = omega
@@ -426,6 +492,9 @@ class EnvCore:
             self.reward_terms[k] = np.where(unstable, 0.0, v)
         self.prev_action = a
         truncated = self.steps >= self.max_episode_steps
+        if rt is not None:
+            self.readings = rt.observe(rt.truth(sim, omega), sim.shell.time) / self._reading_scales
+            raw = self._with_readings(raw)
         return finite_observation(raw), reward, unstable | self.done, truncated
 
     def _columns(self, state) -> np.ndarray:
@@ -433,6 +502,12 @@ class EnvCore:
         cols = self._observe(state, ARRAYS)
         cols += self.task.columns(state, self.params, ARRAYS)
         return np.stack(cols, axis=1)
+
+    def _with_readings(self, exact: np.ndarray) -> np.ndarray:
+        """The realism observation of the exact one: the task's entries (or all, keep_exact), then
+        the scaled readings."""
+        head = exact if self._keep_exact else exact[:, exact.shape[1] - self._n_task_obs:]
+        return np.concatenate([head, self.readings], axis=1)
 
     def _current_state(self):
         """The vehicles' state now: the last step's (unchanged since), or read afresh."""
@@ -442,7 +517,8 @@ class EnvCore:
 
     def observations(self) -> np.ndarray:
         """The current observations (N, n_obs), float32, always finite."""
-        return finite_observation(self._columns(self._current_state()))
+        raw = self._columns(self._current_state())
+        return finite_observation(raw if self.realism is None else self._with_readings(raw))
 
     def _bookkeeping(self, s, copy) -> None:
         """The core's per-vehicle values the info entries read, into state ``s`` (``copy`` maps

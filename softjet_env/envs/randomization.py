@@ -11,7 +11,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..prototypes.prototype import Prototype
-from ..realism.randomization import EPISODE_COEFFICIENTS, load_randomization
+from ..realism.randomization import EPISODE_COEFFICIENTS, REALISM_DRAWS, Ranges, load_randomization
 
 #: Coefficients that can be randomized, with their SI units. These are the canonical names; a
 #: mapping may also spell them as the docs do (C_s, V_e, C_d, X_AM, C_tau), in any case.
@@ -51,19 +51,28 @@ class DomainRandomization:
     prototype's value, C_s and C_tau capped at their allowed maxima), a mapping from names in
     :data:`RANDOMIZABLE` (any case: ``"C_s"`` is ``"c_s"``, :func:`canonical_name`) to (low, high),
     absolute values in SI units (not factors of the nominal value), or a randomization file (a
-    path, or a shipped name such as ``"coefficients"``; docs/REALISM.md section 4) holding only
-    these six coefficients (its other entries are the realism models' or a built vehicle's).
+    path, or a shipped name such as ``"coefficients"``; docs/REALISM.md section 4): its six
+    coefficients' ranges, and its sensor noise, delay and current ranges in
+    :attr:`realism_ranges` (drawn by the environment's ``realism`` models; a built vehicle's
+    entries are refused).
     """
 
     def __init__(self, spec, prototype: Prototype, motor_time_constant: float = 0.05):
         self.ranges: dict[str, tuple[float, float]] = {}
+        #: a randomization file's draws of the realism models (sensor noise scale, delays, current
+        #: statistics; the environment's ``realism`` option runs them), else None
+        self.realism_ranges: Ranges | None = None
         nominal = nominal_values(prototype, motor_time_constant)
         if isinstance(spec, (str, os.PathLike)):
-            spec = load_randomization(spec, key="domain_randomization").resolve(prototype, motor_time_constant).only(
-                EPISODE_COEFFICIENTS, "the environments' domain_randomization",
-                "the sensors, delays and current are RealismWrapper(randomization=...)'s, a vehicle's mass, buoyancy"
-                " offset, added masses, thrust line and motor constants are softjet_env.realism.vehicle_variant's"
-            ).episode_spec()
+            ranges = load_randomization(spec, key="domain_randomization").resolve(prototype, motor_time_constant).only(
+                (*EPISODE_COEFFICIENTS, *REALISM_DRAWS), "the environments' domain_randomization",
+                "a vehicle's mass, buoyancy offset, added masses, thrust line and motor constants are"
+                " softjet_env.realism.vehicle_variant's"
+            )
+            realism = {k: v for k, v in ranges.ranges.items() if k in REALISM_DRAWS}
+            if realism:
+                self.realism_ranges = Ranges(realism, frozenset(k for k in ranges.integer if k in realism))
+            spec = ranges.episode_spec()
         cs_max = prototype.geometric_limit / (2.0 * prototype.crank_length)
         limits = {"c_s": (0.0, cs_max), "v_e": (0.0, math.inf), "c_d": (0.0, math.inf),
                   "x_am": (0.0, math.inf), "c_tau": (0.0, 1.0), "motor_time_constant": (0.0, 60.0)}
@@ -102,6 +111,7 @@ class DomainRandomization:
             self.ranges[key] = (lo, hi)
 
     def __bool__(self) -> bool:
+        """True when it draws a model coefficient (the realism draws are the realism runtime's)."""
         return bool(self.ranges)
 
     def sample(self, rng: np.random.Generator, n: int | None = None) -> dict[str, float | np.ndarray]:

@@ -25,6 +25,13 @@ from .noise import vehicle_generator
 from .randomization import Ranges
 from .sensors import GRAVITY, READINGS, SensorSuite, depth_of, specific_force
 
+#: Each reading is divided by its scale in an environment's observation (units of the reading):
+#: accelerations by g, angles by pi, the load by 0.1 (A or N), DVL velocities by 0.1 m/s.
+READING_SCALES = {
+    "accel_x": 9.81, "accel_y": 9.81, "accel_z": 9.81, "gyro_x": 1.0, "gyro_y": 1.0, "gyro_z": 1.0,
+    "depth": 1.0, "heading": np.pi, "crank_angle": np.pi, "load": 0.1, "dvl_u": 0.1, "dvl_v": 0.1, "dvl_w": 0.1,
+}
+
 #: The readings the surge hull has (its heading, depth and lateral axes do not move).
 SURGE_SENSORS = ("imu", "encoder", "load", "dvl")
 
@@ -119,12 +126,14 @@ class RealismRuntime:
         return self._draws
 
     # -- a control step ---------------------------------------------------------------------------
-    def actuate(self, command) -> np.ndarray:
+    def actuate(self, command, index=None) -> np.ndarray:
         """The command (N,) (or (N, action_dim)) after the actuation path (eqs D1, D2): the crank
         speed (rad/s), or an environment's whole action (delay and lag commute with its affine
-        map to the crank speed)."""
+        map to the crank speed); with ``index`` only those vehicles' lines move (a partial reset
+        fills its vehicles' lines with the resting command)."""
         c = np.asarray(command, dtype=float)
-        return self.actuation(c.reshape(self.n) if self.action_dim == 1 else c.reshape(self.n, self.action_dim))
+        return self.actuation(c.reshape(self.n) if self.action_dim == 1 else c.reshape(self.n, self.action_dim),
+                              index)
 
     def water(self, depth) -> np.ndarray | None:
         """The current (N, 3) (m/s, world) at the end of this step for vehicles at ``depth`` (N,) (m),
@@ -190,4 +199,4 @@ def reading_units() -> dict[str, str]:
     return {name: unit for rows in READINGS.values() for name, unit in rows}
 
 
-__all__ = ["RealismRuntime", "SURGE_SENSORS", "reading_units"]
+__all__ = ["READING_SCALES", "RealismRuntime", "SURGE_SENSORS", "reading_units"]
