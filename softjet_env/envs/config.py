@@ -25,9 +25,9 @@ from ..errors import ParameterError
 from ..physics.hull import check_added_mass_law
 from ..physics.readings import check_reading
 from ..prototypes.prototype import Prototype, load_prototype
+from ..realism.config import Realism, load_realism, realism_from_mapping
 from ..sim.backends import check_backend
 from ..sim.mjcf import OFFSCREEN_HEIGHT, OFFSCREEN_WIDTH
-from ..realism.config import Realism, load_realism, realism_from_mapping
 from .randomization import DomainRandomization
 from .rendering import check_render_mode
 

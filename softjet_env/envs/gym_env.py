@@ -83,7 +83,9 @@ class SoftJetEnv(CoreEnvAdapter):
     | ``motor_time_constant`` | float | ``0.05`` | first-order motor lag (s); 0 = ideal motor |
     | ``episode_seconds`` | float | ``25.0`` | episode length (s) |
     | ``reset_noise_scale`` | float | ``0.0`` | s >= 0, see Starting State |
-    | ``domain_randomization`` | None, bool or mapping | ``None`` | True: +-10% on C_s, V_e, C_d, X_AM, C_tau; or a mapping name -> (low, high), names C_s, V_e, C_d, X_AM, C_tau, motor_time_constant in any case, the bounds absolute values in SI units (-, m/s^2, -, kg, -, s), not factors of the nominal |
+    | ``domain_randomization`` | None, bool, mapping or file | ``None`` | True: +-10% on C_s, V_e, C_d, X_AM, C_tau; or a mapping name -> (low, high), names C_s, V_e, C_d, X_AM, C_tau, motor_time_constant in any case, the bounds absolute values in SI units (-, m/s^2, -, kg, -, s), not factors of the nominal; or a randomization file (a shipped name, ``"coefficients"``, ``"realism"``, ``"robust"``, or a path; docs/REALISM.md section 4): its coefficients per episode, its sensor-noise, delay and current ranges for ``realism`` |
+    | ``realism`` | None, str, path or mapping | ``None`` | a realism file (docs/REALISM.md; shipped: SoftJet-v0 has no depth, heading or current: ``"surge"``): sensors, actuation and sensing delays, current. The observation becomes the task's entries, then the readings each divided by its scale (``realism_keep_exact``: the exact observation first); the delayed action is what the vehicle receives and the task scores. None: the exact observation, bit for bit |
+    | ``realism_keep_exact`` | bool | ``False`` | with ``realism``: the whole exact observation before the readings |
     @@TASK_OPTIONS@@
     | ``command_change_cost`` | float | ``0.01`` | weight of (a - a_prev)^2 in the reward |
     | ``render_mode`` | str or None | ``None`` | ``"rgb_array"`` (headless: EGL if no display) or ``"human"`` (needs a display) |

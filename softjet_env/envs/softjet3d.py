@@ -174,7 +174,9 @@ class SoftJet3DEnv(CoreEnvAdapter):
     | ``motor_time_constant`` | float | ``0.05`` | first-order motor lag (s) |
     | ``episode_seconds`` | float | ``40.0`` | episode length (s) |
     | ``reset_noise_scale`` | float | ``0.0`` | s >= 0, see Starting State |
-    | ``domain_randomization`` | None, bool or mapping | ``None`` | True: +-10% on C_s, V_e, C_d, X_AM (= m11), C_tau; or a mapping name -> (low, high), names C_s, V_e, C_d, X_AM, C_tau, motor_time_constant in any case, the bounds absolute values in SI units (-, m/s^2, -, kg, -, s), not factors of the nominal |
+    | ``domain_randomization`` | None, bool, mapping or file | ``None`` | True: +-10% on C_s, V_e, C_d, X_AM (= m11), C_tau; or a mapping name -> (low, high), names C_s, V_e, C_d, X_AM, C_tau, motor_time_constant in any case, the bounds absolute values in SI units (-, m/s^2, -, kg, -, s), not factors of the nominal; or a randomization file (a shipped name, ``"coefficients"``, ``"realism"``, ``"robust"``, or a path; docs/REALISM.md section 4): its coefficients per episode, its sensor-noise, delay and current ranges for ``realism`` |
+    | ``realism`` | None, str, path or mapping | ``None`` | a realism file (docs/REALISM.md; shipped: ``"default"``): sensors, actuation and sensing delays, current. The observation becomes the task's entries, then the readings each divided by its scale (``realism_keep_exact``: the exact observation first); the delayed action is what the vehicle receives and the task scores. None: the exact observation, bit for bit |
+    | ``realism_keep_exact`` | bool | ``False`` | with ``realism``: the whole exact observation before the readings |
     | ``command_change_cost`` | float | ``0.01`` | weight of the action change in the reward |
     @@TASK_OPTIONS@@
     | ``reengagement``, ``refill``, ``loaded_speed``, ``speed_drop`` | str / float or None | ``None`` | the paper's readings of the shell's actuator, as SoftJet-v0's (docs/MODEL.md, section 3); None: the prototype's ``[model]`` |

@@ -68,7 +68,7 @@ OTHER_KEYS: dict[str, tuple[str, Bound, str]] = {
     "current.turbulence_intensity_m_per_s": ("turbulence_intensity", Bound(0.0, 1.0, low_open=False, unit="m/s"), "float"),
     "current.turbulence_time_constant_s": ("turbulence_time_constant", Bound(0.0, 3600.0, unit="s"), "float"),
 }
-#: The draws of the realism models (RealismRuntime / RealismWrapper).
+#: The draws of the realism models (RealismRuntime; an environment's realism= option).
 REALISM_DRAWS = tuple(v[0] for v in OTHER_KEYS.values())
 #: Every key a file may give, in the order of the draws.
 KEYS = (*COEFFICIENT_KEYS, *OTHER_KEYS)
