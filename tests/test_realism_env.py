@@ -84,6 +84,13 @@ def test_randomization_files_go_where_they_can_be_drawn():
     vec.reset(seed=4)
     steps = vec.unwrapped.core.realism.actuation.dead.steps
     assert steps.shape == (3,) and np.all((steps >= 0) & (steps <= 2))
+    both = gym.make("SoftJet3D-v0", realism="default", domain_randomization="robust")  # coefficients and realism
+    both.reset(seed=5)
+    core = both.unwrapped.core
+    lo3, hi3 = both.unwrapped.randomization.ranges["c_d"]
+    assert lo3 <= core.coefficients["c_d"][0] <= hi3 and lo3 < hi3
+    tau = core.realism.current.turbulence.tau[0]
+    assert np.all((tau >= 0.5) & (tau <= 5.0))  # robust.toml's turbulence_time_constant_s range
 
 
 def test_the_imu_reads_the_intervals_acceleration_from_a_moving_start():
