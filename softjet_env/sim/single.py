@@ -10,11 +10,7 @@ runs the interval's steps (:class:`_CompiledLoop`), bit for bit the Python loop 
 
 from __future__ import annotations
 
-import ctypes
-import glob
-import logging
 import math
-import os
 
 import mujoco
 import numpy as np
@@ -25,6 +21,7 @@ from ..physics.actuator import IntervalResult
 from ..physics.hull import SurgeHull
 from ..prototypes.prototype import Prototype
 from .backend_base import SingleData
+from .data_loop import loop_supported, mj_step_address, run_vehicles
 from .hull_mapping import blunt_drag, dof_m0, end_interval, surge_inputs, write_step
 from .mjcf import FLUID_BLUNT, build_mjcf, hull_only_model
 
@@ -34,175 +31,60 @@ BAD_STATE_WARNINGS = (int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarni
                        int(mujoco.mjtWarning.mjWARN_BADQVEL))
 
 
-_log = logging.getLogger(__name__)
 
 # -- the compiled loop ------------------------------------------------------------------------------
-# The Python binding's ``mujoco.mj_step`` costs ~0.6-1 us per call on top of the physics (~3 us a
-# step here, docs/SCALING.md, "Speed"); a numba loop calls MuJoCo's C ``mj_step`` directly, with
-# the raw mjModel*/mjData* pointers, and writes the per-step inputs into numpy views of the same
-# C arrays the Python loop writes.
-#
-# What calling C directly gives up, and why it is safe here:
-# - The GIL stays held (no ``nogil``): MuJoCo's warning callback (sim/mjcf.route_mujoco_warnings)
-#   is Python and runs inside the loop as it does inside the binding's call; the bad-state
-#   counters in ``data.warning`` are MuJoCo's own either way (is_unstable reads them).
-# - MuJoCo *errors* (mju_error) are not caught: the binding turns them into mujoco.FatalError by
-#   installing a thread-local handler around each of its calls; outside such a call MuJoCo's
-#   default handler appends to MUJOCO_LOG.TXT in the current folder and exits the process
-#   (checked with MuJoCo 4.0.1 and an invalid integrator). mj_step raises errors only for the
-#   model's structure (integrator, arena size, plugins) and for running out of arena memory. The
-#   arena use of a step depends on the state only through contacts and constraints, and the loop is
-#   bound only to models with both stages disabled (skip_unused_stages does so for the hull) and
-#   after one probe step of the same model through the binding (_CompiledLoop.bind): a model that
-#   would raise steps in Python and raises FatalError as before. The values the loop writes (mass,
-#   force, damping) and any state reach MuJoCo as numbers: NaN, inf, 1e300, zero or negative
-#   masses only raise warnings (BADQACC, BADQVEL, BADQPOS, INERTIA) and never an error
-#   (tests/test_single_loop.py runs them in a subprocess). NaN commands are refused upstream anyway
-#   (Actuator.advance, EnvCore).
+# sim/data_loop.py's loop over N MjData of one model, here over the one (N = 1): it calls MuJoCo's C
+# mj_step from numba and holds the GIL, so MuJoCo's Python warning callback runs inside it as
+# inside the binding's call (sim/data_loop.py says why calling C directly is safe).
 
-
-def _mujoco_library():
-    """MuJoCo's shared library as loaded by the Python binding (ctypes), or None.
-
-    The same file as the binding's: dlopen returns the process's existing copy, so MuJoCo's global
-    state (the warning callback) is the binding's; checked through ``mju_user_warning``.
-    """
-    folder = os.path.dirname(mujoco.__file__)
-    names = sorted(glob.glob(os.path.join(folder, "libmujoco.so*"))
-                   + glob.glob(os.path.join(folder, "libmujoco*.dylib"))
-                   + glob.glob(os.path.join(folder, "mujoco.dll")))
-    if not names:
-        _log.debug("compiled loop off: no MuJoCo library in %s", folder)
-        return None
-    lib = ctypes.CDLL(names[0])
-    if (mujoco.get_mju_user_warning() is not None
-            and not ctypes.c_void_p.in_dll(lib, "mju_user_warning").value):
-        _log.debug("compiled loop off: %s is not the copy of MuJoCo the binding uses", names[0])
-        return None
-    return lib
-
-
-if compiled.available():
-    from llvmlite import ir as _ir
-    from numba import types as _nb_types
-    from numba.extending import intrinsic as _intrinsic
-
-    @_intrinsic
-    def _call_pp(typingctx, fn, a, b):
-        """Call the C function at address ``fn`` as ``void fn(void*, void*)`` on addresses ``a, b``.
-
-        The address is a run-time argument, not a constant of the compiled code (as a ctypes
-        function object would be), so the kernels can be cached to disk across processes.
-        """
-        if not all(isinstance(t, _nb_types.Integer) for t in (fn, a, b)):
-            return None
-
-        def codegen(context, builder, signature, args):
-            vp = _ir.IntType(8).as_pointer()
-            fnty = _ir.FunctionType(_ir.VoidType(), [vp, vp])
-            f = builder.inttoptr(args[0], fnty.as_pointer())
-            builder.call(f, [builder.inttoptr(args[1], vp), builder.inttoptr(args[2], vp)])
-            return context.get_dummy_value()
-
-        return _nb_types.void(fn, a, b), codegen
-
-    @compiled.njit
-    def _steps_constant(fn, m, d, m0, qfrc, qvel, thrust, mass, speeds):  # pragma: no cover - compiled
-        # hull_mapping.write_step of the constant law (no rate term), step for step
-        for i in range(thrust.size):
-            m0[0] = mass[i]
-            qfrc[0] = thrust[i]
-            _call_pp(fn, m, d)
-            speeds[i] = qvel[0]
-
-    @compiled.njit
-    def _steps_shape(fn, m, d, m0, qfrc, qvel, damping, thrust, mass, half, d0,
-                     speeds):  # pragma: no cover - compiled
-        # hull_mapping.write_step with the rate term, step for step
-        for i in range(thrust.size):
-            m0[0] = mass[i]
-            c = half[i]
-            qfrc[0] = thrust[i] + c * qvel[0]
-            damping[0] = d0 - c
-            _call_pp(fn, m, d)
-            speeds[i] = qvel[0]
-        damping[0] = d0
-
-
-_MJ_STEP: dict = {}  # "address": int or None, found once per process; "fn": keeps the library loaded
-
-
-def _mj_step_address() -> int | None:
-    """The address of MuJoCo's C ``mj_step``, with both kernels compiled, or None (logged at
-    debug level) if anything of that fails: then the Python loop runs."""
-    if "address" not in _MJ_STEP:
-        address = None
-        try:
-            lib = _mujoco_library()
-            if lib is not None:
-                fn = lib.mj_step
-                fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-                fn.restype = None
-                # compile (or load from numba's cache) both kernels now, on zero steps, so that a
-                # failure turns the loop off here and not in the middle of an interval
-                empty, one = np.empty(0), np.zeros(1)
-                fn_address = ctypes.cast(fn, ctypes.c_void_p).value
-                _steps_constant(fn_address, 0, 0, one, one, one, empty, empty, empty)
-                _steps_shape(fn_address, 0, 0, one, one, one, one, empty, empty, empty, 0.0, empty)
-                _MJ_STEP["fn"] = fn
-                address = fn_address
-        except Exception as exc:  # noqa: BLE001 - whatever fails here, the Python loop runs
-            _log.debug("compiled loop off: %r", exc)
-        _MJ_STEP["address"] = address
-    return _MJ_STEP["address"]
+_NO_ROWS = np.zeros((0, 0))      # no rate term (the constant law)
+_NO_VEHICLES = np.zeros(0)       # no per-vehicle drag written by the loop (the model holds it)
+_NO_COUNTS = np.zeros(0, dtype=np.int64)  # no warning counts (the callback logs them)
 
 
 class _CompiledLoop:
     """The physics steps of one control interval in one compiled call, for one model and data.
 
     Bit for bit :meth:`MujocoSimulator.step`'s Python loop (tests/test_single_loop.py). Holds the
-    model and data (so their pointers stay valid) and numpy views of the fields the loop writes.
+    model and data (so their pointers stay valid) and the loop's leading arguments.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, address: int):
         self.model, self.data = model, data
-        self._args = (address, model._address, data._address, model.dof_M0, data.qfrc_applied,
-                      data.qvel)
-        self._damping = model.dof_damping
+
+        def one(v):
+            return np.array([v], dtype=np.int64)
+
+        self._head = (address, model._address, one(data._address), one(data.qfrc_applied.ctypes.data),
+                      one(data.qvel.ctypes.data), one(data.warning.number.ctypes.data), model.dof_M0,
+                      model.dof_damping, model.dof_damping, _NO_VEHICLES)
 
     @classmethod
     def bind(cls, model: mujoco.MjModel, data: mujoco.MjData) -> _CompiledLoop | None:
         """The loop for ``model`` and ``data``, or None where the Python loop must run (numba or
         the library missing, a model other than one slide joint, a stage that allocates per state
-        left on, a model whose step raises)."""
-        address = _mj_step_address() if compiled.available() else None
-        if address is None:
+        left on, a model whose step raises: :func:`~softjet_env.sim.data_loop.loop_supported`)."""
+        if not (compiled.available() and loop_supported(model)):
             return None
-        skipped = int(mujoco.mjtDisableBit.mjDSBL_CONTACT) | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-        if (model.nv != 1 or model.opt.disableflags & skipped != skipped):
-            _log.debug("compiled loop off for this model (nv=%d, disableflags=%d)", model.nv,
-                       model.opt.disableflags)
-            return None
-        try:  # a structural error (mju_error) must surface as FatalError in the Python loop
-            mujoco.mj_step(model, mujoco.MjData(model))
-        except Exception as exc:  # noqa: BLE001 - mujoco.FatalError, or MjData's allocation
-            _log.debug("compiled loop off: the model's step raises %r", exc)
-            return None
-        return cls(model, data, address)
+        return cls(model, data, mj_step_address())
+
+    def interval(self, thrust: np.ndarray, mass: np.ndarray, half: np.ndarray | None, d0: float) -> np.ndarray:
+        """Step with dof_M0 = ``mass`` (kg) and force ``thrust`` (N), (n_steps, 1) each; with a rate
+        term also the force ``half`` U and the damping d0 - ``half`` (kg/s) per step, the damping
+        d0 restored after. U (m/s) at each step's end, (n_steps, 1)."""
+        speeds = np.empty((thrust.shape[0], 1))
+        run_vehicles(*self._head, thrust, mass, _NO_ROWS if half is None else half, d0, speeds,
+                     _NO_COUNTS, 0, 1)
+        return speeds
 
     def constant(self, thrust: np.ndarray, mass: np.ndarray) -> np.ndarray:
-        """Step with dof_M0 = ``mass`` (kg) and force ``thrust`` (N) per step; U (m/s) at each end."""
-        speeds = np.empty(thrust.size)
-        _steps_constant(*self._args, thrust, mass, speeds)
-        return speeds
+        """Step with dof_M0 = ``mass`` (kg) and force ``thrust`` (N) per step, (n_steps,) each; U
+        (m/s) at each end."""
+        return self.interval(thrust.reshape(-1, 1), mass.reshape(-1, 1), None, 0.0)[:, 0]
 
     def shape(self, thrust: np.ndarray, mass: np.ndarray, half: np.ndarray, d0: float) -> np.ndarray:
-        """The shape added-mass law's steps: also the force ``half`` U and the damping d0 - ``half``
-        (kg/s) per step (MujocoSimulator.step), the damping d0 restored after."""
-        speeds = np.empty(thrust.size)
-        a = self._args
-        _steps_shape(*a[:6], self._damping, thrust, mass, half, d0, speeds)
-        return speeds
+        """The shape added-mass law's steps (:meth:`interval` with a rate term), (n_steps,) each."""
+        return self.interval(thrust.reshape(-1, 1), mass.reshape(-1, 1), half.reshape(-1, 1), d0)[:, 0]
 
 
 def skip_unused_stages(model: mujoco.MjModel) -> mujoco.MjModel:
@@ -358,10 +240,8 @@ class MujocoSimulator(SingleData):
         # the compiled loop where numba is installed and switched on, else the Python loop (the
         # reference): both write the same per-step inputs, step for step
         loop = self._compiled_loop() if self.use_compiled_loop and compiled.enabled() else None
-        if loop is not None and inputs.half is None:
-            speeds = loop.constant(inputs.thrust[:, 0], inputs.m0[:, 0])
-        elif loop is not None:
-            speeds = loop.shape(inputs.thrust[:, 0], inputs.m0[:, 0], inputs.half[:, 0], inputs.d0)
+        if loop is not None:
+            speeds = loop.interval(inputs.thrust, inputs.m0, inputs.half, inputs.d0)
         else:
             m, d = self.model, self.data
             m0, qf, damping, qv = self._dof_m0, self._qfrc, m.dof_damping, self._qvel
@@ -371,10 +251,11 @@ class MujocoSimulator(SingleData):
                 mujoco.mj_step(m, d)
                 speeds[j] = qv[0]
             end_interval(inputs, damping)
+            speeds = speeds[:, None]
         self._body_mass[self.hull_body] = inputs.body_mass_end[0]
         # U at every step's end, for the energy accounting (tau U, k |U|^3): one read of a float
         # per physics step (about 1 % of the step's cost, eval/bench_step.py).
-        res.hull_speed = np.asarray(speeds, dtype=float)[:, None]
+        res.hull_speed = speeds
         self.last = res
         return res
 
