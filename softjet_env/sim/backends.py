@@ -9,8 +9,10 @@ of :mod:`~softjet_env.sim.free_body`). The options the environments pass (SI uni
   readings ``reengagement``, ``refill``, ``loaded_speed``, ``speed_drop``;
 * 6dof: ``physics_dt``, ``motor_time_constant``, ``hull``, ``current``, ``nthread`` and the readings.
 
-Built in: ``"mujoco"`` (one MuJoCo model, N = 1 only) and ``"batch"`` (``mujoco.batch``, any N),
-for both kinds. A new backend (a GPU one, say) registers itself with :func:`register_backend`; the
+Built in: ``"mujoco"`` (MjData on one MuJoCo model: for the surge hull any N, N = 1 on
+:class:`~softjet_env.sim.single.MujocoSimulator`, N > 1 on :class:`~softjet_env.sim.many.DataSimulator`,
+the same compiled loop of :mod:`~softjet_env.sim.data_loop`; for the 6-DOF hull N = 1 only) and
+``"batch"`` (``mujoco.batch``, any N), for both kinds. A new backend (a GPU one, say) registers itself with :func:`register_backend`; the
 environments need no change.
 """
 
@@ -23,6 +25,7 @@ from ..errors import ParameterError
 from ..prototypes.prototype import Prototype
 from .batched import BatchSimulator
 from .free_body import FreeBodyBatch, FreeBodyPhysics
+from .many import DataSimulator
 from .single import MujocoSimulator
 
 #: The kinds of hull a backend simulates.
@@ -88,12 +91,14 @@ def make_simulator(prototype: Prototype, n: int = 1, *, backend: str | None = No
 
 def _single_vehicle(name: str, n: int) -> None:
     if n != 1:
-        raise ParameterError("backend", f"{name!r} runs one vehicle, got num_envs={n}; use 'batch' for N vehicles")
+        raise ParameterError("backend", f"{name!r} runs one 6-DOF vehicle, got num_envs={n}; use 'batch' for N vehicles")
 
 
-def _mujoco_surge(prototype: Prototype, n: int, *, nthread=None, **options) -> MujocoSimulator:
-    _single_vehicle("mujoco", n)
-    return MujocoSimulator(prototype, **options)
+def _mujoco_surge(prototype: Prototype, n: int, *, nthread=None, **options) -> MujocoSimulator | DataSimulator:
+    """One MjData (N = 1, the single simulator) or N MjData of one model (``nthread`` threads)."""
+    if n == 1:
+        return MujocoSimulator(prototype, **options)
+    return DataSimulator(prototype, n, nthread=nthread, **options)
 
 
 def _mujoco_free(prototype: Prototype, n: int, *, nthread=None, **options) -> FreeBodyPhysics:

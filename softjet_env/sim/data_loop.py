@@ -32,7 +32,7 @@ What calling C directly gives up, and why it is safe here:
   :func:`run_vehicles_nogil` releases it, so it runs on worker threads, and must run inside
   :func:`quiet_warnings`, which swaps MuJoCo's C callback for a compiled no-op: the counters in
   ``data.warning`` are MuJoCo's own either way, and the caller logs the new warnings from them
-  after the loop (the kernel returns every vehicle's count of warnings).
+  after the loop (the kernel copies every vehicle's warning counters into ``counts``, (N, mjNWARNING)).
 """
 
 from __future__ import annotations
@@ -159,10 +159,8 @@ if compiled.available():
                 damping[0] = d0
             if counts.size > 0:  # every warning counter (mjWarningStat.number, 8 bytes apart)
                 w = warnings[i]
-                total = 0
-                for k in range(mujoco_warnings):
-                    total += _load_int(w + 8 * k)
-                counts[i] = total
+                for k in range(counts.shape[1]):
+                    counts[i, k] = _load_int(w + 8 * k)
 
     @compiled.njit
     def run_vehicles(fn, m, datas, qfrcs, qvels, warnings, m0, damping, fluid, blunt, thrust, mass, half,
@@ -178,12 +176,19 @@ if compiled.available():
         _interval(fn, m, datas, qfrcs, qvels, warnings, m0, damping, fluid, blunt, thrust, mass, half, d0,
                   speeds, counts, lo, hi)
 
+    @compiled.njit
+    def gather(addresses, out):  # pragma: no cover - compiled
+        """The float64 at each of ``addresses`` into ``out`` (e.g. every vehicle's qvel[0]); ``out``."""
+        for i in range(addresses.size):
+            out[i] = _load(addresses[i])
+        return out
+
     @_cfunc(_nb_types.void(_nb_types.voidptr), cache=True)
     def _no_warning(message):  # pragma: no cover - compiled
         # MuJoCo's warning callback while a loop runs without the GIL: the counters stay MuJoCo's
         pass
 else:  # pragma: no cover - numba is a core dependency
-    run_vehicles = run_vehicles_nogil = None
+    run_vehicles = run_vehicles_nogil = gather = None
 
 #: mjNWARNING: the warning counters of each MjData.
 mujoco_warnings = int(mujoco.mjtWarning.mjNWARNING)
@@ -196,7 +201,7 @@ def _empty_call(kernel, fn_address: int) -> None:
     ints, no = np.zeros(0, dtype=np.int64), np.zeros((0, 0))
     one = np.zeros(1)
     kernel(fn_address, 0, ints, ints, ints, ints, one, one, one, np.zeros(0), no, no, no, 0.0, no,
-           np.zeros(0, dtype=np.int64), 0, 0)
+           np.zeros((0, 0), dtype=np.int64), 0, 0)
 
 
 def mj_step_address() -> int | None:
@@ -282,5 +287,5 @@ def warning_messages(data: mujoco.MjData, before: np.ndarray) -> list[str]:
     return out
 
 
-__all__ = ["loop_supported", "mj_step_address", "mujoco_warnings", "quiet_warnings", "run_vehicles",
+__all__ = ["gather", "loop_supported", "mj_step_address", "mujoco_warnings", "quiet_warnings", "run_vehicles",
            "run_vehicles_nogil", "warning_messages"]

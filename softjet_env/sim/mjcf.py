@@ -31,7 +31,8 @@ CAMERAS = ("track", "side")
 _log = logging.getLogger("softjet_env.mujoco")
 
 
-def _log_warning(message: str) -> None:
+def log_mujoco_warning(message: str) -> None:
+    """Log one MuJoCo warning ``message`` on the logger ``softjet_env.mujoco`` (MuJoCo's callback)."""
     _log.warning("MuJoCo: %s", str(message).strip())
 
 
@@ -56,7 +57,7 @@ def route_mujoco_warnings() -> None:
     with _ROUTE_LOCK:
         if not _routed:
             if mujoco.get_mju_user_warning() is None:
-                mujoco.set_mju_user_warning(_log_warning)
+                mujoco.set_mju_user_warning(log_mujoco_warning)
             _routed = True
 
 #: geom_fluid layout in MuJoCo: [interaction flag, 5 fluid coefficients, 3 virtual masses,
@@ -150,5 +151,5 @@ def hull_only_model(prototype: Prototype, physics_dt: float = 1e-3) -> tuple[muj
     return model, mujoco.MjData(model)
 
 
-__all__ = ["CAMERAS", "OFFSCREEN_HEIGHT", "OFFSCREEN_WIDTH", "build_mjcf", "hull_only_model",
+__all__ = ["CAMERAS", "OFFSCREEN_HEIGHT", "OFFSCREEN_WIDTH", "build_mjcf", "hull_only_model", "log_mujoco_warning",
            "route_mujoco_warnings"]

@@ -39,7 +39,7 @@ BAD_STATE_WARNINGS = (int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarni
 
 _NO_ROWS = np.zeros((0, 0))      # no rate term (the constant law)
 _NO_VEHICLES = np.zeros(0)       # no per-vehicle drag written by the loop (the model holds it)
-_NO_COUNTS = np.zeros(0, dtype=np.int64)  # no warning counts (the callback logs them)
+_NO_COUNTS = np.zeros((0, 0), dtype=np.int64)  # no warning counts (the callback logs them)
 
 
 class _CompiledLoop:
