@@ -2,6 +2,8 @@
 
 (a) the batched simulator (``EnvCore.step``: shell model + mujoco.batch + observations and
     rewards), random actions;
+(a2) the same core on the ``"mujoco"`` backend (softjet_env.sim.many.DataSimulator: N MjData of
+    one model, the compiled loop calling C ``mj_step``, no per-substep batch call), the same actions;
 (b) raw ``mujoco.batch`` stepping the same hull with a constant ``qfrc_applied`` and no Python model,
     ``frame_skip`` substeps per call: the ceiling of this machine;
 (c) N SoftJet-v0 environments stepped in a Python loop;
@@ -41,8 +43,9 @@ def _budget(n: int, physics_steps: int) -> int:
     return max(2, physics_steps // (50 * n))
 
 
-def bench_batched(n: int, budget: int, prototype: str) -> float:
-    core = batched_core(n, prototype=prototype)
+def bench_batched(n: int, budget: int, prototype: str, backend: str | None = None,
+                  nthread: int | None = None) -> float:
+    core = batched_core(n, prototype=prototype, backend=backend, nthread=nthread)
     core.seed(0)
     core.reset()
     steps = _budget(n, budget)
@@ -56,11 +59,12 @@ def bench_batched(n: int, budget: int, prototype: str) -> float:
     return steps * core.frame_skip * n / (time.perf_counter() - t0)
 
 
-def bench_raw_batch(n: int, budget: int, prototype: str, frame_skip: int = 50, pruned: bool = False) -> float:
+def bench_raw_batch(n: int, budget: int, prototype: str, frame_skip: int = 50, pruned: bool = False,
+                    nthread: int | None = None) -> float:
     model, _ = hull_only_model(softjet_env.load_prototype(prototype))
     if pruned:
         skip_unused_stages(model)
-    b = Batch(model, n, nthread=os.cpu_count() or 1)
+    b = Batch(model, n, nthread=nthread or os.cpu_count() or 1)
     b.bind("qfrc_applied")[:, 0] = 0.05
     steps = _budget(n, budget)
     b.step(nstep=frame_skip)
@@ -108,35 +112,47 @@ def main(argv=None) -> dict:
     ap.add_argument("--loop-budget", type=int, default=300_000, help="for the slow cases (c), (d)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--prototype", default="prototype3")
+    ap.add_argument("--nthread", type=int, default=None,
+                    help="threads of (a), (a2), (b), (b2) (default: every core)")
+    ap.add_argument("--fast", action="store_true", help="only (a), (a2), (b), (b2): skip the slow (c) and (d)")
     ap.add_argument("--json", "--out", dest="json", metavar="FILE",
                     help="also write the results to this JSON file (default: print only)")
     args = ap.parse_args(argv)
     sizes = [int(s) for s in args.sizes.split(",")]
 
-    d_rate = max(bench_subproc(args.loop_budget, args.prototype) for _ in range(args.repeats))
+    nan = float("nan")
+    d_rate = nan if args.fast else max(bench_subproc(args.loop_budget, args.prototype) for _ in range(args.repeats))
     rows = []
+    nt = args.nthread
     for n in sizes:
-        a = b = b2 = c = 0.0
+        a = a2 = b = b2 = c = 0.0
         for _ in range(args.repeats):  # interleaved repeats, best of each
-            a = max(a, bench_batched(n, args.budget, args.prototype))
-            b = max(b, bench_raw_batch(n, args.budget, args.prototype))
-            b2 = max(b2, bench_raw_batch(n, args.budget, args.prototype, pruned=True))
-            c = max(c, bench_python_loop(n, min(args.loop_budget, 50 * n * 40), args.prototype))
-        rows.append({"N": n, "batched": a, "raw_batch": b, "raw_batch_pruned": b2, "python_loop": c,
-                     "subproc_2_workers": d_rate, "batched_over_raw": a / b, "batched_over_raw_pruned": a / b2, "batched_over_subproc": a / d_rate,
-                     "batched_over_python_loop": a / c})
-    print(f"{'N':>6} {'(a) batched':>14} {'(b) raw batch':>14} {'(b2) pruned':>13} {'(c) py loop':>13}"
-          f" {'(d) subproc':>13} {'a/b':>7} {'a/b2':>7} {'a/d':>7} {'a/c':>7}   physics steps/s")
+            a = max(a, bench_batched(n, args.budget, args.prototype, nthread=nt))
+            a2 = max(a2, bench_batched(n, args.budget, args.prototype, backend="mujoco", nthread=nt))
+            b = max(b, bench_raw_batch(n, args.budget, args.prototype, nthread=nt))
+            b2 = max(b2, bench_raw_batch(n, args.budget, args.prototype, pruned=True, nthread=nt))
+            if not args.fast:
+                c = max(c, bench_python_loop(n, min(args.loop_budget, 50 * n * 40), args.prototype))
+        c = c or nan
+        rows.append({"N": n, "nthread": nt or os.cpu_count(), "batched": a, "mujoco_backend": a2, "raw_batch": b,
+                     "raw_batch_pruned": b2, "python_loop": c,
+                     "subproc_2_workers": d_rate, "batched_over_raw": a / b, "batched_over_raw_pruned": a / b2,
+                     "mujoco_backend_over_raw": a2 / b, "mujoco_backend_over_raw_pruned": a2 / b2,
+                     "batched_over_subproc": a / d_rate, "batched_over_python_loop": a / c})
+    print(f"{'N':>6} {'(a) batched':>12} {'(a2) mujoco':>12} {'(b) raw batch':>14} {'(b2) pruned':>12}"
+          f" {'(c) py loop':>12} {'(d) subproc':>12} {'a/b':>6} {'a/b2':>6} {'a2/b':>6} {'a2/b2':>6} {'a/d':>6}"
+          f" {'a/c':>6}   physics steps/s, {nt or os.cpu_count()} thread(s)")
     for r in rows:
-        print(f"{r['N']:>6} {r['batched']:>14.4g} {r['raw_batch']:>14.4g} {r['raw_batch_pruned']:>13.4g}"
-              f" {r['python_loop']:>13.4g} {r['subproc_2_workers']:>13.4g} {r['batched_over_raw']:>7.3f}"
-              f" {r['batched_over_raw_pruned']:>7.3f} {r['batched_over_subproc']:>7.1f}"
-              f" {r['batched_over_python_loop']:>7.1f}")
+        print(f"{r['N']:>6} {r['batched']:>12.4g} {r['mujoco_backend']:>12.4g} {r['raw_batch']:>14.4g}"
+              f" {r['raw_batch_pruned']:>12.4g} {r['python_loop']:>12.4g} {r['subproc_2_workers']:>12.4g}"
+              f" {r['batched_over_raw']:>6.3f} {r['batched_over_raw_pruned']:>6.3f}"
+              f" {r['mujoco_backend_over_raw']:>6.3f} {r['mujoco_backend_over_raw_pruned']:>6.3f}"
+              f" {r['batched_over_subproc']:>6.1f} {r['batched_over_python_loop']:>6.1f}")
     for r in rows:
-        target = {1024: 0.85, 64: 0.6}.get(r["N"])
+        target = {1024: 0.9, 64: 0.9}.get(r["N"])
         if target is not None:
-            print(f"target at N={r['N']}: (a)/(b) = {r['batched_over_raw']:.3f} (>= {target});"
-                  f" (a)/(b2) = {r['batched_over_raw_pruned']:.3f}")
+            print(f"target at N={r['N']} (issue 24): >= {target} of (b); (a)/(b) = {r['batched_over_raw']:.3f},"
+                  f" (a2)/(b) = {r['mujoco_backend_over_raw']:.3f}; (a2)/(b2) = {r['mujoco_backend_over_raw_pruned']:.3f}")
     result = {"machine": platform.machine(), "cpus": os.cpu_count(), "mujoco": mujoco.__version__,
               "softjet_env": softjet_env.__version__, "prototype": args.prototype, "rows": rows}
     if args.json:

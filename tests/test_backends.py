@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import softjet_env  # noqa: F401 - registers the ids
+from softjet_env.envs.softjet3d import SoftJet3DVectorEnv
 from softjet_env.envs.vector_env import SoftJetVectorEnv
 from softjet_env.errors import ParameterError
 from softjet_env.sim import backends
@@ -108,10 +109,20 @@ def test_unknown_backend_names_the_registered_ones(toy):
     assert str(err.value).startswith("backend: unknown backend 3; registered: 'mujoco'")
 
 
-def test_the_single_model_backend_refuses_n_vehicles():
+def test_the_mjdata_backend_serves_n_vehicles_as_the_batch():
+    """SoftJet-v0's vector env on "mujoco" (N MjData, sim/many.py) and on "batch": the same
+    observations and rewards, bit for bit (tests/test_many.py: the simulators themselves)."""
+    envs = [SoftJetVectorEnv(num_envs=3, backend=b, nthread=1) for b in ("mujoco", "batch")]
+    outs = [e.reset(seed=4)[0] for e in envs]
+    np.testing.assert_array_equal(outs[0], outs[1])
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(8, 3, 1)).astype(np.float32)
+    for a in actions:
+        (o0, r0, *_), (o1, r1, *_) = (e.step(a) for e in envs)
+        np.testing.assert_array_equal(o0, o1)
+        np.testing.assert_array_equal(r0, r1)
     with pytest.raises(ParameterError) as err:
-        SoftJetVectorEnv(num_envs=2, backend="mujoco")
-    assert str(err.value) == "backend: 'mujoco' runs one vehicle, got num_envs=2; use 'batch' for N vehicles"
+        SoftJet3DVectorEnv(num_envs=2, backend="mujoco")
+    assert str(err.value) == "backend: 'mujoco' runs one 6-DOF vehicle, got num_envs=2; use 'batch' for N vehicles"
 
 
 def test_register_backend_checks_its_arguments(toy):

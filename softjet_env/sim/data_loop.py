@@ -279,7 +279,8 @@ class quiet_warnings:  # noqa: N801 - used as a context manager, like a function
 def warning_messages(data: mujoco.MjData, before: np.ndarray) -> list[str]:
     """MuJoCo's text of each warning of ``data`` counted now and not in ``before`` (the
     (mjNWARNING,) counters at an earlier time): what MuJoCo's callback would have received (it
-    reports a warning the first time it is counted after a reset)."""
+    reports a warning the first time it is counted after a reset), with the data's time now (the
+    end of the loop's interval; MuJoCo's message has the time of the step that raised it)."""
     out = []
     for k, w in enumerate(data.warning):
         if w.number > 0 and before[k] == 0:

@@ -237,7 +237,9 @@ class DataSimulator(BackendBase):
             m.dof_M0[0] = self._m0[i]
             if self._blunt.size:
                 fluid[FLUID_BLUNT] = self._blunt[i]
-            mujoco.mj_forward(m, self.datas[i])
+            d = self.datas[i]
+            mujoco.mj_forward(m, d)  # (through the binding: its warnings are logged by the callback)
+            self._counts[i] = d.warning.number
         fluid[FLUID_BLUNT] = blunt0
 
     def forward(self) -> None:
