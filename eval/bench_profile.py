@@ -1,7 +1,8 @@
 """Wall time of the full Fig 21 sweep: 3 prototypes x 41 frequencies x 25 s (123 runs, 1 ms steps).
 
 Target (issue 14): under 4 s on the project's 2-core machine (issue 5 asked for 15 s). Each prototype's 41 runs are the
-vehicles of one BatchSimulator; the three batches run side by side on threads of this process
+vehicles of one N-vehicle simulator (softjet_env.sim.sweep.SWEEP_BACKEND: "mujoco", N MjData on the
+compiled loop; ``--batch`` also times "batch", mujoco.batch, in each round); the three batches run side by side on threads of this process
 (softjet_env.paper.performance_profile.profile_many; mujoco.batch releases the GIL while it
 steps). The baseline, measured in the same process: raw mujoco.batch stepping the same three
 hull models (softjet_env.sim.single.compile_model) for the same vehicles and physics steps with a
@@ -29,6 +30,7 @@ from softjet_env.atomic_files import atomic_write_json
 from softjet_env.paper.performance_profile import profile_many
 from softjet_env.paper.protocol import PAPER_SECONDS, paper_frequencies
 from softjet_env.prototypes.schema import load_prototype
+from softjet_env.sim import sweep
 from softjet_env.sim.single import compile_model
 
 PROTOTYPES = ("prototype1", "prototype2", "prototype3")
@@ -72,19 +74,29 @@ def main(argv=None) -> dict:
     ap.add_argument("--repeat", type=int, default=1, help="sweeps to time; the best is reported")
     ap.add_argument("--seconds", type=float, default=PAPER_SECONDS, help="length of each run (s)")
     ap.add_argument("--progress", action="store_true", help="show the progress bar")
+    ap.add_argument("--batch", action="store_true",
+                    help="also time the sweep on the 'batch' backend (mujoco.batch) in each round")
     ap.add_argument("--json", "--out", dest="json", metavar="FILE",
                     help="also write the result to this JSON file (default: stdout only)")
     args = ap.parse_args(argv)
     freqs = paper_frequencies()
-    walls, cpus, floors = [], [], []
+    walls, cpus, floors, batch_walls = [], [], [], []
     steps = int(round(args.seconds / 1e-3))
-    for _ in range(max(1, args.repeat)):  # sweep and floor alternate, so that both see the same load
+    for _ in range(max(1, args.repeat)):  # sweeps and floor alternate, so that all see the same load
         c0 = _cpu()
         t0 = time.perf_counter()
         profs = profile_many(PROTOTYPES, freqs, args.seconds, progress=args.progress,
                              workers=args.workers)
         walls.append(time.perf_counter() - t0)
         cpus.append(_cpu() - c0)
+        if args.batch:  # the same sweep on the "batch" backend (mujoco.batch, one substep a call)
+            before, sweep.SWEEP_BACKEND = sweep.SWEEP_BACKEND, "batch"
+            try:
+                t0 = time.perf_counter()
+                profile_many(PROTOTYPES, freqs, args.seconds, progress=args.progress, workers=args.workers)
+                batch_walls.append(time.perf_counter() - t0)
+            finally:
+                sweep.SWEEP_BACKEND = before
         floors.append(raw_floor(freqs.size, steps))
     runs = len(PROTOTYPES) * freqs.size
     best = min(walls)
@@ -97,7 +109,11 @@ def main(argv=None) -> dict:
     print(f"  raw mujoco.batch, same vehicles and steps, no shell model: best {floor:.2f} s"
           f" (of {', '.join(f'{f:.2f}' for f in floors)})")
     print(f"best {best:.2f} s: {'PASS' if best < TARGET_S else 'FAIL'} (target < {TARGET_S:g} s);"
-          f" sweep / raw physics = {best / floor:.2f}")
+          f" sweep / raw physics = {best / floor:.2f} (issue 24: at most 1.1) on the"
+          f" {sweep.SWEEP_BACKEND!r} backend")
+    if batch_walls:
+        print(f"  the same sweep on the 'batch' backend: best {min(batch_walls):.2f} s"
+              f" (of {', '.join(f'{w:.2f}' for w in batch_walls)}); / raw physics = {min(batch_walls) / floor:.2f}")
     try:
         load = os.getloadavg()
     except OSError:  # pragma: no cover
@@ -108,7 +124,8 @@ def main(argv=None) -> dict:
         "runs": runs, "seconds_per_run": args.seconds, "physics_steps_per_run": steps,
         "wall_times_s": walls, "cpu_times_s": cpus, "load_average_1min": load[0], "best_wall_time_s": best, "target_s": TARGET_S, "passed": best < TARGET_S,
         "raw_batch_wall_times_s": floors, "best_raw_batch_wall_time_s": floor,
-        "sweep_over_raw_physics": best / floor,
+        "sweep_over_raw_physics": best / floor, "backend": sweep.SWEEP_BACKEND,
+        "batch_backend_wall_times_s": batch_walls,
         "cpus": os.cpu_count(), "platform": platform.platform(),
         "argmax_frequency_pps": {p.prototype: p.argmax_frequency for p in profs},
     }

@@ -10,7 +10,7 @@ Measured runs come as a CSV file in one of two forms (a header line, then one ro
 The model is run as in the profile (:mod:`softjet_env.paper.performance_profile`): from rest, the crank at the free
 speed ``omega_for_pulse_rate(f)`` of the *trial* coefficients (C_tau changes it), every frequency
 and every finite-difference perturbation of one evaluation as a vehicle of ONE
-:class:`~softjet_env.sim.batched.BatchSimulator`. Bounded least squares (``scipy.optimize.least_squares``,
+N-vehicle simulator (:func:`softjet_env.sim.sweep.batch_simulator_class`). Bounded least squares (``scipy.optimize.least_squares``,
 trust-region reflective) on relative multipliers of the starting values; confidence intervals are
 t-intervals from the Jacobian at the optimum and the residual variance,
 cov = s^2 (J^T J)^-1, s^2 = sum r^2 / (m - k).

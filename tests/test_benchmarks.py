@@ -32,8 +32,9 @@ def test_bench_step_reports_ratios(tmp_path, capsys):
 def test_bench_throughput_batched_and_raw(tmp_path):
     mod = _load("bench_throughput")
     a = mod.bench_batched(8, 8 * 50 * 3, "prototype3")
-    b = mod.bench_raw_batch(8, 8 * 50 * 3, "prototype3")
-    assert a > 0 and b > 0 and math.isfinite(a / b)
+    a2 = mod.bench_batched(8, 8 * 50 * 3, "prototype3", backend="mujoco", nthread=1)
+    b = mod.bench_raw_batch(8, 8 * 50 * 3, "prototype3", nthread=1)
+    assert a > 0 and a2 > 0 and b > 0 and math.isfinite(a / b)
 
 
 def test_bench_profile_prints_and_writes_json_only_when_asked(tmp_path, monkeypatch, capsys):
@@ -47,8 +48,10 @@ def test_bench_profile_prints_and_writes_json_only_when_asked(tmp_path, monkeypa
     assert json.loads(printed[printed.index("{"):])["runs"] == r["runs"] == 123
     assert r["physics_steps_per_run"] == 50 and math.isfinite(r["best_wall_time_s"])
     assert r["best_raw_batch_wall_time_s"] > 0 and r["sweep_over_raw_physics"] == r["best_wall_time_s"] / r["best_raw_batch_wall_time_s"]
-    mod.main(["--seconds", "0.05", "--workers", "1", "--json", "b.json"])
-    assert json.loads((tmp_path / "b.json").read_text())["seconds_per_run"] == 0.05
+    mod.main(["--seconds", "0.05", "--workers", "1", "--json", "b.json", "--batch"])
+    written = json.loads((tmp_path / "b.json").read_text())
+    assert written["seconds_per_run"] == 0.05 and written["backend"] == "mujoco"
+    assert len(written["batch_backend_wall_times_s"]) == 1  # the same sweep on "batch"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["b.json"]
 
 

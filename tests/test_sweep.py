@@ -329,10 +329,12 @@ def test_progress_bar_counts_runs(capsys):
     assert "3/3" in err and "run" in err
 
 
-def test_simulator_class_is_looked_up_in_one_place():
+def test_simulator_class_is_looked_up_in_one_place(monkeypatch):
     cls = sweep.batch_simulator_class()
-    assert cls.__name__ == "BatchSimulator"
-    assert cls.__module__ == "softjet_env.sim.batched"
+    assert (cls.__module__, cls.__name__) == ("softjet_env.sim.many", "DataSimulator")  # "mujoco"
+    monkeypatch.setattr(sweep, "SWEEP_BACKEND", "batch")
+    cls = sweep.batch_simulator_class()
+    assert (cls.__module__, cls.__name__) == ("softjet_env.sim.batched", "BatchSimulator")
 
 
 def test_core_imports_do_not_import_ray():

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..prototypes.schema import MEAN_SPEED_READINGS
+from ..sim.sweep import batch_simulator_class
 
 #: Default tolerances of the steady reading: relative change of the cycle mean, and an absolute
 #: floor (m/s) for runs near zero speed.
@@ -233,17 +234,16 @@ def run_steady(prototype, omegas, *, physics_dt: float = 1e-3, motor_time_consta
                rtol: float = STEADY_RTOL, atol: float = STEADY_ATOL, max_seconds: float = STEADY_MAX_SECONDS,
                warm_start: bool = True, progress=None, chunk: int = 50) -> SteadyResult:
     """The steady reading of ``len(omegas)`` vehicles of one prototype at constant free crank speeds
-    (rad/s), all in ONE BatchSimulator (the readings of ``prototype.model``). The batch stops once
+    (rad/s), all in ONE N-vehicle simulator (sim/sweep.batch_simulator_class; the readings of ``prototype.model``). The batch stops once
     every vehicle has converged or after ``max_seconds``; ``warm_start`` False starts from rest.
     ``progress`` is called with the simulated seconds of each chunk."""
-    from ..sim.batched import BatchSimulator
-
     _check_tolerances(rtol, atol, max_seconds)
     omegas = np.asarray(omegas, float)
     n = omegas.size
     u0 = (quasi_steady_speed(prototype, omegas, physics_dt=physics_dt, motor_time_constant=motor_time_constant)
           if warm_start else np.zeros(n))
-    b = BatchSimulator(prototype, n, physics_dt=physics_dt, motor_time_constant=motor_time_constant, nthread=1)
+    b = batch_simulator_class()(prototype, n, physics_dt=physics_dt, motor_time_constant=motor_time_constant,
+                                nthread=1)
     b.reset(u0=u0)
     cm = CycleMeans(n, rtol, atol)
     n_max = int(round(max_seconds / physics_dt))

@@ -2,8 +2,8 @@
 
 The protocol (grid, run length, claims) is :mod:`softjet_env.paper.protocol`'s. :func:`profile` and
 :func:`profile_many` run it: all the frequencies of one prototype as the vehicles of ONE
-:class:`~softjet_env.sim.batched.BatchSimulator` (MuJoCo's ``mujoco.batch``), several prototypes one
-batch each. :class:`Profile` holds the result, and the analysis helpers say where the maximum is,
+N-vehicle simulator (:func:`softjet_env.sim.sweep.batch_simulator_class`: N MjData of one MuJoCo
+model, or ``mujoco.batch``), several prototypes one simulator each. :class:`Profile` holds the result, and the analysis helpers say where the maximum is,
 whether a frequency range lies on the rising or the falling branch, and where the low-frequency
 minimum lies.
 
@@ -23,6 +23,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..limits import check_crank_speed
 from ..prototypes.prototype import Prototype, load_prototype
+from ..sim.sweep import batch_simulator_class
 from .protocol import PAPER_SECONDS, PHYSICS_DT, check_frequencies, paper_frequencies
 
 
@@ -380,7 +381,7 @@ def profile(prototype, freqs=None, seconds: float = PAPER_SECONDS, *, physics_dt
 def profile_many(prototypes: Sequence, freqs=None, seconds: float = PAPER_SECONDS, *,
                  physics_dt: float = PHYSICS_DT, motor_time_constant: float = 0.05, progress: bool = True,
                  workers: int | None = None, energy: bool = False, mean_speed: str | None = None) -> list[Profile]:
-    """Profiles of several prototypes, one BatchSimulator each (``energy``, ``mean_speed``: see
+    """Profiles of several prototypes, one N-vehicle simulator each (``energy``, ``mean_speed``: see
     :func:`profile`; the steady reading has no energy accounting).
 
     ``workers`` threads run the batches side by side (default: one per prototype on more than
@@ -474,12 +475,12 @@ def run_batch(prototype: Prototype, omegas, seconds: float, *, physics_dt: float
               motor_time_constant: float = 0.05, coefficients: dict | None = None,
               sample_every: int | None = None, nthread: int | None = 1, progress=None, accumulate=None,
               final: dict | None = None):
-    """Run ``len(omegas)`` vehicles of one prototype from rest in ONE BatchSimulator.
+    """Run ``len(omegas)`` vehicles of one prototype from rest in ONE N-vehicle simulator (sim/sweep.batch_simulator_class).
 
     The general batch runner (not about the paper): it moves to ``softjet_env/sim/sweep.py``,
     together with the worker threads below.
 
-    ``coefficients`` maps BatchSimulator.set_coefficients names (c_s, v_e, c_tau, c_d, added_mass)
+    ``coefficients`` maps the simulator's set_coefficients names (c_s, v_e, c_tau, c_d, added_mass)
     to per-vehicle arrays. ``sample_every`` (physics steps) also records the hull speeds every
     that many steps. ``progress`` is called with the simulated seconds of each chunk,
     ``accumulate(result, u_before)`` with each chunk's IntervalResult (per-step arrays, with the
@@ -487,11 +488,9 @@ def run_batch(prototype: Prototype, omegas, seconds: float, *, physics_dt: float
     ``"stroke_ratio"``: each vehicle's last completed pulse's L/D at the end (-).
     Returns (x(T), pulses, t_samples or None, U samples (n_samples, N) or None).
     """
-    from ..sim.batched import BatchSimulator
-
     n_steps = _check_run(seconds, physics_dt)
     omegas = np.asarray(omegas, float)
-    b = BatchSimulator(prototype, omegas.size, physics_dt=physics_dt,
+    b = batch_simulator_class()(prototype, omegas.size, physics_dt=physics_dt,
                      motor_time_constant=motor_time_constant, nthread=nthread)
     if coefficients:
         b.set_coefficients(**coefficients)

@@ -18,6 +18,7 @@ meanwhile. MuJoCo's warnings are counted per data as always and logged after the
 from __future__ import annotations
 
 import copy
+import itertools
 import weakref
 from concurrent.futures import ThreadPoolExecutor
 
@@ -115,7 +116,9 @@ class DataSimulator(BackendBase):
                 if t > 1:
                     pool = ThreadPoolExecutor(max_workers=t - 1, thread_name_prefix="softjet-loop")
                     weakref.finalize(self, pool.shutdown, wait=False)
-                blocks = np.linspace(0, self.n, t + 1).astype(np.int64)
+                # more blocks than threads, taken in turn: a thread descheduled on a shared
+                # machine holds back only its block, not a fixed half of the vehicles
+                blocks = np.linspace(0, self.n, (1 if t == 1 else min(self.n, 4 * t)) + 1).astype(np.int64)
                 self._loop = (models, pool, blocks)
         return None if self._loop[0] is None else self._loop
 
@@ -129,13 +132,16 @@ class DataSimulator(BackendBase):
         fn = mj_step_address()
         half = _NO_ROWS if inputs.half is None else inputs.half
         counts = np.empty_like(self._counts)
+        taken = itertools.count()  # the next block (next() on a count is atomic under the GIL)
+        bounds = blocks.tolist()
 
-        def run(k):
-            m = models[k]
-            run_vehicles_nogil(fn, m._address, self._datas, self._qfrc, self._qvel, self._warnings,
-                               m.dof_M0, m.dof_damping, m.geom_fluid[self.hull_geom, FLUID_BLUNT:FLUID_BLUNT + 1],
-                               self._blunt, inputs.thrust, inputs.m0, half, inputs.d0, speeds, counts,
-                               int(blocks[k]), int(blocks[k + 1]))
+        def run(thread):
+            m = models[thread]  # each thread's own model: the loop writes its per-vehicle fields
+            args = (fn, m._address, self._datas, self._qfrc, self._qvel, self._warnings, m.dof_M0,
+                    m.dof_damping, m.geom_fluid[self.hull_geom, FLUID_BLUNT:FLUID_BLUNT + 1], self._blunt,
+                    inputs.thrust, inputs.m0, half, inputs.d0, speeds, counts)
+            while (k := next(taken)) < len(bounds) - 1:
+                run_vehicles_nogil(*args, bounds[k], bounds[k + 1])
 
         with quiet_warnings():
             futures = [pool.submit(run, k) for k in range(1, len(models))] if pool is not None else []

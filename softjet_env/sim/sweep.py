@@ -69,6 +69,8 @@ from .. import limits
 from ..errors import ParameterError
 from ..extras import require
 from ..prototypes.prototype import Prototype, load_prototype, prototype_to_toml
+from .batched import BatchSimulator
+from .many import DataSimulator
 
 #: Format version of the output folder (manifest and chunk files).
 FORMAT_VERSION = 1
@@ -108,11 +110,15 @@ PER_VEHICLE = ("c_s", "v_e", "c_tau", "c_d", "added_mass", "motor_time_constant"
 _RUN_KEYS = ("duration_s", "physics_dt_s", "motor_time_constant_s", "metrics")
 
 
-def batch_simulator_class():
-    """The batched MuJoCo simulator class: the one place that names it (rename-proof)."""
-    from . import batched
+#: The backend the sweeps, the paper's profiles and the steady reading run their N vehicles on:
+#: "mujoco" (N MjData of one model on the compiled loop, sim/many.py; bit for bit "batch", and
+#: faster: docs/SCALING.md "Speed, issue 24 item 4") or "batch" (mujoco.batch).
+SWEEP_BACKEND = "mujoco"
 
-    return batched.BatchSimulator
+
+def batch_simulator_class():
+    """The N-vehicle simulator class of :data:`SWEEP_BACKEND`: the one place that names it."""
+    return DataSimulator if SWEEP_BACKEND == "mujoco" else BatchSimulator
 
 
 # --------------------------------------------------------------------------------------------
@@ -1003,6 +1009,7 @@ __all__ = [
     "RAY_CONNECT_TIMEOUT_S",
     "SweepPlan",
     "SweepSpec",
+    "SWEEP_BACKEND",
     "batch_simulator_class",
     "connect_ray",
     "load_results",
