@@ -80,7 +80,7 @@ def main(argv=None) -> dict:
                     help="also write the result to this JSON file (default: stdout only)")
     args = ap.parse_args(argv)
     freqs = paper_frequencies()
-    walls, cpus, floors, batch_walls = [], [], [], []
+    walls, cpus, floors, batch_walls, floor_cpus, batch_cpus = [], [], [], [], [], []
     steps = int(round(args.seconds / 1e-3))
     for _ in range(max(1, args.repeat)):  # sweeps and floor alternate, so that all see the same load
         c0 = _cpu()
@@ -92,12 +92,16 @@ def main(argv=None) -> dict:
         if args.batch:  # the same sweep on the "batch" backend (mujoco.batch, one substep a call)
             before, sweep.SWEEP_BACKEND = sweep.SWEEP_BACKEND, "batch"
             try:
+                c0 = _cpu()
                 t0 = time.perf_counter()
                 profile_many(PROTOTYPES, freqs, args.seconds, progress=args.progress, workers=args.workers)
                 batch_walls.append(time.perf_counter() - t0)
+                batch_cpus.append(_cpu() - c0)
             finally:
                 sweep.SWEEP_BACKEND = before
+        c0 = _cpu()
         floors.append(raw_floor(freqs.size, steps))
+        floor_cpus.append(_cpu() - c0)
     runs = len(PROTOTYPES) * freqs.size
     best = min(walls)
     floor = min(floors)
@@ -107,13 +111,17 @@ def main(argv=None) -> dict:
         print(f"  wall time {w:.2f} s  ({runs * steps / w / 1e6:.2f} M vehicle-steps/s);"
               f" CPU time {c:.2f} s (this process and any children)")
     print(f"  raw mujoco.batch, same vehicles and steps, no shell model: best {floor:.2f} s"
-          f" (of {', '.join(f'{f:.2f}' for f in floors)})")
+          f" (of {', '.join(f'{f:.2f}' for f in floors)}); CPU time best {min(floor_cpus):.2f} s")
     print(f"best {best:.2f} s: {'PASS' if best < TARGET_S else 'FAIL'} (target < {TARGET_S:g} s);"
           f" sweep / raw physics = {best / floor:.2f} (issue 24: at most 1.1) on the"
           f" {sweep.SWEEP_BACKEND!r} backend")
     if batch_walls:
         print(f"  the same sweep on the 'batch' backend: best {min(batch_walls):.2f} s"
               f" (of {', '.join(f'{w:.2f}' for w in batch_walls)}); / raw physics = {min(batch_walls) / floor:.2f}")
+    # CPU time (every thread of this process): what a loaded machine changes least
+    print(f"  CPU time, best of each: sweep / raw physics = {min(cpus) / min(floor_cpus):.3f}"
+          + (f"; the 'batch' backend's sweep / raw physics = {min(batch_cpus) / min(floor_cpus):.3f}"
+             if batch_cpus else ""))
     try:
         load = os.getloadavg()
     except OSError:  # pragma: no cover
@@ -125,7 +133,8 @@ def main(argv=None) -> dict:
         "wall_times_s": walls, "cpu_times_s": cpus, "load_average_1min": load[0], "best_wall_time_s": best, "target_s": TARGET_S, "passed": best < TARGET_S,
         "raw_batch_wall_times_s": floors, "best_raw_batch_wall_time_s": floor,
         "sweep_over_raw_physics": best / floor, "backend": sweep.SWEEP_BACKEND,
-        "batch_backend_wall_times_s": batch_walls,
+        "batch_backend_wall_times_s": batch_walls, "batch_backend_cpu_times_s": batch_cpus,
+        "raw_batch_cpu_times_s": floor_cpus,
         "cpus": os.cpu_count(), "platform": platform.platform(),
         "argmax_frequency_pps": {p.prototype: p.argmax_frequency for p in profs},
     }

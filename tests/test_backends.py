@@ -201,4 +201,12 @@ def test_rendering_on_a_backend_without_mjdata_is_refused_at_construction(env_id
 def test_vector_rendering_on_the_single_model_backend_is_refused():
     with pytest.raises(ParameterError) as err:
         SoftJetVectorEnv(num_envs=1, backend="mujoco", render_mode="rgb_array")
-    assert str(err.value) == "backend: render_mode='rgb_array' of the vector env needs the 'batch' backend, got 'mujoco'"
+    assert str(err.value) == ("backend: render_mode='rgb_array' of the vector env needs a backend with per-vehicle"
+                              " data ('batch', or 'mujoco' for N > 1), got 'mujoco'")
+    frames = SoftJetVectorEnv(num_envs=2, backend="mujoco", render_mode="rgb_array", width=64, height=48)
+    frames.reset(seed=0)
+    on_batch = SoftJetVectorEnv(num_envs=2, backend="batch", render_mode="rgb_array", width=64, height=48)
+    on_batch.reset(seed=0)
+    for a, b in zip(frames.render(), on_batch.render(), strict=True):  # N MjData render as the batch
+        assert a.shape == (48, 64, 3) and a.std() > 0
+        np.testing.assert_array_equal(a, b)

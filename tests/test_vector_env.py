@@ -132,7 +132,9 @@ def test_instability_terminates_only_that_vehicle():
     venv = SoftJetVectorEnv(num_envs=3)
     venv.reset(seed=0)
     venv.step(np.zeros((3, 1), np.float32))
-    venv.simulator.qvel[1, 0] = 1e12  # beyond MuJoCo's bound on speeds: a bad-state warning
+    state = venv.simulator.get_state()
+    state["qvel"][1, 0] = 1e12  # beyond MuJoCo's bound on speeds: a bad-state warning
+    venv.simulator.set_state(state)
     obs, r, term, trunc, info = venv.step(np.zeros((3, 1), np.float32))
     assert term.tolist() == [False, True, False] and not trunc.any()
     assert info["unstable"].tolist() == [False, True, False]

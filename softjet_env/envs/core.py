@@ -195,11 +195,11 @@ if compiled.available():
 def make_simulator(config: EnvConfig, num_envs: int = 1, *, nthread: int | None = None,
                    batched: bool | None = None) -> Simulator:
     """The simulator for ``config`` on the backend ``config.backend`` names (sim/backends.py, the
-    kind of hull ``config.backend_kind``); None: ``"batch"`` where ``batched`` (the vector
-    environments), ``"mujoco"`` where not, else by N."""
+    kind of hull ``config.backend_kind``); None: where ``batched`` (the vector environments)
+    :func:`~softjet_env.sim.backends.vector_backend`, ``"mujoco"`` where not, else by N."""
     backend = config.backend
     if backend is None and batched is not None:
-        backend = "batch" if batched else "mujoco"
+        backend = backends.vector_backend(num_envs, config.backend_kind) if batched else "mujoco"
     vehicle = VEHICLES[config.backend_kind](config)
     return backends.make_simulator(config.loaded_prototype, num_envs, backend=backend, kind=config.backend_kind,
                                    physics_dt=config.physics_dt, motor_time_constant=config.motor_time_constant,

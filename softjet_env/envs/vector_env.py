@@ -74,10 +74,10 @@ class SoftJetVectorEnv(gym.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = config.render_mode
         check_camera(self.core.simulator.model, config.camera_name)
-        if self.render_mode is not None and not hasattr(self.core.simulator, "batch"):
-            # the frames come from the batch's per-vehicle models (vehicle_data / get_model)
-            raise ParameterError("backend", f"render_mode={self.render_mode!r} of the vector env needs the 'batch' "
-                                 f"backend, got {config.backend!r}")
+        if self.render_mode is not None and not hasattr(self.core.simulator, "vehicle_data"):
+            # the frames come from each vehicle's own model and data (vehicle_data)
+            raise ParameterError("backend", f"render_mode={self.render_mode!r} of the vector env needs a backend "
+                                 f"with per-vehicle data ('batch', or 'mujoco' for N > 1), got {config.backend!r}")
         self._renderer = None
         self._render_model = self._render_data = None
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
@@ -213,7 +213,7 @@ class SoftJetVectorEnv(gym.vector.VectorEnv):
             return None
         if self._renderer is None:
             c = self.config
-            self._renderer = VehicleFrames(self.core.simulator.batch.get_model(0), c.width, c.height, c.camera_name)
+            self._renderer = VehicleFrames(self.core.simulator.vehicle_data(0)[0], c.width, c.height, c.camera_name)
         return self._renderer.render(self.num_envs, self._pose)
 
     def _pose(self, i, model, data):
@@ -227,9 +227,7 @@ class SoftJetVectorEnv(gym.vector.VectorEnv):
             self._render_model = model
             self._shell_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "shell")
             self._shell_size0 = model.geom_size[self._shell_geom].copy()
-        sim.batch.get_model(i, model)
-        sim.batch.get_data(i, data)
-        mujoco.mj_forward(model, data)
+        sim.vehicle_data(i, model, data)  # (forward-computed)
         shell_visuals(model, self._shell_geom, self._shell_size0, sim.prototype, sim.shell.eps[i])
         return None
 

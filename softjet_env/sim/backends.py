@@ -82,6 +82,14 @@ def default_backend(n: int) -> str:
     return "mujoco" if int(n) == 1 else "batch"
 
 
+def vector_backend(n: int, kind: str = "surge") -> str:
+    """The vector environments' default backend for ``n`` vehicles of ``kind``: "mujoco" for N > 1
+    surge vehicles (N MjData on the compiled loop, sim/many.py: bit for bit the batch's numbers,
+    faster: docs/SCALING.md "Speed, issue 24 item 4"), else "batch" (one vehicle keeps the
+    batch's array semantics; the 6-DOF "mujoco" backend serves one vehicle)."""
+    return "mujoco" if int(n) > 1 and _check_kind(kind) == "surge" else "batch"
+
+
 def make_simulator(prototype: Prototype, n: int = 1, *, backend: str | None = None, kind: str = "surge",
                    **options: Any):
     """The simulator of ``n`` vehicles of ``prototype`` on ``backend`` (None: :func:`default_backend`)."""
@@ -113,4 +121,4 @@ register_backend("batch", FreeBodyBatch, kind="6dof")
 
 
 __all__ = ["KINDS", "BackendFactory", "backend_names", "check_backend", "default_backend", "make_simulator",
-           "register_backend", "unregister_backend"]
+           "register_backend", "unregister_backend", "vector_backend"]

@@ -57,5 +57,14 @@ class BatchBackend(BackendBase):
     def forward(self) -> None:
         self.batch.forward(None)
 
+    def vehicle_data(self, i: int, model: mujoco.MjModel | None = None,
+                     data: mujoco.MjData | None = None) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """Vehicle i's model (its expanded fields; into ``model`` if given) and a forward-computed
+        MjData (into ``data``), for rendering."""
+        model = self.batch.get_model(int(i)) if model is None else self.batch.get_model(int(i), model)
+        data = self.batch.get_data(int(i), data)
+        mujoco.mj_forward(model, data)
+        return model, data
+
 
 __all__ = ["BatchBackend", "default_threads"]

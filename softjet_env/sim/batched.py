@@ -136,9 +136,11 @@ class BatchSimulator(BatchBackend):
         self.set_mass(state["body_mass"])
 
     # -- rendering ------------------------------------------------------------------------------
-    def vehicle_data(self, i: int, data: mujoco.MjData | None = None) -> tuple[mujoco.MjModel, mujoco.MjData]:
-        """Vehicle i's model (with its coefficients) and a forward-computed MjData, for rendering."""
-        model = self.batch.get_model(int(i))
+    def vehicle_data(self, i: int, model: mujoco.MjModel | None = None,
+                     data: mujoco.MjData | None = None) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """Vehicle i's model (with its coefficients; into ``model`` if given) and a forward-computed
+        MjData (into ``data``), for rendering."""
+        model = self.batch.get_model(int(i)) if model is None else self.batch.get_model(int(i), model)
         model.body_mass[:] = self._body_mass[int(i)]
         model.dof_armature[:] = self._armature[int(i)]
         data = self.batch.get_data(int(i), data)
