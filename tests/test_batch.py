@@ -228,7 +228,9 @@ def test_sb3_vecenv_reports_an_unstable_end():
     venv = SoftJetVecEnv(2)
     venv.seed(0)
     venv.reset()
-    venv.core.simulator.qvel[0, 0] = np.nan
+    state = venv.core.simulator.get_state()  # (either backend: N MjData or mujoco.batch)
+    state["qvel"][0, 0] = np.nan
+    venv.core.simulator.set_state(state)
     obs, rew, done, infos = venv.step(np.zeros((2, 1), np.float32))
     assert done.tolist() == [True, False] and rew[0] == 0.0
     assert infos[0]["unstable"] is True and infos[0]["TimeLimit.truncated"] is False

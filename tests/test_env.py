@@ -369,7 +369,9 @@ def test_an_unstable_episode_writes_no_file_in_the_current_folder(tmp_path, monk
     assert env.step(np.zeros(1, np.float32))[2]
     venv = SoftJetVectorEnv(2)
     venv.reset(seed=0)
-    venv.simulator.qvel[1, 0] = 1e12
+    state = venv.simulator.get_state()  # (either backend: N MjData or mujoco.batch)
+    state["qvel"][1, 0] = 1e12
+    venv.simulator.set_state(state)
     assert venv.step(np.zeros((2, 1), np.float32))[2].tolist() == [False, True]
     assert list(tmp_path.iterdir()) == []
     assert any("unstable" in r.getMessage() and r.name == "softjet_env.mujoco" for r in caplog.records)

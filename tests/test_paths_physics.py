@@ -194,7 +194,7 @@ def test_single_env_holds_the_water_mass_at_every_physics_step(monkeypatch, name
 def test_batched_env_holds_the_water_mass_at_every_physics_step(monkeypatch):
     p = load_prototype("prototype3")
     venv = gym.make_vec("SoftJet-v0", num_envs=3, vectorization_mode="vector_entry_point",
-                        reset_noise_scale=0.5)
+                        reset_noise_scale=0.5, backend="batch")  # the mujoco.batch path's writes
     venv.reset(seed=3)
     rec = _Recorder(monkeypatch)
     batch = _find_batch(venv)
