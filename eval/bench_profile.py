@@ -24,6 +24,7 @@ import resource
 import threading
 import time
 
+import numpy as np
 from mujoco.batch import Batch
 
 from softjet_env.atomic_files import atomic_write_json
@@ -43,22 +44,36 @@ def _cpu() -> float:
     return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def raw_floor(n: int, steps: int, chunk: int = 250) -> float:
+def raw_floor(n: int, steps: int, chunk: int = 250, per_step_mass: bool = False) -> float:
     """Wall time (s) of raw mujoco.batch stepping ``n`` hulls of each prototype for ``steps`` physics
-    steps (``chunk`` per call, as the sweep), one thread per prototype: the sweep's physics alone."""
+    steps (``chunk`` per call, as the sweep), one thread per prototype: the sweep's physics alone.
+
+    ``per_step_mass``: one substep per call instead, with the per-vehicle ``dof_M0`` (expanded) and
+    ``qfrc_applied`` written before each, as BatchSimulator must step (the water mass changes at
+    every physics step): the floor of any sweep on ``mujoco.batch``, still without the shell model.
+    """
     batches = []
     for name in PROTOTYPES:
-        b = Batch(compile_model(load_prototype(name), 1e-3), n, nthread=1)
+        model = compile_model(load_prototype(name), 1e-3)
+        b = Batch(model, n, nthread=1)
         b.bind("qfrc_applied")[:, 0] = 0.05
-        batches.append(b)
+        batches.append((b, float(model.dof_M0[0])))
 
-    def run(b):
+    def run(b, mass):
+        if per_step_mass:
+            qf, m0 = b.bind("qfrc_applied")[:, 0], b.expand("dof_M0")[:, 0]
+            masses = np.full(n, mass)
+            for _ in range(steps):
+                m0[:] = masses
+                qf[:] = 0.05
+                b.step()
+            return
         for _ in range(steps // chunk):
             b.step(nstep=chunk)
         if steps % chunk:
             b.step(nstep=steps % chunk)
 
-    threads = [threading.Thread(target=run, args=(b,)) for b in batches]
+    threads = [threading.Thread(target=run, args=bm) for bm in batches]
     t0 = time.perf_counter()
     for t in threads:
         t.start()
@@ -80,7 +95,7 @@ def main(argv=None) -> dict:
                     help="also write the result to this JSON file (default: stdout only)")
     args = ap.parse_args(argv)
     freqs = paper_frequencies()
-    walls, cpus, floors, batch_walls, floor_cpus, batch_cpus = [], [], [], [], [], []
+    walls, cpus, floors, batch_walls, floor_cpus, batch_cpus, mass_floors = [], [], [], [], [], [], []
     steps = int(round(args.seconds / 1e-3))
     for _ in range(max(1, args.repeat)):  # sweeps and floor alternate, so that all see the same load
         c0 = _cpu()
@@ -102,9 +117,11 @@ def main(argv=None) -> dict:
         c0 = _cpu()
         floors.append(raw_floor(freqs.size, steps))
         floor_cpus.append(_cpu() - c0)
+        mass_floors.append(raw_floor(freqs.size, steps, per_step_mass=True))
     runs = len(PROTOTYPES) * freqs.size
     best = min(walls)
     floor = min(floors)
+    mass_floor = min(mass_floors)
     print(f"Fig 21 sweep: {runs} runs x {args.seconds:g} s ({steps} physics steps of 1 ms each),"
           f" {os.cpu_count()} CPUs")
     for w, c in zip(walls, cpus, strict=True):
@@ -112,9 +129,11 @@ def main(argv=None) -> dict:
               f" CPU time {c:.2f} s (this process and any children)")
     print(f"  raw mujoco.batch, same vehicles and steps, no shell model: best {floor:.2f} s"
           f" (of {', '.join(f'{f:.2f}' for f in floors)}); CPU time best {min(floor_cpus):.2f} s")
+    print(f"  raw mujoco.batch, one substep per call with the per-step mass written: best {mass_floor:.2f} s"
+          f" (of {', '.join(f'{f:.2f}' for f in mass_floors)})")
     print(f"best {best:.2f} s: {'PASS' if best < TARGET_S else 'FAIL'} (target < {TARGET_S:g} s);"
           f" sweep / raw physics = {best / floor:.2f} (issue 24: at most 1.1) on the"
-          f" {sweep.SWEEP_BACKEND!r} backend")
+          f" {sweep.SWEEP_BACKEND!r} backend; sweep / per-step-mass floor = {best / mass_floor:.2f}")
     if batch_walls:
         print(f"  the same sweep on the 'batch' backend: best {min(batch_walls):.2f} s"
               f" (of {', '.join(f'{w:.2f}' for w in batch_walls)}); / raw physics = {min(batch_walls) / floor:.2f}")
@@ -135,6 +154,8 @@ def main(argv=None) -> dict:
         "sweep_over_raw_physics": best / floor, "backend": sweep.SWEEP_BACKEND,
         "batch_backend_wall_times_s": batch_walls, "batch_backend_cpu_times_s": batch_cpus,
         "raw_batch_cpu_times_s": floor_cpus,
+        "raw_batch_per_step_mass_wall_times_s": mass_floors, "best_raw_batch_per_step_mass_wall_time_s": mass_floor,
+        "sweep_over_per_step_mass_floor": best / mass_floor,
         "cpus": os.cpu_count(), "platform": platform.platform(),
         "argmax_frequency_pps": {p.prototype: p.argmax_frequency for p in profs},
     }

@@ -154,9 +154,9 @@ class SoftJet3DEnv(CoreEnvAdapter):
 
     @@INFO@@
 
-    The free body's surge speed U (for ``useful_power``, ``drag_power``) is the velocity of O along
-    the body x axis at each physics step's end; the distance of ``cost_of_transport`` is along
-    the initial heading (+x).
+    The free body's surge speed U (for ``useful_power``, ``drag_power``) is the world-x velocity of
+    O at each physics step's end, the initial heading's (the surge speed of a hull that keeps it,
+    nozzle angle 0; docs/ENERGY.md); the distance of ``cost_of_transport`` is along it too.
 
     ## Arguments
 

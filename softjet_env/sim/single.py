@@ -68,23 +68,16 @@ class _CompiledLoop:
             return None
         return cls(model, data, mj_step_address())
 
-    def interval(self, thrust: np.ndarray, mass: np.ndarray, half: np.ndarray | None, d0: float) -> np.ndarray:
-        """Step with dof_M0 = ``mass`` (kg) and force ``thrust`` (N), (n_steps, 1) each; with a rate
-        term also the force ``half`` U and the damping d0 - ``half`` (kg/s) per step, the damping
-        d0 restored after. U (m/s) at each step's end, (n_steps, 1)."""
-        speeds = np.empty((thrust.shape[0], 1))
-        run_vehicles(*self._head, thrust, mass, _NO_ROWS if half is None else half, d0, speeds,
-                     _NO_COUNTS, 0, 1)
-        return speeds
+    def constant(self, thrust: np.ndarray, mass: np.ndarray, speeds: np.ndarray) -> None:
+        """Step with dof_M0 = ``mass`` (kg) and force ``thrust`` (N) per step, (n_steps, 1) arrays;
+        U (m/s) at each step's end into ``speeds`` (n_steps, 1)."""
+        run_vehicles(*self._head, thrust, mass, _NO_ROWS, 0.0, speeds, _NO_COUNTS, 0, 1)
 
-    def constant(self, thrust: np.ndarray, mass: np.ndarray) -> np.ndarray:
-        """Step with dof_M0 = ``mass`` (kg) and force ``thrust`` (N) per step, (n_steps,) each; U
-        (m/s) at each end."""
-        return self.interval(thrust.reshape(-1, 1), mass.reshape(-1, 1), None, 0.0)[:, 0]
-
-    def shape(self, thrust: np.ndarray, mass: np.ndarray, half: np.ndarray, d0: float) -> np.ndarray:
-        """The shape added-mass law's steps (:meth:`interval` with a rate term), (n_steps,) each."""
-        return self.interval(thrust.reshape(-1, 1), mass.reshape(-1, 1), half.reshape(-1, 1), d0)[:, 0]
+    def shape(self, thrust: np.ndarray, mass: np.ndarray, half: np.ndarray, d0: float,
+              speeds: np.ndarray) -> None:
+        """The shape added-mass law's steps: also the force ``half`` U and the damping d0 - ``half``
+        (kg/s) per step (MujocoSimulator.step), the damping d0 restored after."""
+        run_vehicles(*self._head, thrust, mass, half, d0, speeds, _NO_COUNTS, 0, 1)
 
 
 def skip_unused_stages(model: mujoco.MjModel) -> mujoco.MjModel:
@@ -240,18 +233,20 @@ class MujocoSimulator(SingleData):
         # the compiled loop where numba is installed and switched on, else the Python loop (the
         # reference): both write the same per-step inputs, step for step
         loop = self._compiled_loop() if self.use_compiled_loop and compiled.enabled() else None
-        if loop is not None:
-            speeds = loop.interval(inputs.thrust, inputs.m0, inputs.half, inputs.d0)
+        # U at every step's end, for the energy accounting (tau U, k |U|^3)
+        speeds = np.empty((n_steps, 1))
+        if loop is not None and inputs.half is None:
+            loop.constant(inputs.thrust, inputs.m0, speeds)
+        elif loop is not None:
+            loop.shape(inputs.thrust, inputs.m0, inputs.half, inputs.d0, speeds)
         else:
             m, d = self.model, self.data
             m0, qf, damping, qv = self._dof_m0, self._qfrc, m.dof_damping, self._qvel
-            speeds = np.empty(n_steps)
             for j in range(n_steps):
                 write_step(inputs, j, m0, qf, damping, qv)
                 mujoco.mj_step(m, d)
-                speeds[j] = qv[0]
+                speeds[j] = qv
             end_interval(inputs, damping)
-            speeds = speeds[:, None]
         self._body_mass[self.hull_body] = inputs.body_mass_end[0]
         # U at every step's end, for the energy accounting (tau U, k |U|^3): one read of a float
         # per physics step (about 1 % of the step's cost, eval/bench_step.py).
