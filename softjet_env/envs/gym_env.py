@@ -95,7 +95,7 @@ class SoftJetEnv(CoreEnvAdapter):
     | ``loaded_speed`` | str or None | ``None`` | ``"ratio"`` (C_tau, eq 8a), ``"drop"`` (omega - d_omega) or ``"motor"`` (the DC motor's half-turn speed; info adds ``electrical_power``, ``electrical_energy``) |
     | ``speed_drop`` | float or None | ``None`` | d_omega of ``"drop"`` (rad/s); None: 1.026 rad/s (P3's 7.65 rad/s <-> 1.13 pps) |
     | ``added_mass`` | str | ``"constant"`` | ``"constant"``: the paper's X_AM; ``"shape"``: X_AM follows the shell's volume, momentum form (docs/MODEL.md, section 5a) |
-    | ``backend`` | str or None | ``None`` | the simulator backend by name (``softjet_env.sim.backends``): ``"mujoco"`` (one MuJoCo model, one vehicle), ``"batch"`` (``mujoco.batch``) or a registered one; None: ``"mujoco"`` here, ``"batch"`` in the vector env |
+    | ``backend`` | str or None | ``None`` | the simulator backend by name (``softjet_env.sim.backends``): ``"mujoco"`` (MjData on one MuJoCo model, any number of vehicles), ``"batch"`` (``mujoco.batch``) or a registered one; None: ``"mujoco"`` here and in the vector env of N > 1 vehicles, ``"batch"`` in a vector env of one |
 
     The default ``crank_speed_range`` exceeds Prototype-3's motor: 2 pi 3.2 = 20.1 rad/s against
     its top of 10.2 rad/s (1.5 pps). P3's motor tops out barely above its f_sync (1.235 pps), so on
