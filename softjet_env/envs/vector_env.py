@@ -1,8 +1,11 @@
 """SoftJet-v0 for many vehicles at once: the Gymnasium VectorEnv adapter over the batched simulator.
 
 ``gymnasium.make_vec("SoftJet-v0", num_envs=N, vectorization_mode="vector_entry_point")`` builds a
-:class:`SoftJetVectorEnv`: the :class:`~softjet_env.envs.core.EnvCore` of N vehicles on one
-:class:`~softjet_env.sim.batched.BatchSimulator`. Vehicle i of a batch seeded with ``seed`` follows
+:class:`SoftJetVectorEnv`: the :class:`~softjet_env.envs.core.EnvCore` of N vehicles on one N-vehicle simulator: by default
+(:func:`~softjet_env.sim.backends.vector_backend`) :class:`~softjet_env.sim.many.DataSimulator`
+(N MjData of one model, the ``"mujoco"`` backend) for N > 1, else
+:class:`~softjet_env.sim.batched.BatchSimulator` (``"batch"``, ``mujoco.batch``); the numbers are
+the same bit for bit. Vehicle i of a batch seeded with ``seed`` follows
 a single SoftJet-v0 reset with ``seed + i``, as Gymnasium's SyncVectorEnv seeds its copies.
 :mod:`softjet_env.rl.sb3_vec_env` has the stable-baselines3 VecEnv.
 """
@@ -23,16 +26,18 @@ from .rendering import VehicleFrames, check_camera
 
 
 def batched_core(num_envs: int, **kwargs: Any) -> EnvCore:
-    """The core of ``num_envs`` vehicles on ``mujoco.batch``, options as SoftJet-v0's (plus ``nthread``)."""
+    """The core of ``num_envs`` vehicles (the vector env's default backend unless ``backend`` is
+    given), options as SoftJet-v0's (plus ``nthread``)."""
     config = VectorEnvConfig.from_kwargs(num_envs=num_envs, **kwargs)
     return EnvCore(config, num_envs=config.num_envs, nthread=config.nthread, batched=True)
 
 
 class SoftJetVectorEnv(gym.vector.VectorEnv):
-    """Gymnasium VectorEnv of N SoftJet-v0 vehicles on ``mujoco.batch``.
+    """Gymnasium VectorEnv of N SoftJet-v0 vehicles (N MjData, or ``mujoco.batch`` with
+    ``backend="batch"``).
 
     Options are those of :class:`~softjet_env.envs.gym_env.SoftJetEnv` plus ``num_envs``,
-    ``nthread`` (MuJoCo batch threads, default all cores), ``autoreset_mode`` (a
+    ``nthread`` (the simulator's physics threads, default all cores), ``autoreset_mode`` (a
     :class:`gymnasium.vector.AutoresetMode` or its value, default NEXT_STEP) and
     ``max_episode_steps``. Infos hold per-vehicle arrays (SI units) with Gymnasium's ``_key`` masks.
 

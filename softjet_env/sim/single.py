@@ -57,7 +57,8 @@ class _CompiledLoop:
 
         self._head = (address, model._address, one(data._address), one(data.qfrc_applied.ctypes.data),
                       one(data.qvel.ctypes.data), one(data.warning.number.ctypes.data), model.dof_M0,
-                      model.dof_damping, model.dof_damping, _NO_VEHICLES)
+                      model.dof_damping, model.dof_damping, _NO_VEHICLES)  # (no drag per vehicle: the
+        # fluid argument is never written, the model holds the drag set_coefficients wrote)
 
     @classmethod
     def bind(cls, model: mujoco.MjModel, data: mujoco.MjData) -> _CompiledLoop | None:
