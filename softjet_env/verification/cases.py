@@ -299,20 +299,26 @@ def munk_moment(quick: bool) -> CaseResult:
         native_of(native, expected, True, 1e-9, "right moment, no added inertia m66 (no armature)"))
 
 
+def native_spheroid_coefficients(ratio: float) -> tuple[float, float, float]:
+    """MuJoCo's own k1, k2, k' of a prolate spheroid of axis ratio a/b: its ellipsoid fluid
+    model's virtual masses over rho V (and the rotational one over the spheroid's rho V (a^2 + b^2) / 5)."""
+    b = 0.02
+    a = ratio * b
+    model = mujoco.MjModel.from_xml_string(
+        f'<mujoco><option density="{RHO_WATER!r}"/><worldbody><body><freejoint/><geom type="ellipsoid"'
+        f' size="{a!r} {b!r} {b!r}" fluidshape="ellipsoid"/></body></worldbody></mujoco>')
+    vm = _native_virtual(model)
+    vol = 4.0 / 3.0 * math.pi * a * b * b
+    return (vm[0] / (RHO_WATER * vol), vm[1] / (RHO_WATER * vol),
+            vm[5] / (RHO_WATER * vol * (a * a + b * b) / 5.0))
+
+
 def lamb_table(quick: bool) -> CaseResult:
     """Lamb's k1, k2, k' of a prolate spheroid at a/b = 1.5, 2, 3, 4, 10: the largest difference."""
     worst, worst_native = 0.0, 0.0
     for ratio, *table in LAMB_TABLE:
         worst = max(worst, max(abs(g - e) for g, e in zip(lamb_coefficients(ratio), table, strict=True)))
-        b = 0.02
-        a = ratio * b
-        model = mujoco.MjModel.from_xml_string(
-            f'<mujoco><option density="{RHO_WATER!r}"/><worldbody><body><freejoint/><geom type="ellipsoid"'
-            f' size="{a!r} {b!r} {b!r}" fluidshape="ellipsoid"/></body></worldbody></mujoco>')
-        vm = _native_virtual(model)
-        vol = 4.0 / 3.0 * math.pi * a * b * b
-        native = (vm[0] / (RHO_WATER * vol), vm[1] / (RHO_WATER * vol),
-                  vm[5] / (RHO_WATER * vol * (a * a + b * b) / 5.0))
+        native = native_spheroid_coefficients(ratio)
         worst_native = max(worst_native, max(abs(g - e) for g, e in zip(native, table, strict=True)))
     return CaseResult(
         "lamb_coefficients", "k1, k2, k' at a/b = 1.5, 2, 3, 4, 10: largest |computed - table|",
@@ -496,15 +502,7 @@ def lamb_closed_form(quick: bool) -> CaseResult:
     for ratio in map(float, ratios):
         exact = np.array(spheroid_coefficients(ratio))
         worst = max(worst, float(np.max(np.abs(np.array(lamb_coefficients(ratio)) / exact - 1.0))))
-        b = 0.02
-        a = ratio * b
-        model = mujoco.MjModel.from_xml_string(
-            f'<mujoco><option density="{RHO_WATER!r}"/><worldbody><body><freejoint/><geom type="ellipsoid"'
-            f' size="{a!r} {b!r} {b!r}" fluidshape="ellipsoid"/></body></worldbody></mujoco>')
-        vm = _native_virtual(model)
-        vol = 4.0 / 3.0 * math.pi * a * b * b
-        native = np.array([vm[0] / (RHO_WATER * vol), vm[1] / (RHO_WATER * vol),
-                           vm[5] / (RHO_WATER * vol * (a * a + b * b) / 5.0)])
+        native = np.array(native_spheroid_coefficients(ratio))
         worst_native = max(worst_native, float(np.max(np.abs(native / exact - 1.0))))
     return CaseResult(
         "lamb_closed_form", f"k1, k2, k' at {ratios.size} ratios a/b in [1.01, 20]: largest relative difference"
