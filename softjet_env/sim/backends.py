@@ -9,8 +9,10 @@ for one kind of hull: ``"surge"`` (SoftJet-v0; the simulator satisfies
   readings ``reengagement``, ``refill``, ``loaded_speed``, ``speed_drop``;
 * 6dof: ``physics_dt``, ``motor_time_constant``, ``hull``, ``current``, ``nthread`` and the readings.
 
-Built in: ``"mujoco"`` (one MuJoCo model, N = 1 only) and ``"batch"`` (``mujoco.batch``, any N),
-for both kinds. A new backend (a GPU one, say) registers itself with :func:`register_backend`; the
+Built in: ``"mujoco"`` (MjData on one MuJoCo model: for the surge hull any N, N = 1 on
+:class:`~softjet_env.sim.single.MujocoSimulator`, N > 1 on :class:`~softjet_env.sim.many.DataSimulator`,
+the same compiled loop of :mod:`~softjet_env.sim.data_loop`; for the 6-DOF hull N = 1 only) and
+``"batch"`` (``mujoco.batch``, any N), for both kinds. A new backend (a GPU one, say) registers itself with :func:`register_backend`; the
 environments need no change.
 """
 
@@ -23,6 +25,7 @@ from ..errors import ParameterError
 from ..prototypes.prototype import Prototype
 from .batched import BatchSimulator
 from .free_body import FreeBodyBatch, FreeBodyPhysics
+from .many import DataSimulator
 from .single import MujocoSimulator
 
 #: The kinds of hull a backend simulates.
@@ -79,6 +82,14 @@ def default_backend(n: int) -> str:
     return "mujoco" if int(n) == 1 else "batch"
 
 
+def vector_backend(n: int, kind: str = "surge") -> str:
+    """The vector environments' default backend for ``n`` vehicles of ``kind``: "mujoco" for N > 1
+    surge vehicles (N MjData on the compiled loop, sim/many.py: bit for bit the batch's numbers,
+    faster: docs/SCALING.md "Speed, issue 24 item 4"), else "batch" (one vehicle keeps the
+    batch's array semantics; the 6-DOF "mujoco" backend serves one vehicle)."""
+    return "mujoco" if int(n) > 1 and _check_kind(kind) == "surge" else "batch"
+
+
 def make_simulator(prototype: Prototype, n: int = 1, *, backend: str | None = None, kind: str = "surge",
                    **options: Any):
     """The simulator of ``n`` vehicles of ``prototype`` on ``backend`` (None: :func:`default_backend`)."""
@@ -88,12 +99,14 @@ def make_simulator(prototype: Prototype, n: int = 1, *, backend: str | None = No
 
 def _single_vehicle(name: str, n: int) -> None:
     if n != 1:
-        raise ParameterError("backend", f"{name!r} runs one vehicle, got num_envs={n}; use 'batch' for N vehicles")
+        raise ParameterError("backend", f"{name!r} runs one 6-DOF vehicle, got num_envs={n}; use 'batch' for N vehicles")
 
 
-def _mujoco_surge(prototype: Prototype, n: int, *, nthread=None, **options) -> MujocoSimulator:
-    _single_vehicle("mujoco", n)
-    return MujocoSimulator(prototype, **options)
+def _mujoco_surge(prototype: Prototype, n: int, *, nthread=None, **options) -> MujocoSimulator | DataSimulator:
+    """One MjData (N = 1, the single simulator) or N MjData of one model (``nthread`` threads)."""
+    if n == 1:
+        return MujocoSimulator(prototype, **options)
+    return DataSimulator(prototype, n, nthread=nthread, **options)
 
 
 def _mujoco_free(prototype: Prototype, n: int, *, nthread=None, **options) -> FreeBodyPhysics:
@@ -108,4 +121,4 @@ register_backend("batch", FreeBodyBatch, kind="6dof")
 
 
 __all__ = ["KINDS", "BackendFactory", "backend_names", "check_backend", "default_backend", "make_simulator",
-           "register_backend", "unregister_backend"]
+           "register_backend", "unregister_backend", "vector_backend"]
