@@ -65,6 +65,8 @@ def test_the_free_vehicle_swims_in_the_files_current():
     assert np.allclose(env.unwrapped.simulator.water_velocity, c)
     with pytest.raises(ParameterError, match="realism.current: the surge hull"):
         gym.make("SoftJet-v0", realism={"current": {"enabled": True}})
+    with pytest.raises(ParameterError, match="realism_keep_exact: keeps the exact observation"):
+        gym.make("SoftJet-v0", realism_keep_exact=True)
 
 
 def test_randomization_files_go_where_they_can_be_drawn():

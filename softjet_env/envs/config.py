@@ -340,6 +340,9 @@ class EnvConfig:
                                  " statistic): give realism= a realism file too (e.g. realism=\"default\")")
         if not isinstance(self.realism_keep_exact, bool):
             raise ParameterError("realism_keep_exact", f"expected True or False, got {self.realism_keep_exact!r}")
+        if self.realism_keep_exact and model is None:
+            raise ParameterError("realism_keep_exact", "keeps the exact observation before the readings of realism=;"
+                                 " without realism the observation is the exact one already")
 
         c = self.command_change_cost
         if isinstance(c, bool) or not isinstance(c, (int, float)) or not (math.isfinite(c) and c >= 0):
