@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import os
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -24,6 +25,7 @@ from ..errors import ParameterError
 from ..physics.hull import check_added_mass_law
 from ..physics.readings import check_reading
 from ..prototypes.prototype import Prototype, load_prototype
+from ..realism.config import Realism, load_realism, realism_from_mapping
 from ..sim.backends import check_backend
 from ..sim.mjcf import OFFSCREEN_HEIGHT, OFFSCREEN_WIDTH
 from .randomization import DomainRandomization
@@ -129,6 +131,11 @@ class EnvConfig:
     episode_seconds: float = 25.0
     reset_noise_scale: float = 0.0
     domain_randomization: Any = None
+    #: None (the exact observation, the command as given, still water), or a realism file (a
+    #: shipped name such as ``"default"``, a path, a mapping, or a Realism; docs/REALISM.md)
+    realism: Any = None
+    #: with ``realism``: the exact observation first, then the readings (a privileged critic)
+    realism_keep_exact: bool = False
     command_change_cost: float = 0.01
     render_mode: str | None = None
     width: int = 640
@@ -302,11 +309,40 @@ class EnvConfig:
         if isinstance(dr, Mapping):  # frozen copy: a caller's dict changed later cannot reach us
             dr = {k: tuple(v) if hasattr(v, "__iter__") else v for k, v in dr.items()}
             set_(self, "domain_randomization", dr)
-        elif not (dr is None or isinstance(dr, bool)):
+        elif isinstance(dr, os.PathLike):
+            dr = os.fspath(dr)
+            set_(self, "domain_randomization", dr)
+        elif not (dr is None or isinstance(dr, (bool, str))):
             raise ParameterError(
-                "domain_randomization", f"expected True, False/None or a mapping name -> (low, high), got {dr!r}"
+                "domain_randomization", f"expected True, False/None, a mapping name -> (low, high) or a randomization"
+                f" file, got {dr!r}"
             )
         set_(self, "_randomization", DomainRandomization(dr, proto, self.motor_time_constant))
+
+        r = self.realism
+        if isinstance(r, os.PathLike):
+            r = os.fspath(r)
+        if r is None or isinstance(r, Realism):
+            model = r
+        elif isinstance(r, str):
+            model = load_realism(r)
+        elif isinstance(r, Mapping):
+            model = realism_from_mapping(r, "realism")
+            r = model  # frozen: a caller's dict changed later cannot reach us
+        else:
+            raise ParameterError("realism", f"expected None, a realism file (shipped name or path), a mapping or a"
+                                 f" Realism, got {r!r}")
+        set_(self, "realism", r)
+        set_(self, "_realism", model)
+        if model is None and self._randomization.realism_ranges is not None:
+            first = next(iter(self._randomization.realism_ranges.ranges))
+            raise ParameterError("domain_randomization", f"the file draws {first!r} (a sensor, delay or current"
+                                 " statistic): give realism= a realism file too (e.g. realism=\"default\")")
+        if not isinstance(self.realism_keep_exact, bool):
+            raise ParameterError("realism_keep_exact", f"expected True or False, got {self.realism_keep_exact!r}")
+        if self.realism_keep_exact and model is None:
+            raise ParameterError("realism_keep_exact", "keeps the exact observation before the readings of realism=;"
+                                 " without realism the observation is the exact one already")
 
         c = self.command_change_cost
         if isinstance(c, bool) or not isinstance(c, (int, float)) or not (math.isfinite(c) and c >= 0):
@@ -334,6 +370,11 @@ class EnvConfig:
     @property
     def loaded_prototype(self) -> Prototype:
         return self._prototype  # type: ignore[attr-defined]
+
+    @property
+    def realism_model(self) -> Realism | None:
+        """The validated realism file (None: no realism)."""
+        return self._realism  # type: ignore[attr-defined]
 
     @property
     def randomization(self):

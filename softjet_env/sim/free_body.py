@@ -371,7 +371,7 @@ class _FreeBodyBase:
                                  steerable=h.steerable_nozzle)
         # per vehicle: domain randomization changes m11 (set_coefficients)
         self._a_lin = np.tile(np.asarray(h.added_mass[:3], dtype=float), (self.n, 1))
-        self._wind = np.broadcast_to(self.current, (self.n, 3))
+        self._wind = np.tile(self.current, (self.n, 1))  # per vehicle: set_current changes it
         self.external_force = np.zeros((self.n, 3))   # body-frame force at O (N), e.g. for tests
         self.external_moment = np.zeros((self.n, 3))  # body-frame moment about O (N m)
         self.last: IntervalResult | None = None
@@ -421,6 +421,29 @@ class _FreeBodyBase:
             self._a_lin[sel, 0] = m11
             fluid[sel, _FLUID_VIRTUAL.start] = m11 / RHO_WATER
 
+    def set_current(self, current, index=None) -> None:
+        """The water's velocity (m/s, world) per vehicle from now on: (3,) or (N, 3) for vehicles
+        ``index`` (default all); each magnitude within limits.OPTION_BOUNDS["current"]. It enters
+        both the added-mass term and MuJoCo's fluid model (``wind``), as the constructor's
+        ``current`` does (a time-varying current, docs/REALISM.md section 3, is set per interval)."""
+        sel = slice(None) if index is None else np.asarray(index, dtype=np.int64).reshape(-1)
+        count = np.arange(self.n)[sel].size
+        c = np.broadcast_to(np.asarray(current, dtype=float), (count, 3))
+        speed = np.sqrt(np.sum(c * c, axis=1)) if count else np.zeros(0)
+        bound = limits.OPTION_BOUNDS["current"]
+        if not (np.all(np.isfinite(c)) and all(bound.contains(float(v)) for v in speed)):
+            raise ParameterError("current", f"each magnitude must lie in {bound.describe()}, got {c.tolist()!r}")
+        self._wind[sel] = c
+        self._set_wind(sel, c)
+
+    def _set_wind(self, sel, value) -> None:
+        raise NotImplementedError
+
+    @property
+    def water_velocity(self) -> np.ndarray:
+        """The current (N, 3) (m/s, world) each vehicle swims in."""
+        return self._wind.copy()
+
     @property
     def added_mass_m11(self) -> np.ndarray:
         """Surge added mass m11 (kg) per vehicle."""
@@ -440,7 +463,7 @@ class _FreeBodyBase:
             "a_lin": self._a_lin.copy(), "fluid": fluid.copy(), "body_mass": mass.copy(),
             "body_inertia": inertia.copy(), "nozzle_angles": self.servo.angles.copy(),
             "external_force": self.external_force.copy(), "external_moment": self.external_moment.copy(),
-            "last": self.last, "last_nozzle": self.last_nozzle,
+            "last": self.last, "last_nozzle": self.last_nozzle, "wind": self._wind.copy(),
         }
 
     def restore_extra(self, state: dict) -> None:
@@ -453,6 +476,8 @@ class _FreeBodyBase:
         self.external_force[:] = state["external_force"]
         self.external_moment[:] = state["external_moment"]
         self.last, self.last_nozzle = state["last"], state["last_nozzle"]
+        if "wind" in state and not np.array_equal(state["wind"], self._wind):
+            self.set_current(state["wind"])
 
     # -- state, (N, ...) arrays (SI units) --------------------------------------------------------
     @property
@@ -541,6 +566,9 @@ class FreeBodyPhysics(_FreeBodyBase, SingleData):
         hb, g = self.hull_body, self.hull_geom
         m = self.model
         return m.body_mass[hb:hb + 1], m.body_inertia[hb:hb + 1], m.geom_fluid[g:g + 1]
+
+    def _set_wind(self, sel, value) -> None:
+        self.model.opt.wind[:] = np.asarray(value, dtype=float).reshape(-1, 3)[0]
 
     @property
     def qpos(self) -> np.ndarray:
@@ -656,11 +684,17 @@ class FreeBodyBatch(_FreeBodyBase, BatchBackend):
         self._body_mass = b.expand("body_mass")
         self._body_inertia = b.expand("body_inertia")
         self._fluid = b.expand("geom_fluid")
+        self._wind_field = None
         self.reset()
 
     def hull_fields(self):
         hb = self.hull_body
         return self._body_mass[:, hb], self._body_inertia[:, hb], self._fluid[:, self.hull_geom]
+
+    def _set_wind(self, sel, value) -> None:
+        if self._wind_field is None:  # expanded on first use: an expanded field costs every step a copy
+            self._wind_field = self.batch.expand("opt.wind")
+        self._wind_field[sel] = value
 
     @property
     def time(self) -> np.ndarray:

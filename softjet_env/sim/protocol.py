@@ -211,6 +211,14 @@ class FreeBodySimulator(Protocol):
                          added_mass=None, motor_time_constant=None) -> None:
         """As :meth:`Simulator.set_coefficients`; ``added_mass`` is m11 (kg)."""
 
+    def set_current(self, current, index=None) -> None:
+        """The water's velocity (m/s, world) for vehicles ``index`` (default all) from now on:
+        (3,) or (count, 3); a time-varying current (docs/REALISM.md section 3) is set per interval."""
+
+    @property
+    def water_velocity(self) -> np.ndarray:
+        """(N, 3) the current (m/s, world) each vehicle swims in."""
+
     def get_state(self) -> dict[str, Any]:
         """Everything needed to continue bit for bit."""
 
