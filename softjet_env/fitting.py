@@ -32,9 +32,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from scipy import stats
+from scipy.optimize import least_squares
 
 from .errors import ParameterError
 from .limits import check_pulse_rate
+from .paper.performance_profile import run_batch
 from .prototypes.prototype import Prototype, load_prototype
 
 #: Coefficient names: CLI spelling -> (Prototype / set_coefficients field, unit label).
@@ -235,7 +238,6 @@ def simulate_runs(p: Prototype, freqs, seconds: float, sets: dict[str, np.ndarra
     ``sample_every`` physics steps.
     """
     # The general batch runner lives beside the profile until softjet_env/sim/sweep.py lands.
-    from .paper.performance_profile import run_batch
 
     freqs = np.asarray(freqs, float)
     n_sets = max((np.size(v) for v in sets.values()), default=1)
@@ -318,9 +320,6 @@ def fit(prototype, runs: Runs, names: Sequence[str] = DEFAULT_FIT, *, seconds: f
         xtol: float = 1e-5, ftol: float = 1e-8, max_nfev: int = 40,
         initial: dict | None = None) -> FitResult:
     """Fit coefficients ``names`` of ``prototype`` to ``runs`` by bounded least squares."""
-    from scipy import stats
-    from scipy.optimize import least_squares
-
     p = load_prototype(prototype)
     names = parse_fit_names(names)
     k = len(names)

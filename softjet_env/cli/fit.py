@@ -5,15 +5,14 @@ from __future__ import annotations
 import json
 import sys
 
+from ..atomic_files import atomic_write_text, check_output_file
+from ..fitting import fit, parse_fit_names, read_runs_csv
+from ..prototypes.prototype import load_prototype, prototype_to_toml
 from . import add_command
 from .model import PROTOTYPE_HELP
 
 
 def _cmd_calibrate(args) -> int:
-    from ..atomic_files import atomic_write_text, check_output_file
-    from ..fitting import fit, parse_fit_names, read_runs_csv
-    from ..prototypes.prototype import load_prototype, prototype_to_toml
-
     if args.out is not None:
         check_output_file(args.out, key="--out", suffixes=(".toml",))
     p = load_prototype(args.prototype)

@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import json
 
+from ..atomic_files import atomic_write_text, check_output_file
+from ..limits import OPTION_BOUNDS, check
+from ..paper.table_calibration import calibrate_paper_tables
+from ..prototypes.prototype import load_prototype
+from ..sim.single import build_mjcf
 from . import add_command
 
 PROTOTYPE_HELP = "prototype name (prototype1..3, prototypeN-calibrated) or path of a TOML file"
 
 
 def _cmd_info(args) -> int:
-    from ..prototypes.prototype import load_prototype
-
     p = load_prototype(args.prototype)
     s = p.summary()
     warnings = p.warnings()
@@ -67,8 +70,6 @@ def _lobe_overlaps(p) -> list[dict]:
 
 
 def _cmd_calibrate_tables(args) -> int:
-    from ..paper.table_calibration import calibrate_paper_tables
-
     out = calibrate_paper_tables(write=args.write)
     for name, (c_s, c_tau, vol) in out.items():
         print(f"{name}: C_s = {c_s:.8f}, C_tau = {c_tau:.8f}, max ejected volume = {vol * 1e6:.3f} mL")
@@ -78,11 +79,6 @@ def _cmd_calibrate_tables(args) -> int:
 
 
 def _cmd_export_xml(args) -> int:
-    from ..atomic_files import atomic_write_text, check_output_file
-    from ..limits import OPTION_BOUNDS, check
-    from ..prototypes.prototype import load_prototype
-    from ..sim.single import build_mjcf
-
     if args.out is not None:
         check_output_file(args.out, key="--out", suffixes=(".xml",))
     p = load_prototype(args.prototype)

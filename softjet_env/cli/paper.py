@@ -4,28 +4,26 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
+from ..atomic_files import atomic_write_text, check_output_file
 from ..errors import ParameterError
-from ..paper.protocol import PAPER_SECONDS
+from ..paper.branch_calibration import calibrate_branch, write_branch_calibrated
+from ..paper.energy_flow import FLOW_SPEEDS, flow_accounts, plot_energy_flow
+from ..paper.performance_profile import plot_profile, profile
+from ..paper.protocol import PAPER_SECONDS, parse_freqs
+from ..paper.reproduce import reproduce
 from . import add_command
 from .model import PROTOTYPE_HELP
 
 
 def energy_flow_path(plot):
     """The energy-flow figure written beside ``--plot FILE.png``: FILE_energy_flow.png."""
-    from pathlib import Path
-
     p = Path(plot)
     return p.with_name(p.stem + "_energy_flow.png")
 
 
 def _cmd_profile(args) -> int:
-    from pathlib import Path
-
-    from ..atomic_files import atomic_write_text, check_output_file
-    from ..paper.performance_profile import profile
-    from ..paper.protocol import parse_freqs
-
     if args.csv is not None:
         check_output_file(args.csv, key="--csv", suffixes=(".csv",))
     if args.plot is not None:
@@ -42,12 +40,8 @@ def _cmd_profile(args) -> int:
         atomic_write_text(args.csv, prof.to_csv())
     written = []
     if args.plot:
-        from ..paper.performance_profile import plot_profile
-
         written = [str(p) for p in plot_profile(prof, args.plot)]
         if args.energy:
-            from ..paper.energy_flow import FLOW_SPEEDS, flow_accounts, plot_energy_flow
-
             data = flow_accounts([args.prototype], FLOW_SPEEDS, seconds=max(args.seconds, 12.0))
             written += [str(p) for p in plot_energy_flow(data, energy_flow_path(args.plot))]
     if args.json:
@@ -107,10 +101,6 @@ def _cmd_profile(args) -> int:
 
 
 def _cmd_calibrate_branch(args) -> int:
-    from ..atomic_files import check_output_file
-    from ..paper.branch_calibration import calibrate_branch, write_branch_calibrated
-    from ..paper.protocol import parse_freqs
-
     if args.out is not None:
         check_output_file(args.out, key="--out", suffixes=(".toml",))
     parts = args.range.split(":")
@@ -138,8 +128,6 @@ def _cmd_calibrate_branch(args) -> int:
 
 
 def _cmd_reproduce(args) -> int:
-    from ..paper.reproduce import reproduce
-
     reproduce(args.out, quick=args.quick, progress=not args.no_progress,
               log=lambda s: print(s, file=sys.stderr))
     return 0

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+from ..atomic_files import atomic_write, check_output_dir, check_output_file
+from ..sim.sweep import DEFAULT_CHUNK_SIZE, MAX_RUNS, load_spec, plan_sweep, run_sweep
+from . import add_command
+
 
 def _cmd_sweep(args) -> int:
-    from pathlib import Path
-
-    from ..atomic_files import check_output_dir, check_output_file
-    from ..sim.sweep import load_spec, plan_sweep, run_sweep
-
     check_output_dir(args.out, key="--out")  # before reading the spec; its contents: run_sweep
     if args.csv:
         check_output_file(Path(args.out) / "results.csv", key="--csv")
@@ -24,8 +25,6 @@ def _cmd_sweep(args) -> int:
     if args.csv:
         import pyarrow.csv as pacsv
 
-        from ..atomic_files import atomic_write
-
         atomic_write(out / "results.csv", lambda p: pacsv.write_csv(table, p))
     print(f"wrote {table.num_rows} runs to {out}/chunks/*.parquet (manifest {out}/manifest.json"
           + (f", table {out}/results.csv" if args.csv else "") + ")")
@@ -34,9 +33,6 @@ def _cmd_sweep(args) -> int:
 
 def register_commands(subparsers) -> None:
     """Add ``sweep`` to the ``softjet`` parser."""
-    from ..sim.sweep import DEFAULT_CHUNK_SIZE, MAX_RUNS
-    from . import add_command
-
     p = add_command(
         subparsers, "sweep", "run a design sweep (grid / Sobol / random over prototype coefficients and crank drive)",
         _cmd_sweep,

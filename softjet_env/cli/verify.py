@@ -4,17 +4,16 @@ from __future__ import annotations
 
 import json
 
+from ..atomic_files import check_output_dir
+from ..verification.cases import run_cases
+from ..verification.paper_cases import run_claims, stroke_ratios
+from ..verification.report import all_passed, format_table, report_dict, write_report
 from . import add_command
 
 
 def _cmd_verify(args) -> int:
-    from ..atomic_files import check_output_dir
-
     if args.out is not None:
         check_output_dir(args.out, key="--out")
-    from ..verification.cases import run_cases
-    from ..verification.paper_cases import run_claims, stroke_ratios
-    from ..verification.report import all_passed, format_table, report_dict, write_report
 
     results = run_cases(quick=args.quick)
     claims = run_claims(quick=args.quick)

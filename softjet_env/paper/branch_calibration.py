@@ -15,9 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..atomic_files import atomic_write_text
 from ..errors import ParameterError
 from ..fitting import simulate_runs
-from ..prototypes.prototype import Prototype, load_prototype
+from ..prototypes.prototype import Prototype, load_prototype, prototype_to_toml
 from .performance_profile import Profile
 from .protocol import PAPER_SECONDS, PHYSICS_DT, check_frequencies, paper_frequencies
 
@@ -140,9 +141,6 @@ def calibrate_branch(prototype, lo: float, hi: float, branch: str, *, margin: fl
 def write_branch_calibrated(res: BranchCalibration, path, *, command: str = "",
                             name: str | None = None) -> Path:
     """Write ``res.prototype`` as ``<name>-calibrated`` TOML with the procedure in its header."""
-    from ..atomic_files import atomic_write_text
-    from ..prototypes.prototype import prototype_to_toml
-
     base = res.prototype.name.removesuffix("-calibrated")
     name = name or f"{base}-calibrated"
     lo, hi = res.tested_range

@@ -28,7 +28,10 @@ import math
 import numpy as np
 
 from ..errors import ParameterError
+from ..physics.actuator import Actuator
+from ..physics.hull import SurgeHull
 from ..prototypes.schema import MEAN_SPEED_READINGS
+from ..sim.batched import BatchSimulator
 
 #: Default tolerances of the steady reading: relative change of the cycle mean, and an absolute
 #: floor (m/s) for runs near zero speed.
@@ -199,9 +202,6 @@ def quasi_steady_speed(prototype, omegas, *, physics_dt: float = 1e-3, motor_tim
     """U_0 = sign(F) sqrt(|F| / k) per crank speed (m/s): F the actuator's mean thrust over its
     whole cycles after the motor's spin-up, k = rho C_d A_ref / 2 (the actuator alone: it does not
     depend on the hull). A vehicle without two cycle ends by ``max_seconds`` uses its mean thrust."""
-    from ..physics.actuator import Actuator
-    from ..physics.hull import SurgeHull
-
     omegas = np.asarray(omegas, float)
     n = omegas.size
     act = Actuator(prototype, n, motor_time_constant=motor_time_constant, **(readings or {}))
@@ -236,8 +236,6 @@ def run_steady(prototype, omegas, *, physics_dt: float = 1e-3, motor_time_consta
     (rad/s), all in ONE BatchSimulator (the readings of ``prototype.model``). The batch stops once
     every vehicle has converged or after ``max_seconds``; ``warm_start`` False starts from rest.
     ``progress`` is called with the simulated seconds of each chunk."""
-    from ..sim.batched import BatchSimulator
-
     _check_tolerances(rtol, atol, max_seconds)
     omegas = np.asarray(omegas, float)
     n = omegas.size

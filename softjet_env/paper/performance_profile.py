@@ -16,13 +16,28 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import threading
+import time
 from collections.abc import Sequence
+from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
+from pathlib import Path
 
 import numpy as np
 
+from ..atomic_files import atomic_savefig, atomic_write_json
+from ..envs.core import interval_energy
 from ..errors import ParameterError
 from ..limits import check_crank_speed
+from ..physics.energy import (
+    G_STANDARD,
+    EnergyConstants,
+    cost_of_transport,
+    finite_or_none,
+    propulsive_efficiency,
+)
 from ..prototypes.prototype import Prototype, load_prototype
+from ..sim.batched import BatchSimulator
+from .mean_speed import mean_speed_reading, run_steady
 from .protocol import PAPER_SECONDS, PHYSICS_DT, check_frequencies, paper_frequencies
 
 
@@ -73,23 +88,17 @@ class Profile:
     @property
     def cost_of_transport(self) -> np.ndarray:
         """E_jet / (M_th x(T)) per run (J/kg/m); inf for a run that did not move forward."""
-        from ..physics.energy import cost_of_transport
-
         return cost_of_transport(self.jet_energy, self.mass, self.mean_speed * self.seconds)
 
     @property
     def dimensionless_cost(self) -> np.ndarray:
         """P_jet / (M_th g U) per run (-), the cost of transport over g."""
-        from ..physics.energy import G_STANDARD
-
         return self.cost_of_transport / G_STANDARD
 
     @property
     def propulsive_efficiency(self) -> np.ndarray:
         """int tau U dt / int P_jet dt per run (-); 0 without jet energy or for a run that did not
         move forward (:func:`~softjet_env.physics.energy.propulsive_efficiency`)."""
-        from ..physics.energy import propulsive_efficiency
-
         return propulsive_efficiency(self.useful_work, self.jet_energy, self.mean_speed * self.seconds)
 
     # -- analysis -----------------------------------------------------------------------------
@@ -147,8 +156,6 @@ class Profile:
             out["converged"] = self.converged.tolist()
             out["steady_seconds"] = self.steady_seconds.tolist()
         if self.has_energy:
-            from ..physics.energy import finite_or_none
-
             cot = self.cost_of_transport
             finite = np.isfinite(cot) & (self.mean_speed > 0)
             i = int(np.argmin(np.where(finite, cot, np.inf))) if finite.any() else None
@@ -191,14 +198,10 @@ def plot_profile(prof: Profile, png) -> tuple:
     """The profile against the measured pulse rate as a PNG, with its :meth:`Profile.to_dict` as JSON
     beside it (same stem), both atomically: mean speed (Fig 21) and, for an energy profile, the
     cost of transport (J/kg/m) and the propulsive efficiency. Returns (png path, json path)."""
-    from pathlib import Path
-
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from ..atomic_files import atomic_savefig, atomic_write_json
 
     png = Path(png)
     rows = 3 if prof.has_energy else 1
@@ -306,15 +309,11 @@ class EnergyAccumulator:
     arrays (:func:`softjet_env.envs.core.interval_energy`, the environments' own accounting)."""
 
     def __init__(self, prototype: Prototype, n: int):
-        from ..physics.energy import EnergyConstants
-
         self.constants = EnergyConstants.from_prototype(prototype)
         self.jet_energy = np.zeros(n)
         self.useful_work = np.zeros(n)
 
     def __call__(self, res, u_before) -> None:
-        from ..envs.core import interval_energy
-
         jet, useful, _ = interval_energy(res, u_before, self.constants)
         self.jet_energy += jet.sum(axis=0) * res.dt
         self.useful_work += useful * (res.thrust.shape[0] * res.dt)
@@ -322,10 +321,6 @@ class EnergyAccumulator:
 
 def _profile_one(p: Prototype, freqs, seconds, physics_dt, motor_time_constant, report,
                  energy: bool = False, mean_speed: str | None = None) -> Profile:
-    import time
-
-    from .mean_speed import mean_speed_reading, run_steady
-
     t0 = time.perf_counter()
     reading = mean_speed_reading(p, mean_speed)
     omegas = np.asarray(p.omega_for_pulse_rate(freqs), float)
@@ -386,14 +381,11 @@ def profile_many(prototypes: Sequence, freqs=None, seconds: float = PAPER_SECOND
     ``workers`` threads run the batches side by side (default: one per prototype on more than
     one CPU; 1 runs them one after the other).
     """
-    import time
-
     protos = [load_prototype(p) for p in prototypes]
     if not protos:
         return []
     freqs = paper_frequencies() if freqs is None else check_frequencies(freqs)
     n_steps = _check_run(seconds, physics_dt)
-    from .mean_speed import mean_speed_reading
 
     for p in protos:
         if energy and mean_speed_reading(p, mean_speed) == "steady":
@@ -487,8 +479,6 @@ def run_batch(prototype: Prototype, omegas, seconds: float, *, physics_dt: float
     ``"stroke_ratio"``: each vehicle's last completed pulse's L/D at the end (-).
     Returns (x(T), pulses, t_samples or None, U samples (n_samples, N) or None).
     """
-    from ..sim.batched import BatchSimulator
-
     n_steps = _check_run(seconds, physics_dt)
     omegas = np.asarray(omegas, float)
     b = BatchSimulator(prototype, omegas.size, physics_dt=physics_dt,
@@ -530,9 +520,6 @@ def _run_parallel(protos, freqs, seconds, physics_dt, motor_time_constant, worke
     processes this replaced paid three times). Each batch runs on one MuJoCo thread, as in
     process, so the numbers are the in-process ones bit for bit (tests/test_profile.py).
     """
-    import threading
-    from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
-
     lock = threading.Lock()
     stop = threading.Event()  # set when the caller is interrupted: the others stop at their next report
 

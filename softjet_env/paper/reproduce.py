@@ -14,12 +14,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic_files import atomic_write_json, atomic_write_text, check_output_dir
+from ..atomic_files import atomic_savefig, atomic_write_json, atomic_write_text, check_output_dir
+from ..physics.actuator import Actuator
 from ..physics.energy import steady_cycles
 from ..physics.reference import simulate_reference
 from ..prototypes.prototype import available_prototypes, load_prototype
 from . import figures
 from .energy_flow import FLOW_FIGURE, FLOW_SPEEDS, flow_accounts, plot_energy_flow
+from .figures import RIG_CABLES, RIG_RADIUS, even_section
 from .performance_profile import profile_many
 from .protocol import (
     FIG17_CYCLES,
@@ -70,8 +72,6 @@ P3_TEST = (7.65, 1.13, 0.02)
 def _steady_pulse_rate(p, omega: float, seconds: float = 12.0, dt: float = PHYSICS_DT) -> float:
     """Pulses per second at a held command (pps), from the times of the pulses after a 2 s spin-up
     (the first-order motor from rest, as in the environment): (n - 1) / (t_last - t_first)."""
-    from ..physics.actuator import Actuator
-
     act = Actuator(p, 1)
     times = []
     count = 0
@@ -88,8 +88,6 @@ def rig_area_claim(eps: float = RIG_CLAIM_SHORTENING) -> tuple[bool, str, dict]:
     """Fig 13's "more cables ... not substantiated by a proportional increase of squeezed area":
     the area squeezed out at cable shortening ``eps`` (m) for the rig's 4, 5, 8 and 10 evenly spaced
     cables. Holds when it grows with the number of cables, but by less than their ratio."""
-    from .figures import RIG_CABLES, RIG_RADIUS, even_section
-
     squeezed = {}
     for k in RIG_CABLES:
         cs = even_section(RIG_RADIUS, k)
@@ -184,8 +182,6 @@ READINGS_FIGURE = "fig21_readings.png"
 def fig_readings(out_dir, table: dict) -> Path:
     """Fig 21 with the readings overlaid: mean speed against frequency, one panel per prototype,
     one line per reading (PNG and its data as JSON, both atomic)."""
-    from ..atomic_files import atomic_savefig
-
     plt = figures._plt()
     names = list(table["profiles"])
     fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.4), squeeze=False)

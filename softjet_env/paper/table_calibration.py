@@ -10,13 +10,16 @@
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import brentq
 
+from ..atomic_files import atomic_write_text
 from ..errors import ParameterError
 from ..physics.actuator import Actuator
-from ..prototypes.prototype import Prototype
+from ..prototypes.prototype import Prototype, load_prototype, resolve_prototype_path
 
 
 def calibrate_stretch(prototype: Prototype, max_ejected_volume: float) -> float:
@@ -103,11 +106,6 @@ def calibrate_prototype(prototype: Prototype, *, c_tau_from: Prototype | None = 
 
 def update_coefficients_in_file(path, values: dict[str, float]) -> None:
     """Rewrite ``key = value`` lines of a prototype file in place (atomically), keeping comments."""
-    import re
-    from pathlib import Path
-
-    from ..atomic_files import atomic_write_text
-
     path = Path(path)
     text = path.read_text(encoding="utf-8")
     for key, value in values.items():
@@ -123,8 +121,6 @@ def calibrate_paper_tables(names=("prototype3", "prototype1", "prototype2"), wri
     Prototype-3 goes first: its 7.65 rad/s / 1.13 pps test gives the C_tau the others share.
     Returns {name: (C_s, C_tau, max ejected volume m^3)}.
     """
-    from ..prototypes.prototype import load_prototype, resolve_prototype_path
-
     out = {}
     reference = None
     for name in names:

@@ -30,6 +30,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
+
 from ..errors import ParameterError
 
 _SERIES_BELOW = 0.5  # eccentricity below which the series are used (0.25^40 < 1e-24)
@@ -140,7 +142,6 @@ class ShapeLaw:
     def __init__(self, a: float, b: float, v_max: float):
         if not (math.isfinite(v_max) and v_max > 0):
             raise ParameterError("v_max", f"must be finite and > 0 m^3, got {v_max!r}")
-        import numpy as np
 
         self.v_max = float(v_max)
         self.grid = np.linspace(_SHAPE_LOW * v_max, v_max, _SHAPE_NODES)
@@ -154,8 +155,6 @@ class ShapeLaw:
 
     def scale(self, water_volume, column: int = 0):
         """(s, ds/dV) of column 0 (surge), 1 (sway/heave) or 2 (pitch/yaw) at V (m^3), V's shape."""
-        import numpy as np
-
         v = np.asarray(water_volume, dtype=float)
         return (np.interp(v, self.grid, self.scale_table[:, column]),
                 np.interp(v, self.grid, self.slope_table[:, column]))

@@ -27,6 +27,7 @@ ray[tune], stable_baselines3 and torch are imported inside the functions
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import shutil
 from pathlib import Path
@@ -37,6 +38,11 @@ import numpy as np
 from ..atomic_files import atomic_write_json, atomic_write_text
 from ..errors import ParameterError
 from ..extras import require
+from ..sim.sweep import connect_ray
+from .baselines import PolicyController
+from .policies import load_policy, policy_env_kwargs
+from .rollouts import rollout
+from .training import ALGOS, ENV_ID, algo_from_config_path, load_config, resolve_config, train
 
 #: A small search space for PPO on SoftJet-v0: name -> ("log", low, high) | ("uniform", low, high)
 #: | ("choice", [values]). Names are rl-zoo3 config keys (algorithm arguments).
@@ -89,10 +95,6 @@ def policy_return(model: str | Path, episodes: int, *, seed: int = EVAL_SEED,
     with (its run information), updated by ``env_kwargs``. All episodes run in one batch
     (:func:`softjet_env.rl.rollouts.rollout`).
     """
-    from .baselines import PolicyController
-    from .policies import load_policy, policy_env_kwargs
-    from .rollouts import rollout
-
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ParameterError("eval_episodes", f"expected an integer >= 1, got {episodes!r}")
     kw = {**(policy_env_kwargs(model) or {}), **(env_kwargs or {})}
@@ -108,8 +110,6 @@ def write_trial_config(base_config: str | Path | dict[str, Any], hyperparams: di
                        path: str | Path) -> Path:
     """The base rl-zoo3 file (or its loaded entry) with ``hyperparams`` replacing its entries, at ``path``."""
     import yaml
-
-    from .training import ENV_ID, load_config
 
     entry = dict(base_config) if isinstance(base_config, dict) else load_config(base_config)
     entry.update({k: (v.item() if hasattr(v, "item") else v) for k, v in hyperparams.items()})
@@ -139,8 +139,6 @@ def train_trial(hyperparams: dict[str, Any], setup: TrialSetup) -> None:
     continues.
     """
     from ray import tune
-
-    from .training import train
 
     # Tune made the trial's working folder (in Ray's session folder, removed with the session)
     # the current one; a stopped trial's process is ended, so nothing here is cleaned up by hand.
@@ -184,8 +182,6 @@ def _train_trial_in(work: Path, hyperparams, setup: TrialSetup, tune, train) -> 
 
 
 def _read_json(path: Path) -> dict[str, Any]:
-    import json
-
     return json.loads(path.read_text(encoding="utf-8"))
 
 
@@ -217,8 +213,6 @@ def tune_ppo(config: str | Path, out: str | Path, *, num_trials: int = 8, max_st
     it: trial, timesteps, mean_return), ``trials`` (hyper-parameters, reports, last result,
     checkpoint folder) and ``best`` (the trial trained longest, then highest last return).
     """
-    from .training import ALGOS, algo_from_config_path, load_config, resolve_config
-
     config = resolve_config(config)
     entry = load_config(config)  # fail early on a bad file
     algo = (algo or algo_from_config_path(config) or "").lower()
@@ -243,8 +237,6 @@ def tune_ppo(config: str | Path, out: str | Path, *, num_trials: int = 8, max_st
     param_space = tune_space(space)
     from ray.tune.schedulers import ASHAScheduler
     from ray.tune.search.basic_variant import BasicVariantGenerator
-
-    from ..sim.sweep import connect_ray
 
     out = Path(out).expanduser().resolve()  # Tune wants an absolute storage path
     if (out / name).exists() and any((out / name).iterdir()):

@@ -20,6 +20,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 from ..envs.core import EnvCore
 from ..envs.softjet3d import SoftJet3DVectorConfig
 from ..envs.vector_env import batched_core
+from ..errors import ParameterError
 
 
 class SoftJetVecEnv(VecEnv):
@@ -27,8 +28,6 @@ class SoftJetVecEnv(VecEnv):
 
     def __init__(self, num_envs: int, **kwargs: Any):
         if "autoreset_mode" in kwargs:
-            from ..errors import ParameterError
-
             raise ParameterError("autoreset_mode", "SB3's VecEnv always resets in the step an episode ends")
         self.core = self._make_core(num_envs, **kwargs)
         self.render_mode = None

@@ -339,7 +339,7 @@ def make_training_env(n_envs: int, env_kwargs: dict[str, Any], *, seed: int | No
     sits below VecMonitor and VecNormalize, so its base reads the raw observations."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from .sb3_vec_env import SoftJet3DVecEnv, SoftJetVecEnv
+    from .sb3_vec_env import SoftJet3DVecEnv, SoftJetVecEnv  # (imports stable_baselines3 at its top)
 
     cls = SoftJet3DVecEnv if env_id == "SoftJet3D-v0" else SoftJetVecEnv
     venv = cls(n_envs, **env_kwargs)

@@ -57,6 +57,8 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
+import socket
 import tomllib
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -64,11 +66,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.stats import qmc
 
 from .. import limits
+from ..atomic_files import atomic_write, atomic_write_json, check_output_dir
 from ..errors import ParameterError
 from ..extras import require
 from ..prototypes.prototype import Prototype, load_prototype, prototype_to_toml
+from . import batched
 
 #: Format version of the output folder (manifest and chunk files).
 FORMAT_VERSION = 1
@@ -110,8 +115,6 @@ _RUN_KEYS = ("duration_s", "physics_dt_s", "motor_time_constant_s", "metrics")
 
 def batch_simulator_class():
     """The batched MuJoCo simulator class: the one place that names it (rename-proof)."""
-    from . import batched
-
     return batched.BatchSimulator
 
 
@@ -472,7 +475,6 @@ def _unit_samples(method: str, n: int, d: int, seed: int) -> np.ndarray:
     """(n, d) points in [0, 1): scrambled Sobol (scipy.stats.qmc) or uniform random, seeded."""
     if method == "random":
         return np.random.default_rng(seed).random((n, d))
-    from scipy.stats import qmc
 
     with warnings.catch_warnings():
         # Sobol's balance needs n a power of two; other n are allowed (and warned about by scipy).
@@ -681,8 +683,6 @@ def _chunk_table(plan: SweepPlan, i: int, values: Mapping[str, np.ndarray], fing
 def _write_chunk(out: Path, table, i: int) -> None:
     import pyarrow.parquet as pq
 
-    from ..atomic_files import atomic_write
-
     atomic_write(_chunk_path(out, i), lambda p: pq.write_table(table, p))
 
 
@@ -726,8 +726,6 @@ def _manifest(plan: SweepPlan, fingerprint: str, status: str, done: int) -> dict
 
 
 def _prepare_out(out: Path, plan: SweepPlan, fingerprint: str, resume: bool) -> None:
-    from ..atomic_files import atomic_write_json
-
     mf = out / "manifest.json"
     if mf.is_file():
         try:
@@ -786,8 +784,6 @@ def run_sweep(spec: SweepSpec | str | Path | Mapping, out: str | Path | None = N
         raise ParameterError("nthread", f"expected an integer >= 1 thread (or None), got {nthread!r}")
     out_path = None
     if out is not None:
-        from ..atomic_files import check_output_dir
-
         out_path = check_output_dir(out, key="out")
     if not isinstance(spec, SweepSpec):
         spec = load_spec(spec) if isinstance(spec, (str, Path)) else spec_from_mapping(spec)
@@ -856,8 +852,6 @@ def _run_plan(pa, plan: SweepPlan, fingerprint: str, out_path: Path | None, ray,
                 finish(i, values, size - moved)  # the rest of the chunk's runs, exactly
     except BaseException:
         if out_path is not None:
-            from ..atomic_files import atomic_write_json
-
             atomic_write_json(out_path / "manifest.json", _manifest(plan, fingerprint, "interrupted", n_done))
         raise
     finally:
@@ -865,7 +859,6 @@ def _run_plan(pa, plan: SweepPlan, fingerprint: str, out_path: Path | None, ray,
             bar.close()
     if out_path is None:
         return pa.concat_tables([tables[i] for i in range(len(plan.chunks))]).sort_by("run_id")
-    from ..atomic_files import atomic_write_json
 
     atomic_write_json(out_path / "manifest.json", _manifest(plan, fingerprint, "complete", len(plan.chunks)))
     return load_results(out_path)
@@ -883,8 +876,6 @@ RAY_CONNECT_TIMEOUT_S = 5.0
 def _probe_ray_address(address: str, timeout: float) -> None:
     """Refuse, within ``timeout`` s, a ``host:port`` or ``ray://host:port`` where nothing listens
     (ray.init would retry for minutes)."""
-    import socket
-
     hostport = address.removeprefix("ray://")
     host, sep, port = hostport.rpartition(":")
     if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
@@ -907,8 +898,6 @@ def connect_ray(address: str | bool = True, *, num_cpus: int | None = None,
     connection attempt (unless ``RAY_gcs_server_port_wait_time_s`` is set) instead of retrying
     for minutes. A failed connection is a ParameterError naming ``ray``.
     """
-    import os
-
     ray = _ray_module()
     if ray.is_initialized():
         return False
