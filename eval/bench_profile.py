@@ -29,7 +29,7 @@ from mujoco.batch import Batch
 from softjet_env.atomic_files import atomic_write_json
 from softjet_env.paper.performance_profile import profile_many
 from softjet_env.paper.protocol import PAPER_SECONDS, paper_frequencies
-from softjet_env.prototypes.schema import load_prototype
+from softjet_env.prototypes.prototype import load_prototype
 from softjet_env.sim.single import compile_model
 
 PROTOTYPES = ("prototype1", "prototype2", "prototype3")

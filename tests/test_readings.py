@@ -206,7 +206,7 @@ def test_negative_speed_drop_is_refused(p3):
 def _with_model(p, model):
     import tomllib
 
-    from softjet_env.prototypes.schema import prototype_from_mapping, prototype_to_toml
+    from softjet_env.prototypes.prototype import prototype_from_mapping, prototype_to_toml
 
     data = tomllib.loads(prototype_to_toml(p))
     data["model"] = model
@@ -217,7 +217,7 @@ def test_prototype_model_table_sets_the_actuator_and_round_trips(p3, tmp_path):
     import pickle
     import tomllib
 
-    from softjet_env.prototypes.schema import prototype_from_mapping, prototype_to_toml
+    from softjet_env.prototypes.prototype import prototype_from_mapping, prototype_to_toml
 
     q, _ = _with_model(p3, {"reengagement": "ratchet", "refill": "free", "loaded_speed": "drop",
                             "speed_drop_rad_per_s": 0.75})
@@ -371,7 +371,7 @@ def test_spheroid_added_mass_rule(p3):
     import tomllib
 
     from softjet_env.physics.added_mass import lamb_coefficients
-    from softjet_env.prototypes.schema import prototype_from_mapping, prototype_to_toml
+    from softjet_env.prototypes.prototype import prototype_from_mapping, prototype_to_toml
 
     data = tomllib.loads(prototype_to_toml(p3))
     del data["hull"]["added_mass_g"]

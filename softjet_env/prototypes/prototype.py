@@ -11,7 +11,9 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import tomllib
 from collections.abc import Mapping
+from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
@@ -24,9 +26,8 @@ from ..physics.lookup_tables import UniformCubic
 from . import schema
 from .schema import (
     available_prototypes,
-    load_prototype,
     prototype_dirs,
-    prototype_from_mapping,
+    prototype_fields,
     prototype_to_toml,
     resolve_prototype_path,
 )
@@ -281,6 +282,30 @@ def _geometry(sections: tuple[SectionSpec, ...]) -> _Geometry:
     values, slopes = table.value_and_derivative(grid)
     # Kept writeable: np.interp copies read-only tables on every call (4x slower here).
     return _Geometry(css, float(limit), table, (grid, values, slopes))
+
+
+def prototype_from_mapping(data: Mapping[str, Any], source: str = "") -> Prototype:
+    """Build a validated :class:`Prototype` from a parsed prototype file (read by
+    :func:`.schema.prototype_fields`)."""
+    fields = prototype_fields(data)
+    sections = tuple(SectionSpec(**spec) for spec in fields.pop("sections"))
+    return Prototype(**fields, sections=sections, source=source)
+
+
+def load_prototype(name_or_path: str | Path | Prototype) -> Prototype:
+    """Load a prototype by name (``"prototype1"``, ``"prototype3-calibrated"``...) or TOML path."""
+    if isinstance(name_or_path, Prototype):
+        return name_or_path
+    path = resolve_prototype_path(name_or_path)
+    try:  # utf-8-sig: a byte-order mark (a spreadsheet or Windows editor's) is not an error
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except UnicodeDecodeError as exc:
+        raise ParameterError(
+            "(file)", f"{path}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset"
+            f" {exc.start}); save the prototype file as UTF-8") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError("(file)", f"{path}: not valid TOML: {exc}") from None
+    return prototype_from_mapping(data, source=str(path))
 
 
 __all__ = [

@@ -3,7 +3,9 @@ its reader and writer, and the validation of a :class:`~.prototype.Prototype` ag
 of physical bounds, :data:`softjet_env.limits.PROTOTYPE_BOUNDS` (shared with ``softjet info`` and
 the environments).
 
-The loader checks every key, converts to SI and returns an immutable Prototype. Any mistake raises
+The reader (:func:`prototype_fields`) checks every key and converts to SI; :mod:`.prototype` builds
+the immutable Prototype from its fields (``prototype_from_mapping``, ``load_prototype``), so this
+module never imports that one (no import cycle). Any mistake raises
 a single :class:`~softjet_env.errors.ParameterError` naming the dotted key, the value in the key's
 own units and what is allowed.
 """
@@ -11,7 +13,6 @@ own units and what is allowed.
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -346,10 +347,11 @@ def _read_table(table: Mapping[str, Any], group: str, prefix: str, out: dict[str
             raise ParameterError(f"{prefix}{key}", "missing required key")
 
 
-def prototype_from_mapping(data: Mapping[str, Any], source: str = "") -> Prototype:
-    """Build a validated :class:`Prototype` from a parsed prototype file."""
-    from .prototype import Prototype, SectionSpec  # (this module is imported by prototype.py)
-
+def prototype_fields(data: Mapping[str, Any]) -> dict[str, Any]:
+    """The :class:`~.prototype.Prototype` keyword arguments a parsed prototype file gives, in SI
+    (``sections``: one dict of :class:`~.prototype.SectionSpec` keyword arguments per
+    ``[[section]]``); :func:`~.prototype.prototype_from_mapping` builds and validates the object.
+    """
     if not isinstance(data, Mapping):
         raise ParameterError("(file)", "a prototype file is a TOML table")
     allowed_tables = set(_TABLES)
@@ -399,7 +401,7 @@ def prototype_from_mapping(data: Mapping[str, Any], source: str = "") -> Prototy
         vals: dict[str, Any] = {}
         _read_table(raw, "section", f"section[{i}].", vals)
         sections.append(
-            SectionSpec(
+            dict(
                 radius=vals["radius_mm"],
                 axial_extent=vals["axial_extent_mm"],
                 cable_angles_deg=tuple(vals["cable_angles_deg"]),
@@ -416,11 +418,11 @@ def prototype_from_mapping(data: Mapping[str, Any], source: str = "") -> Prototy
     if rule == "spheroid":
         if "added_mass_g" in h:
             raise ParameterError("hull.added_mass_g", "give either added_mass_g or added_mass_rule = \"spheroid\", not both")
-        h["added_mass_g"] = spheroid_added_mass_kg(s["length_mm"], sections[0].radius)
+        h["added_mass_g"] = spheroid_added_mass_kg(s["length_mm"], sections[0]["radius"])
         model["added_mass_rule"] = "spheroid"
     found = {**{f"hull.{k}": v for k, v in h.items()}, **{f"nozzle.{k}": v for k, v in nozzle.items()}}
     free_hull = {si: found[fk] for fk, si in FREE_HULL_KEYS.items() if fk in found}
-    proto = Prototype(
+    return dict(
         name=top["name"],
         description=top.get("description", ""),
         crank_length=c["length_mm"],
@@ -441,32 +443,12 @@ def prototype_from_mapping(data: Mapping[str, Any], source: str = "") -> Prototy
         paper=paper,
         model=model,
         free_hull=free_hull,
-        source=source,
     )
-    return proto
 
 
 def resolve_prototype_path(name_or_path: str | Path) -> Path:
     """Path of a prototype given by name (``prototype3``) or by a file path."""
     return resources.resolve("prototype", name_or_path)
-
-
-def load_prototype(name_or_path: str | Path | Prototype) -> Prototype:
-    """Load a prototype by name (``"prototype1"``, ``"prototype3-calibrated"``...) or TOML path."""
-    from .prototype import Prototype
-
-    if isinstance(name_or_path, Prototype):
-        return name_or_path
-    path = resolve_prototype_path(name_or_path)
-    try:  # utf-8-sig: a byte-order mark (a spreadsheet or Windows editor's) is not an error
-        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
-    except UnicodeDecodeError as exc:
-        raise ParameterError(
-            "(file)", f"{path}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset"
-            f" {exc.start}); save the prototype file as UTF-8") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError("(file)", f"{path}: not valid TOML: {exc}") from None
-    return prototype_from_mapping(data, source=str(path))
 
 
 # --------------------------------------------------------------------------------------------
@@ -547,9 +529,8 @@ def prototype_to_toml(p: Prototype, header: str = "") -> str:
 
 __all__ = [
     "available_prototypes",
-    "load_prototype",
     "prototype_dirs",
-    "prototype_from_mapping",
+    "prototype_fields",
     "prototype_to_toml",
     "resolve_prototype_path",
     "validate_contraction",
