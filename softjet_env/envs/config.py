@@ -183,7 +183,7 @@ class EnvConfig:
     @classmethod
     def task_registry(cls) -> dict:
         """The tasks this environment offers by name (envs/tasks.py, the vehicle's view)."""
-        from .tasks import tasks_for  # the tasks import this module (their options' checks)
+        from .tasks import tasks_for  # lazy: import cycle, tasks.py imports this module's checks
 
         return tasks_for(cls.backend_kind)
 

@@ -11,6 +11,8 @@ from __future__ import annotations
 import os
 import sys
 
+import mujoco
+
 from ..errors import ParameterError
 
 
@@ -44,8 +46,6 @@ def choose_headless_backend() -> str | None:
 
 def check_camera(model, camera_name: str) -> None:
     """The camera must exist in the compiled model (else MuJoCo silently renders another view)."""
-    import mujoco
-
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(model.ncam)]
     if camera_name not in names:
         raise ParameterError("camera_name", f"unknown camera {camera_name!r}; the model's cameras: {', '.join(names)}")
@@ -53,7 +53,7 @@ def check_camera(model, camera_name: str) -> None:
 
 def make_renderer(model, data, width: int, height: int, camera_name: str, render_mode: str = "rgb_array"):
     """Gymnasium's MujocoRenderer, on a headless backend when there is no display."""
-    from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+    from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer  # lazy: it imports imageio (viz extra)
 
     backend = choose_headless_backend()
     try:
@@ -78,8 +78,6 @@ class VehicleFrames:
     """
 
     def __init__(self, model, width: int, height: int, camera_name: str):
-        import mujoco
-
         self.model = model
         self.data = mujoco.MjData(model)
         self.renderer = make_renderer(model, self.data, width, height, camera_name, "rgb_array")

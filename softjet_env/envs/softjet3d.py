@@ -16,11 +16,13 @@ import dataclasses
 import math
 from typing import Any, ClassVar
 
+import mujoco
 import numpy as np
 
 from .. import limits
 from ..errors import ParameterError
 from ..physics.free_hull import FreeHull
+from ..sim.free_body import euler_to_quat, quat_to_mat
 from .adapter import CoreEnvAdapter
 from .config import EnvConfig, VectorEnvConfig, check_number
 from .core import make_simulator
@@ -213,8 +215,6 @@ def vehicle_markers(position, R, nozzle_angles, hull: FreeHull, thrust_mean: flo
     waypoint goals (the current one green, those to come white, those reached grey, each with a
     translucent sphere of the radius that counts as reached). ``position`` (m) of O and ``R`` the
     body-to-world rotation; ``nozzle_angles`` (pitch, yaw) (rad)."""
-    import mujoco
-
     position, R = np.asarray(position, dtype=float), np.asarray(R, dtype=float)
     pitch, yaw = nozzle_angles
     jet = -(R @ hull.thrust_direction(pitch, yaw))  # the jet leaves opposite to the thrust
@@ -251,10 +251,6 @@ class SoftJet3DVectorEnv(SoftJetVectorEnv):
     def _pose(self, i, model, data):
         """Vehicle i into the render copy (envs.rendering.VehicleFrames): its pose, the nozzle
         turned to its servo angles, and the single env's markers (jet arrow, goals)."""
-        import mujoco
-
-        from ..sim.free_body import euler_to_quat, quat_to_mat
-
         sim, core = self.core.simulator, self.core
         data.qpos[:] = sim.qpos[i]
         pitch, yaw = sim.servo.angles[i]

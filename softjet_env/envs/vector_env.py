@@ -12,11 +12,13 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from ..errors import ParameterError
+from ..sim.single import shell_visuals
 from .config import VectorEnvConfig
 from .core import EnvCore, check_reset_options
 from .rendering import VehicleFrames, check_camera
@@ -218,10 +220,6 @@ class SoftJetVectorEnv(gym.vector.VectorEnv):
 
     def _pose(self, i, model, data):
         """Vehicle i's state and shell visuals into the render copy (VehicleFrames); no markers."""
-        import mujoco
-
-        from ..sim.single import shell_visuals
-
         sim = self.core.simulator
         if self._render_model is not model:
             self._render_model = model
