@@ -32,7 +32,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 from scipy.optimize import least_squares
 
 from .errors import ParameterError
@@ -380,6 +379,8 @@ def fit(prototype, runs: Runs, names: Sequence[str] = DEFAULT_FIT, *, seconds: f
         stderr = np.sqrt(np.maximum(np.diag(cov), 0.0))
     except np.linalg.LinAlgError:
         stderr = np.full(k, np.inf)
+    from scipy import stats  # lazy: scipy.stats adds 0.38 s to every `softjet` start (--help 0.25 -> 0.63 s)
+
     tq = float(stats.t.ppf(0.975, dof))
     fitted = p.replace(**{PARAMETERS[n][0]: float(v) for n, v in zip(names, estimate, strict=True)})
     return FitResult(names=names, initial=x0, estimate=estimate, stderr=stderr,

@@ -4,6 +4,11 @@ layer or the layers below it, and no module imports another module's private nam
 Every ``import``/``from ... import`` counts, at module top or inside a function; only imports under
 ``if TYPE_CHECKING:`` (type hints, never run) are exempt. The checker reads the files as text (ast),
 so it sees the graph as written, not what one import order happens to execute.
+
+Imports sit at the module top (issue 24): inside a function only an optional dependency (a module
+of an extra, :data:`softjet_env.extras.EXTRA_OF`, or a package module that imports one at its top)
+or an import whose line says why it must wait, ``# lazy: <why>`` (an import cycle, an optional
+dependency imported by a core package's submodule).
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ from pathlib import Path
 import pytest
 
 import softjet_env
+from softjet_env.extras import EXTRA_OF
 
 #: Layer of each top-level module or subpackage of softjet_env, lowest first (docs/ARCHITECTURE.md).
 LAYERS = {
@@ -121,3 +127,106 @@ def test_the_checker_catches_a_planted_upward_import(tmp_path, source, expected)
     found = violations(pkg)
     assert len(found) == 1 and expected in found[0], found
     assert found[0].startswith("softjet_env.physics.planted:")
+
+
+#: The mark that lets a function-level import of a core module stay: ``# lazy: <why>``.
+LAZY_MARK = "# lazy:"
+
+
+def _module_name(path: Path, root: Path) -> list[str]:
+    parts = list(path.relative_to(root).with_suffix("").parts)
+    return parts[:-1] if parts[-1] == "__init__" else parts
+
+
+def _targets(node: ast.Import | ast.ImportFrom, here: list[str]) -> list[str]:
+    """Dotted names an import statement may load (``from a import b``: ``a`` and ``a.b``)."""
+    if isinstance(node, ast.Import):
+        return [a.name for a in node.names]
+    base = here[: len(here) - (node.level - 1)] if node.level else []
+    mod = base + (node.module.split(".") if node.module else [])
+    return [".".join(mod)] + [".".join(mod + [a.name]) for a in node.names]
+
+
+def optional_modules(package_dir: Path, optional=frozenset(EXTRA_OF)) -> set[str]:
+    """The optional top-level packages plus every module of the package that imports one at its
+    top (unguarded, directly or through another such module): importing those needs the extra."""
+    root = package_dir.parent
+    tops: dict[str, set[str]] = {}
+    for path in sorted(package_dir.rglob("*.py")):
+        parts = _module_name(path, root)
+        here = parts if path.name == "__init__.py" else parts[:-1]
+        body = ast.parse(path.read_text(encoding="utf-8")).body
+        tops[".".join(parts)] = {t for node in body if isinstance(node, (ast.Import, ast.ImportFrom))
+                                 for t in _targets(node, here)}
+    found = set(optional)
+    while True:
+        more = {m for m, ts in tops.items() if m not in found and any(t.split(".")[0] in found or t in found
+                                                                       for t in ts)}
+        if not more:
+            return found
+        found |= more
+
+
+def function_level_imports(package_dir: Path, optional=frozenset(EXTRA_OF)) -> list[str]:
+    """``file:line: imports MODULE inside FUNCTION()...`` for each import in a function body that
+    loads a core module (not in :func:`optional_modules`) without a ``# lazy: <why>`` mark."""
+    root = package_dir.parent
+    allowed = optional_modules(package_dir, optional)
+    found = []
+    for path in sorted(package_dir.rglob("*.py")):
+        parts = _module_name(path, root)
+        here = parts if path.name == "__init__.py" else parts[:-1]
+        source = path.read_text(encoding="utf-8")
+        lines = source.splitlines()
+        for node, function in _imports_in_functions(ast.parse(source)):
+            text = " ".join(lines[node.lineno - 1:node.end_lineno])
+            if LAZY_MARK in text and text.split(LAZY_MARK, 1)[1].strip():
+                continue
+            targets = _targets(node, here)
+            if any(t.split(".")[0] in allowed or t in allowed for t in targets):
+                continue
+            found.append(f"{path.relative_to(root).as_posix()}:{node.lineno}: imports {targets[0]} inside"
+                         f" {function}(): move it to the module top, or say why it must wait"
+                         f" ('{LAZY_MARK} <why>'); optional dependencies: {', '.join(sorted(optional))}")
+    return found
+
+
+def _imports_in_functions(node: ast.AST, function: str | None = None):
+    """Yield (import statement, name of the innermost function around it) below ``node``."""
+    for child in ast.iter_child_nodes(node):
+        if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            yield from _imports_in_functions(child, child.name)
+        elif isinstance(child, (ast.Import, ast.ImportFrom)) and function is not None:
+            yield child, function
+        else:
+            yield from _imports_in_functions(child, function)
+
+
+def test_imports_sit_at_the_module_top_except_optional_dependencies():
+    assert function_level_imports(Path(softjet_env.__file__).parent) == []
+
+
+@pytest.mark.parametrize(("source", "flagged"), [
+    ("def f():\n    import numpy as np\n", "planted.py:2: imports numpy inside f()"),
+    ("def f():\n    from ..errors import ParameterError\n", "planted.py:2: imports softjet_env.errors inside f()"),
+    ("class C:\n    def m(self):\n        from scipy import optimize\n", "planted.py:3: imports scipy inside m()"),
+    ("def f():\n    def g():\n        import json\n", "planted.py:3: imports json inside g()"),
+    ("def f():\n    from . import geometry  # lazy:\n", "planted.py:2: imports softjet_env.physics inside f()"),
+    ("def f():\n    import matplotlib.pyplot as plt\n", None),
+    ("def f():\n    from .uses_torch import model\n", None),  # a module that imports an optional one
+    ("def f():\n    from .geometry import area  # lazy: an import cycle\n", None),
+    ("import numpy as np\n\n\ndef f():\n    return np.pi\n", None),
+])
+def test_the_checker_catches_a_planted_function_level_import(tmp_path, source, flagged):
+    pkg = tmp_path / "softjet_env"
+    (pkg / "physics").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "physics" / "__init__.py").write_text("")
+    (pkg / "physics" / "geometry.py").write_text("area = 1.0\n")
+    (pkg / "physics" / "uses_torch.py").write_text("import torch\n\nmodel = torch.nn\n")
+    (pkg / "physics" / "planted.py").write_text(source)
+    found = function_level_imports(pkg, optional=frozenset({"torch", "matplotlib"}))
+    if flagged is None:
+        assert found == []
+    else:
+        assert len(found) == 1 and found[0].startswith("softjet_env/physics/" + flagged), found

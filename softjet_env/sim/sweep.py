@@ -66,7 +66,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.stats import qmc
 
 from .. import limits
 from ..atomic_files import atomic_write, atomic_write_json, check_output_dir
@@ -475,6 +474,7 @@ def _unit_samples(method: str, n: int, d: int, seed: int) -> np.ndarray:
     """(n, d) points in [0, 1): scrambled Sobol (scipy.stats.qmc) or uniform random, seeded."""
     if method == "random":
         return np.random.default_rng(seed).random((n, d))
+    from scipy.stats import qmc  # lazy: scipy.stats adds 0.38 s to every `softjet` start (see fitting.py)
 
     with warnings.catch_warnings():
         # Sobol's balance needs n a power of two; other n are allowed (and warned about by scipy).
