@@ -379,7 +379,7 @@ def fit(prototype, runs: Runs, names: Sequence[str] = DEFAULT_FIT, *, seconds: f
         stderr = np.sqrt(np.maximum(np.diag(cov), 0.0))
     except np.linalg.LinAlgError:
         stderr = np.full(k, np.inf)
-    from scipy import stats  # lazy: scipy.stats adds 0.38 s to every `softjet` start (--help 0.25 -> 0.63 s)
+    from scipy import stats  # lazy: scipy.stats adds 0.38 s to every `softjet` start (measured)
 
     tq = float(stats.t.ppf(0.975, dof))
     fitted = p.replace(**{PARAMETERS[n][0]: float(v) for n, v in zip(names, estimate, strict=True)})
