@@ -33,17 +33,19 @@ def first_line(capsys) -> str:
 @pytest.fixture
 def no_work(monkeypatch):
     """Fail the test if a command starts its simulation (the refusal must come first)."""
-    from softjet_env.paper import branch_calibration, performance_profile, reproduce
+    from softjet_env.cli import paper as paper_commands
+    from softjet_env.cli import sweep as sweep_commands
     from softjet_env.sim import sweep
 
     def work(*a, **k):
         raise AssertionError("the command started its work before refusing")
 
-    monkeypatch.setattr(performance_profile, "profile", work)
-    monkeypatch.setattr(branch_calibration, "calibrate_branch", work)
-    monkeypatch.setattr(reproduce, "reproduce", work)
+    # the names the commands call (imported at their modules' top)
+    monkeypatch.setattr(paper_commands, "profile", work)
+    monkeypatch.setattr(paper_commands, "calibrate_branch", work)
+    monkeypatch.setattr(paper_commands, "reproduce", work)
     monkeypatch.setattr(sweep, "run_chunk", work)
-    monkeypatch.setattr(sweep, "plan_sweep", work)
+    monkeypatch.setattr(sweep_commands, "plan_sweep", work)
     import gymnasium
 
     monkeypatch.setattr(gymnasium, "make", work)
@@ -301,9 +303,9 @@ def test_reproduce_refuses_an_unwritable_or_file_out_before_any_figure(tmp_path,
 
 # -- softjet export-xml, calibrate, record ----------------------------------------------------
 def test_export_xml_out_is_checked_before_the_model_is_built(tmp_path, capsys, monkeypatch):
-    from softjet_env.sim import single
+    from softjet_env.cli import model as model_commands
 
-    monkeypatch.setattr(single, "build_mjcf", lambda *a, **k: pytest.fail("the model was built"))
+    monkeypatch.setattr(model_commands, "build_mjcf", lambda *a, **k: pytest.fail("the model was built"))
     for path, message in bad_file_paths(tmp_path, "p.xml").values():
         assert main(["export-xml", "prototype3", "--out", path]) == 2
         assert first_line(capsys) == f"softjet export-xml: error: --out: {message}"
@@ -346,12 +348,12 @@ def test_a_policy_of_another_environment_than_env_is_refused_before_any_work(tmp
 
 # -- the backstop ------------------------------------------------------------------------------
 def test_an_oserror_escaping_a_command_is_one_line(capsys, monkeypatch):
-    from softjet_env.prototypes import prototype
+    from softjet_env.cli import model as model_commands
 
     def full_disk(*a, **k):
         raise OSError(errno.ENOSPC, "No space left on device", "/data/out.json")
 
-    monkeypatch.setattr(prototype, "load_prototype", full_disk)
+    monkeypatch.setattr(model_commands, "load_prototype", full_disk)  # the name `softjet info` calls
     assert main(["info", "prototype3"]) == 2
     err = capsys.readouterr().err
     assert err == "softjet info: error: '/data/out.json': No space left on device\n"
