@@ -1,7 +1,8 @@
 """Wall time of the full Fig 21 sweep: 3 prototypes x 41 frequencies x 25 s (123 runs, 1 ms steps).
 
 Target (issue 14): under 4 s on the project's 2-core machine (issue 5 asked for 15 s). Each prototype's 41 runs are the
-vehicles of one BatchSimulator; the three batches run side by side on threads of this process
+vehicles of one N-vehicle simulator (softjet_env.sim.sweep.SWEEP_BACKEND: "mujoco", N MjData on the
+compiled loop; ``--batch`` also times "batch", mujoco.batch, in each round); the three batches run side by side on threads of this process
 (softjet_env.paper.performance_profile.profile_many; mujoco.batch releases the GIL while it
 steps). The baseline, measured in the same process: raw mujoco.batch stepping the same three
 hull models (softjet_env.sim.single.compile_model) for the same vehicles and physics steps with a
@@ -30,6 +31,7 @@ from softjet_env.atomic_files import atomic_write_json
 from softjet_env.paper.performance_profile import profile_many
 from softjet_env.paper.protocol import PAPER_SECONDS, paper_frequencies
 from softjet_env.prototypes.prototype import load_prototype
+from softjet_env.sim import sweep
 from softjet_env.sim.single import compile_model
 
 PROTOTYPES = ("prototype1", "prototype2", "prototype3")
@@ -87,20 +89,34 @@ def main(argv=None) -> dict:
     ap.add_argument("--repeat", type=int, default=1, help="sweeps to time; the best is reported")
     ap.add_argument("--seconds", type=float, default=PAPER_SECONDS, help="length of each run (s)")
     ap.add_argument("--progress", action="store_true", help="show the progress bar")
+    ap.add_argument("--batch", action="store_true",
+                    help="also time the sweep on the 'batch' backend (mujoco.batch) in each round")
     ap.add_argument("--json", "--out", dest="json", metavar="FILE",
                     help="also write the result to this JSON file (default: stdout only)")
     args = ap.parse_args(argv)
     freqs = paper_frequencies()
-    walls, cpus, floors, mass_floors = [], [], [], []
+    walls, cpus, floors, batch_walls, floor_cpus, batch_cpus, mass_floors = [], [], [], [], [], [], []
     steps = int(round(args.seconds / 1e-3))
-    for _ in range(max(1, args.repeat)):  # sweep and floor alternate, so that both see the same load
+    for _ in range(max(1, args.repeat)):  # sweeps and floor alternate, so that all see the same load
         c0 = _cpu()
         t0 = time.perf_counter()
         profs = profile_many(PROTOTYPES, freqs, args.seconds, progress=args.progress,
                              workers=args.workers)
         walls.append(time.perf_counter() - t0)
         cpus.append(_cpu() - c0)
+        if args.batch:  # the same sweep on the "batch" backend (mujoco.batch, one substep a call)
+            before, sweep.SWEEP_BACKEND = sweep.SWEEP_BACKEND, "batch"
+            try:
+                c0 = _cpu()
+                t0 = time.perf_counter()
+                profile_many(PROTOTYPES, freqs, args.seconds, progress=args.progress, workers=args.workers)
+                batch_walls.append(time.perf_counter() - t0)
+                batch_cpus.append(_cpu() - c0)
+            finally:
+                sweep.SWEEP_BACKEND = before
+        c0 = _cpu()
         floors.append(raw_floor(freqs.size, steps))
+        floor_cpus.append(_cpu() - c0)
         mass_floors.append(raw_floor(freqs.size, steps, per_step_mass=True))
     runs = len(PROTOTYPES) * freqs.size
     best = min(walls)
@@ -112,11 +128,19 @@ def main(argv=None) -> dict:
         print(f"  wall time {w:.2f} s  ({runs * steps / w / 1e6:.2f} M vehicle-steps/s);"
               f" CPU time {c:.2f} s (this process and any children)")
     print(f"  raw mujoco.batch, same vehicles and steps, no shell model: best {floor:.2f} s"
-          f" (of {', '.join(f'{f:.2f}' for f in floors)})")
+          f" (of {', '.join(f'{f:.2f}' for f in floors)}); CPU time best {min(floor_cpus):.2f} s")
     print(f"  raw mujoco.batch, one substep per call with the per-step mass written: best {mass_floor:.2f} s"
           f" (of {', '.join(f'{f:.2f}' for f in mass_floors)})")
     print(f"best {best:.2f} s: {'PASS' if best < TARGET_S else 'FAIL'} (target < {TARGET_S:g} s);"
-          f" sweep / raw physics = {best / floor:.2f}; sweep / per-step-mass floor = {best / mass_floor:.2f}")
+          f" sweep / raw physics = {best / floor:.2f} (issue 24: at most 1.1) on the"
+          f" {sweep.SWEEP_BACKEND!r} backend; sweep / per-step-mass floor = {best / mass_floor:.2f}")
+    if batch_walls:
+        print(f"  the same sweep on the 'batch' backend: best {min(batch_walls):.2f} s"
+              f" (of {', '.join(f'{w:.2f}' for w in batch_walls)}); / raw physics = {min(batch_walls) / floor:.2f}")
+    # CPU time (every thread of this process): what a loaded machine changes least
+    print(f"  CPU time, best of each: sweep / raw physics = {min(cpus) / min(floor_cpus):.3f}"
+          + (f"; the 'batch' backend's sweep / raw physics = {min(batch_cpus) / min(floor_cpus):.3f}"
+             if batch_cpus else ""))
     try:
         load = os.getloadavg()
     except OSError:  # pragma: no cover
@@ -127,7 +151,9 @@ def main(argv=None) -> dict:
         "runs": runs, "seconds_per_run": args.seconds, "physics_steps_per_run": steps,
         "wall_times_s": walls, "cpu_times_s": cpus, "load_average_1min": load[0], "best_wall_time_s": best, "target_s": TARGET_S, "passed": best < TARGET_S,
         "raw_batch_wall_times_s": floors, "best_raw_batch_wall_time_s": floor,
-        "sweep_over_raw_physics": best / floor,
+        "sweep_over_raw_physics": best / floor, "backend": sweep.SWEEP_BACKEND,
+        "batch_backend_wall_times_s": batch_walls, "batch_backend_cpu_times_s": batch_cpus,
+        "raw_batch_cpu_times_s": floor_cpus,
         "raw_batch_per_step_mass_wall_times_s": mass_floors, "best_raw_batch_per_step_mass_wall_time_s": mass_floor,
         "sweep_over_per_step_mass_floor": best / mass_floor,
         "cpus": os.cpu_count(), "platform": platform.platform(),

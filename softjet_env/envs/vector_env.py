@@ -1,8 +1,11 @@
 """SoftJet-v0 for many vehicles at once: the Gymnasium VectorEnv adapter over the batched simulator.
 
 ``gymnasium.make_vec("SoftJet-v0", num_envs=N, vectorization_mode="vector_entry_point")`` builds a
-:class:`SoftJetVectorEnv`: the :class:`~softjet_env.envs.core.EnvCore` of N vehicles on one
-:class:`~softjet_env.sim.batched.BatchSimulator`. Vehicle i of a batch seeded with ``seed`` follows
+:class:`SoftJetVectorEnv`: the :class:`~softjet_env.envs.core.EnvCore` of N vehicles on one N-vehicle simulator: by default
+(:func:`~softjet_env.sim.backends.vector_backend`) :class:`~softjet_env.sim.many.DataSimulator`
+(N MjData of one model, the ``"mujoco"`` backend) for N > 1, else
+:class:`~softjet_env.sim.batched.BatchSimulator` (``"batch"``, ``mujoco.batch``); the numbers are
+the same bit for bit. Vehicle i of a batch seeded with ``seed`` follows
 a single SoftJet-v0 reset with ``seed + i``, as Gymnasium's SyncVectorEnv seeds its copies.
 :mod:`softjet_env.rl.sb3_vec_env` has the stable-baselines3 VecEnv.
 """
@@ -25,16 +28,18 @@ from .rendering import VehicleFrames, check_camera
 
 
 def batched_core(num_envs: int, **kwargs: Any) -> EnvCore:
-    """The core of ``num_envs`` vehicles on ``mujoco.batch``, options as SoftJet-v0's (plus ``nthread``)."""
+    """The core of ``num_envs`` vehicles (the vector env's default backend unless ``backend`` is
+    given), options as SoftJet-v0's (plus ``nthread``)."""
     config = VectorEnvConfig.from_kwargs(num_envs=num_envs, **kwargs)
     return EnvCore(config, num_envs=config.num_envs, nthread=config.nthread, batched=True)
 
 
 class SoftJetVectorEnv(gym.vector.VectorEnv):
-    """Gymnasium VectorEnv of N SoftJet-v0 vehicles on ``mujoco.batch``.
+    """Gymnasium VectorEnv of N SoftJet-v0 vehicles (N MjData, or ``mujoco.batch`` with
+    ``backend="batch"``).
 
     Options are those of :class:`~softjet_env.envs.gym_env.SoftJetEnv` plus ``num_envs``,
-    ``nthread`` (MuJoCo batch threads, default all cores), ``autoreset_mode`` (a
+    ``nthread`` (the simulator's physics threads, default all cores), ``autoreset_mode`` (a
     :class:`gymnasium.vector.AutoresetMode` or its value, default NEXT_STEP) and
     ``max_episode_steps``. Infos hold per-vehicle arrays (SI units) with Gymnasium's ``_key`` masks.
 
@@ -76,10 +81,10 @@ class SoftJetVectorEnv(gym.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = config.render_mode
         check_camera(self.core.simulator.model, config.camera_name)
-        if self.render_mode is not None and not hasattr(self.core.simulator, "batch"):
-            # the frames come from the batch's per-vehicle models (vehicle_data / get_model)
-            raise ParameterError("backend", f"render_mode={self.render_mode!r} of the vector env needs the 'batch' "
-                                 f"backend, got {config.backend!r}")
+        if self.render_mode is not None and not hasattr(self.core.simulator, "vehicle_data"):
+            # the frames come from each vehicle's own model and data (vehicle_data)
+            raise ParameterError("backend", f"render_mode={self.render_mode!r} of the vector env needs a backend "
+                                 f"with per-vehicle data ('batch', or 'mujoco' for N > 1), got {config.backend!r}")
         self._renderer = None
         self._render_model = self._render_data = None
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
@@ -215,7 +220,7 @@ class SoftJetVectorEnv(gym.vector.VectorEnv):
             return None
         if self._renderer is None:
             c = self.config
-            self._renderer = VehicleFrames(self.core.simulator.batch.get_model(0), c.width, c.height, c.camera_name)
+            self._renderer = VehicleFrames(self.core.simulator.vehicle_data(0)[0], c.width, c.height, c.camera_name)
         return self._renderer.render(self.num_envs, self._pose)
 
     def _pose(self, i, model, data):
@@ -225,9 +230,7 @@ class SoftJetVectorEnv(gym.vector.VectorEnv):
             self._render_model = model
             self._shell_geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "shell")
             self._shell_size0 = model.geom_size[self._shell_geom].copy()
-        sim.batch.get_model(i, model)
-        sim.batch.get_data(i, data)
-        mujoco.mj_forward(model, data)
+        sim.vehicle_data(i, model, data)  # (forward-computed)
         shell_visuals(model, self._shell_geom, self._shell_size0, sim.prototype, sim.shell.eps[i])
         return None
 

@@ -72,7 +72,8 @@ from ..atomic_files import atomic_write, atomic_write_json, check_output_dir
 from ..errors import ParameterError
 from ..extras import require
 from ..prototypes.prototype import Prototype, load_prototype, prototype_to_toml
-from . import batched
+from .batched import BatchSimulator
+from .many import DataSimulator
 
 #: Format version of the output folder (manifest and chunk files).
 FORMAT_VERSION = 1
@@ -112,9 +113,15 @@ PER_VEHICLE = ("c_s", "v_e", "c_tau", "c_d", "added_mass", "motor_time_constant"
 _RUN_KEYS = ("duration_s", "physics_dt_s", "motor_time_constant_s", "metrics")
 
 
+#: The backend the sweeps, the paper's profiles and the steady reading run their N vehicles on:
+#: "mujoco" (N MjData of one model on the compiled loop, sim/many.py; bit for bit "batch", and
+#: faster: docs/SCALING.md "Speed, issue 24 item 4") or "batch" (mujoco.batch).
+SWEEP_BACKEND = "mujoco"
+
+
 def batch_simulator_class():
-    """The batched MuJoCo simulator class: the one place that names it (rename-proof)."""
-    return batched.BatchSimulator
+    """The N-vehicle simulator class of :data:`SWEEP_BACKEND`: the one place that names it."""
+    return DataSimulator if SWEEP_BACKEND == "mujoco" else BatchSimulator
 
 
 # --------------------------------------------------------------------------------------------
@@ -992,6 +999,7 @@ __all__ = [
     "RAY_CONNECT_TIMEOUT_S",
     "SweepPlan",
     "SweepSpec",
+    "SWEEP_BACKEND",
     "batch_simulator_class",
     "connect_ray",
     "load_results",
