@@ -6,15 +6,15 @@ from __future__ import annotations
 import json
 import sys
 
+from ..atomic_files import atomic_write_text, check_output_file
+from ..fitting import fit, parse_fit_names, read_runs_csv
+from ..identification import check_kind, identify, parse_parameters, read_trace, write_result
+from ..prototypes.prototype import load_prototype, prototype_to_toml
 from . import CommandError, add_command
 from .model import PROTOTYPE_HELP
 
 
 def _cmd_calibrate(args) -> int:
-    from ..atomic_files import atomic_write_text, check_output_file
-    from ..fitting import fit, parse_fit_names, read_runs_csv
-    from ..prototypes.prototype import load_prototype, prototype_to_toml
-
     if args.out is not None:
         check_output_file(args.out, key="--out", suffixes=(".toml",))
     p = load_prototype(args.prototype)
@@ -61,10 +61,6 @@ def _pairs(text: str | None, key: str) -> dict[str, float]:
 
 
 def _cmd_identify(args) -> int:
-    from ..atomic_files import check_output_file
-    from ..identification import check_kind, identify, parse_parameters, read_trace, write_result
-    from ..prototypes.prototype import load_prototype
-
     if args.out is not None:
         check_output_file(args.out, key="--out", suffixes=(".json",))
     kind = check_kind(args.hull)

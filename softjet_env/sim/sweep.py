@@ -57,6 +57,8 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
+import socket
 import tomllib
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -66,6 +68,7 @@ from typing import Any
 import numpy as np
 
 from .. import limits
+from ..atomic_files import atomic_write, atomic_write_json, check_output_dir
 from ..errors import ParameterError
 from ..extras import require
 from ..prototypes.prototype import Prototype, load_prototype, prototype_to_toml
@@ -478,7 +481,7 @@ def _unit_samples(method: str, n: int, d: int, seed: int) -> np.ndarray:
     """(n, d) points in [0, 1): scrambled Sobol (scipy.stats.qmc) or uniform random, seeded."""
     if method == "random":
         return np.random.default_rng(seed).random((n, d))
-    from scipy.stats import qmc
+    from scipy.stats import qmc  # lazy: scipy.stats adds 0.38 s to every `softjet` start (see fitting.py)
 
     with warnings.catch_warnings():
         # Sobol's balance needs n a power of two; other n are allowed (and warned about by scipy).
@@ -687,8 +690,6 @@ def _chunk_table(plan: SweepPlan, i: int, values: Mapping[str, np.ndarray], fing
 def _write_chunk(out: Path, table, i: int) -> None:
     import pyarrow.parquet as pq
 
-    from ..atomic_files import atomic_write
-
     atomic_write(_chunk_path(out, i), lambda p: pq.write_table(table, p))
 
 
@@ -732,8 +733,6 @@ def _manifest(plan: SweepPlan, fingerprint: str, status: str, done: int) -> dict
 
 
 def _prepare_out(out: Path, plan: SweepPlan, fingerprint: str, resume: bool) -> None:
-    from ..atomic_files import atomic_write_json
-
     mf = out / "manifest.json"
     if mf.is_file():
         try:
@@ -792,8 +791,6 @@ def run_sweep(spec: SweepSpec | str | Path | Mapping, out: str | Path | None = N
         raise ParameterError("nthread", f"expected an integer >= 1 thread (or None), got {nthread!r}")
     out_path = None
     if out is not None:
-        from ..atomic_files import check_output_dir
-
         out_path = check_output_dir(out, key="out")
     if not isinstance(spec, SweepSpec):
         spec = load_spec(spec) if isinstance(spec, (str, Path)) else spec_from_mapping(spec)
@@ -862,8 +859,6 @@ def _run_plan(pa, plan: SweepPlan, fingerprint: str, out_path: Path | None, ray,
                 finish(i, values, size - moved)  # the rest of the chunk's runs, exactly
     except BaseException:
         if out_path is not None:
-            from ..atomic_files import atomic_write_json
-
             atomic_write_json(out_path / "manifest.json", _manifest(plan, fingerprint, "interrupted", n_done))
         raise
     finally:
@@ -871,7 +866,6 @@ def _run_plan(pa, plan: SweepPlan, fingerprint: str, out_path: Path | None, ray,
             bar.close()
     if out_path is None:
         return pa.concat_tables([tables[i] for i in range(len(plan.chunks))]).sort_by("run_id")
-    from ..atomic_files import atomic_write_json
 
     atomic_write_json(out_path / "manifest.json", _manifest(plan, fingerprint, "complete", len(plan.chunks)))
     return load_results(out_path)
@@ -889,8 +883,6 @@ RAY_CONNECT_TIMEOUT_S = 5.0
 def _probe_ray_address(address: str, timeout: float) -> None:
     """Refuse, within ``timeout`` s, a ``host:port`` or ``ray://host:port`` where nothing listens
     (ray.init would retry for minutes)."""
-    import socket
-
     hostport = address.removeprefix("ray://")
     host, sep, port = hostport.rpartition(":")
     if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
@@ -913,8 +905,6 @@ def connect_ray(address: str | bool = True, *, num_cpus: int | None = None,
     connection attempt (unless ``RAY_gcs_server_port_wait_time_s`` is set) instead of retrying
     for minutes. A failed connection is a ParameterError naming ``ray``.
     """
-    import os
-
     ray = _ray_module()
     if ray.is_initialized():
         return False
