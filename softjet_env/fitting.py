@@ -28,7 +28,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -197,21 +197,28 @@ def parse_runs_csv(text: str, source: str = "<runs>") -> Runs:
 
 
 # --------------------------------------------------------------------------------------------
-def parse_fit_names(text: str | Sequence[str]) -> tuple[str, ...]:
+def parse_coefficient_names(text: str | Sequence[str], parameters: Mapping[str, tuple[str, str]] = PARAMETERS,
+                            key: str = "--fit") -> tuple[str, ...]:
+    """Coefficient names (comma-separated or a sequence; any case, or their ``set_coefficients``
+    keywords) -> keys of ``parameters``, in order; unknown, repeated or no names raise under ``key``."""
     items = [s.strip() for s in (text.split(",") if isinstance(text, str) else text) if s.strip()]
-    lookup = {k.lower(): k for k in PARAMETERS}
-    lookup.update({v[0]: k for k, v in PARAMETERS.items()})
-    out = []
+    lookup = {k.lower(): k for k in parameters} | {v[0]: k for k, v in parameters.items()}
+    out: list[str] = []
     for s in items:
-        key = lookup.get(s.lower(), lookup.get(s))
-        if key is None:
-            raise ParameterError("--fit", f"unknown coefficient {s!r}; choose from {', '.join(PARAMETERS)}")
-        if key in out:
-            raise ParameterError("--fit", f"{key} given twice")
-        out.append(key)
+        name = lookup.get(s.lower(), lookup.get(s))
+        if name is None:
+            raise ParameterError(key, f"unknown coefficient {s!r}; choose from {', '.join(parameters)}")
+        if name in out:
+            raise ParameterError(key, f"{name} given twice")
+        out.append(name)
     if not out:
-        raise ParameterError("--fit", "name at least one coefficient")
+        raise ParameterError(key, "name at least one coefficient")
     return tuple(out)
+
+
+def parse_fit_names(text: str | Sequence[str]) -> tuple[str, ...]:
+    """``softjet calibrate --fit``'s names -> :data:`PARAMETERS` keys."""
+    return parse_coefficient_names(text)
 
 
 def _bounds(p: Prototype, name: str) -> tuple[float, float]:

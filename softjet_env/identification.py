@@ -38,7 +38,7 @@ from scipy.optimize import least_squares
 from . import limits
 from .atomic_files import atomic_savefig, atomic_write_json, atomic_write_text
 from .errors import ParameterError
-from .fitting import DataError, jacobian_intervals
+from .fitting import DataError, jacobian_intervals, parse_coefficient_names
 from .limits import check_crank_speed
 from .prototypes.prototype import Prototype, load_prototype
 from .realism.sensors import GRAVITY, specific_force
@@ -77,19 +77,7 @@ METHODS = ("lsq", "cma")
 
 def parse_parameters(text: str | Sequence[str]) -> tuple[str, ...]:
     """Coefficient names (any case, or their set_coefficients keywords) -> PARAMETERS keys."""
-    items = [s.strip() for s in (text.split(",") if isinstance(text, str) else text) if s.strip()]
-    lookup = {k.lower(): k for k in PARAMETERS} | {v[0]: k for k, v in PARAMETERS.items()}
-    out: list[str] = []
-    for s in items:
-        key = lookup.get(s.lower())
-        if key is None:
-            raise ParameterError("--fit", f"unknown coefficient {s!r}; choose from {', '.join(PARAMETERS)}")
-        if key in out:
-            raise ParameterError("--fit", f"{key} given twice")
-        out.append(key)
-    if not out:
-        raise ParameterError("--fit", "name at least one coefficient")
-    return tuple(out)
+    return parse_coefficient_names(text, PARAMETERS)
 
 
 def nominal_value(p: Prototype, name: str, motor_time_constant: float) -> float:

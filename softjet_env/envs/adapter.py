@@ -12,7 +12,7 @@ import gymnasium as gym
 
 from ..errors import ParameterError
 from .config import EnvConfig
-from .core import EnvCore, check_reset_options
+from .core import EnvCore, check_reset_options, copy_timing
 from .rendering import check_camera, make_renderer
 
 
@@ -37,14 +37,7 @@ class CoreEnvAdapter(gym.Env):
         self.metadata = {**type(self).metadata, "task": config.task}
         self.prototype = config.loaded_prototype
         self.task = self.core.task
-        self.frame_skip = config.frame_skip
-        self.control_dt = config.control_dt
-        self.physics_dt = config.physics_dt
-        self.crank_speed_range = config.crank_speed_range
-        self.episode_seconds = config.episode_seconds
-        self.max_episode_steps = config.max_episode_steps
-        self.reset_noise_scale = config.reset_noise_scale
-        self.motor_time_constant = config.motor_time_constant
+        copy_timing(config, self)
         self.randomization = config.randomization
         self.action_space = self.core.single_action_space
         self.observation_space = self.core.single_observation_space

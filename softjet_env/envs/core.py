@@ -224,6 +224,19 @@ def make_simulator(config: EnvConfig, num_envs: int = 1, *, nthread: int | None 
                                    nthread=nthread, **vehicle.simulator_options(config), **config.readings)
 
 
+
+#: The configuration's timing and reset attributes the core and the adapters expose as their own
+#: (SI units: s, rad/s; counts), read from the validated config once.
+TIMING_ATTRIBUTES = ("frame_skip", "control_dt", "physics_dt", "crank_speed_range", "episode_seconds",
+                     "max_episode_steps", "reset_noise_scale", "motor_time_constant")
+
+
+def copy_timing(config, target) -> None:
+    """Set :data:`TIMING_ATTRIBUTES` of ``config`` on ``target`` (the core, an adapter)."""
+    for name in TIMING_ATTRIBUTES:
+        setattr(target, name, getattr(config, name))
+
+
 class EnvCore:
     """N vehicles of one kind (``config.backend_kind``: SoftJet-v0's surge hull, SoftJet3D-v0's
     free body, :mod:`softjet_env.envs.vehicles`) and a task over one simulator; no auto-reset
@@ -246,14 +259,7 @@ class EnvCore:
         self.scalar_path = vehicle.scalar_path and n == 1 and self.realism is None
         self._info_cache: dict[str, Any] | None = None  # step_one's info, for the info_one after it
         self._state = None  # the vehicles' state since the simulator last changed (lazy, vehicles.py)
-        self.frame_skip = config.frame_skip
-        self.control_dt = config.control_dt
-        self.physics_dt = config.physics_dt
-        self.crank_speed_range = config.crank_speed_range
-        self.episode_seconds = config.episode_seconds
-        self.max_episode_steps = config.max_episode_steps
-        self.reset_noise_scale = config.reset_noise_scale
-        self.motor_time_constant = config.motor_time_constant
+        copy_timing(config, self)
         self._bind_tables()
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(vehicle.action_width,), dtype=np.float32)
         width = len(self.observation_entries)
@@ -680,4 +686,5 @@ def _first(info: dict[str, np.ndarray]) -> dict[str, Any]:
     return {k: (v[0].item() if np.ndim(v[0]) == 0 else v[0].copy()) for k, v in info.items()}
 
 
-__all__ = ["EnvCore", "as_actions", "check_reset_options", "finite_observation", "interval_energy", "make_simulator"]
+__all__ = ["TIMING_ATTRIBUTES", "EnvCore", "as_actions", "check_reset_options", "copy_timing", "finite_observation",
+           "interval_energy", "make_simulator"]
