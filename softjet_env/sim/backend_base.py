@@ -160,6 +160,23 @@ class BackendBase:
         self.set_state(snap["state"])
 
 
+class SurgeFleetSnapshot:
+    """The snapshot fields of the surge backends for any N (``BatchSimulator``, ``DataSimulator``):
+    their constructor's arguments and each vehicle's hull body mass (kg), which the shape law
+    changes per step. A mixin before :class:`BackendBase` in their bases."""
+
+    def init_arguments(self) -> tuple[tuple, dict[str, Any]]:
+        return ((self.prototype, self.n),
+                dict(physics_dt=self.physics_dt, motor_time_constant=self._motor_time_constant0,
+                     nthread=self.nthread, added_mass_law=self.hull.added_mass_law, **self.readings))
+
+    def extra_state(self) -> dict[str, Any]:
+        return {"body_mass": self._body_mass[:, self.hull_body].copy()}
+
+    def restore_extra(self, state: dict[str, Any]) -> None:
+        self.set_mass(state["body_mass"])
+
+
 class SingleData(BackendBase):
     """A backend on one ``MjModel`` ``model`` and ``MjData`` ``data`` (N = 1)."""
 
@@ -184,4 +201,4 @@ class SingleData(BackendBase):
         """Rendering-only updates of the model after a state change (none by default)."""
 
 
-__all__ = ["READINGS", "BackendBase", "SingleData", "per_vehicle"]
+__all__ = ["READINGS", "BackendBase", "SingleData", "SurgeFleetSnapshot", "per_vehicle"]

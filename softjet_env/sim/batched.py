@@ -16,13 +16,14 @@ import numpy as np
 from ..physics.actuator import IntervalResult
 from ..physics.hull import SurgeHull
 from ..prototypes.prototype import Prototype
+from .backend_base import SurgeFleetSnapshot
 from .batch_state import BatchBackend, default_threads
 from .hull_mapping import blunt_drag, dof_m0, end_interval, surge_inputs, write_step
 from .mjcf import FLUID_BLUNT
 from .single import BAD_STATE_WARNINGS, compile_model
 
 
-class BatchSimulator(BatchBackend):
+class BatchSimulator(SurgeFleetSnapshot, BatchBackend):
     """N hulls plus their shell actuators, stepped a control interval at a time (SI units); the
     :class:`~softjet_env.sim.protocol.Simulator` protocol on ``mujoco.batch``."""
 
@@ -122,18 +123,6 @@ class BatchSimulator(BatchBackend):
         # reset, so one read per interval sees every step's warnings.
         self._bad |= (self.batch.warning[:, BAD_STATE_WARNINGS, 1] > 0).any(axis=1)
         return res
-
-    # -- snapshots (pickling, deepcopy): sim/backend_base.py, plus these fields ---------------------
-    def init_arguments(self) -> tuple[tuple, dict]:
-        return ((self.prototype, self.n),
-                dict(physics_dt=self.physics_dt, motor_time_constant=self._motor_time_constant0,
-                     nthread=self.nthread, added_mass_law=self.hull.added_mass_law, **self.readings))
-
-    def extra_state(self) -> dict:
-        return {"body_mass": self._body_mass[:, self.hull_body].copy()}
-
-    def restore_extra(self, state: dict) -> None:
-        self.set_mass(state["body_mass"])
 
     # -- rendering ------------------------------------------------------------------------------
     def vehicle_data(self, i: int, model: mujoco.MjModel | None = None,

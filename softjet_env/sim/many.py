@@ -29,7 +29,7 @@ from .. import compiled
 from ..physics.actuator import IntervalResult
 from ..physics.hull import SurgeHull
 from ..prototypes.prototype import Prototype
-from .backend_base import BackendBase
+from .backend_base import BackendBase, SurgeFleetSnapshot
 from .batch_state import default_threads
 from .data_loop import (
     gather,
@@ -49,7 +49,7 @@ _NO_VEHICLES = np.zeros(0)   # no per-vehicle drag (the model's)
 
 
 
-class DataSimulator(BackendBase):
+class DataSimulator(SurgeFleetSnapshot, BackendBase):
     """N hulls plus their shell actuators on N MjData of one model, stepped a control interval at
     a time (SI units); the :class:`~softjet_env.sim.protocol.Simulator` protocol for any N.
 
@@ -283,17 +283,6 @@ class DataSimulator(BackendBase):
             d.time = float(times[i])
         self._bad[:] = state["bad"]
         self._counts[:] = 0
-
-    def init_arguments(self) -> tuple[tuple, dict]:
-        return ((self.prototype, self.n),
-                dict(physics_dt=self.physics_dt, motor_time_constant=self._motor_time_constant0,
-                     nthread=self.nthread, added_mass_law=self.hull.added_mass_law, **self.readings))
-
-    def extra_state(self) -> dict:
-        return {"body_mass": self._body_mass[:, self.hull_body].copy()}
-
-    def restore_extra(self, state: dict) -> None:
-        self.set_mass(state["body_mass"])
 
     def __getstate__(self):
         return {**super().__getstate__(), "use_compiled_loop": self.use_compiled_loop}
