@@ -249,3 +249,31 @@ def _distance(png, i):
 
     d = json.loads(png.with_suffix(".json").read_text())
     return d["mean_speed_m_per_s"][i] * d["seconds"]
+
+
+def test_core_drag_power_follows_each_resets_draw(kernels):
+    # the core holds interval_energy's factors from reset to reset: after a reset of one vehicle
+    # (a new C_d drawn), the step's drag power is still k |U|^3 of that vehicle's new C_d, as
+    # physics/energy.py's step_powers takes it from the drawn constants
+    cfg = EnvConfig(prototype=load_prototype("prototype1"), domain_randomization=True)
+    core = EnvCore(cfg, num_envs=3, batched=True)
+    core.seed(11)
+    core.reset()
+    sim = core.simulator
+    step, seen = sim.step, []
+    sim.step = lambda *args: seen.append(step(*args)) or seen[-1]
+    actions = np.array([0.2, 0.6, 1.0])
+    for _ in range(3):
+        core.step(actions)
+    c_d = core.coefficients["c_d"].copy()
+    core.reset(index=[1])
+    assert core.coefficients["c_d"][1] != c_d[1]  # the reset drew another drag coefficient
+    u_before = sim.u.copy()
+    core.step(actions)
+    ref = en.step_powers(seen[-1].thrust, seen[-1].flow, seen[-1].water_volume, seen[-1].hull_speed,
+                         en.EnergyConstants.from_prototype(
+                             cfg.loaded_prototype, added_mass=core.coefficients["x_am"].copy(),
+                             drag_constant=0.5 * 1000.0 * core.coefficients["c_d"] * cfg.loaded_prototype.a_ref),
+                         u0=u_before)
+    np.testing.assert_allclose(core.drag_power, ref["drag"].mean(axis=0), rtol=1e-11, atol=1e-18)
+    np.testing.assert_allclose(core.useful_power, ref["useful"].mean(axis=0), rtol=1e-11, atol=1e-18)

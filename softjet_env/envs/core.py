@@ -131,7 +131,7 @@ def finite_observation(raw: np.ndarray) -> np.ndarray:
     return obs
 
 
-def interval_energy(res: IntervalResult, u_before, constants: en.EnergyConstants):
+def interval_energy(res: IntervalResult, u_before, constants: en.EnergyConstants, factors=None):
     """The energy of one control interval (docs/ENERGY.md section 1), N vehicles at once.
 
     ``res`` holds the interval's per-step flow and thrust (held over each step) and ``hull_speed``
@@ -140,12 +140,14 @@ def interval_energy(res: IntervalResult, u_before, constants: en.EnergyConstants
     jet power is :func:`~softjet_env.physics.energy.jet_power`, the useful power tau U and the
     drag power k |U|^3 are the trapezoids of the step-end speeds, as
     :func:`~softjet_env.physics.energy.step_powers` takes them (tests/test_energy_env.py holds
-    them equal), written as sums to keep the control step cheap.
+    them equal), written as sums to keep the control step cheap. ``factors``: ``energy_factors(constants,
+    N)`` computed once where the constants are set (the core, at each reset), else here.
     """
     u = res.hull_speed
     thrust = res.thrust
     if compiled.enabled() and compiled.JIT:  # (JIT off: the jet's kernel is plain Python)
-        factors = _energy_factors(constants, thrust.shape[1])
+        if factors is None:
+            factors = energy_factors(constants, thrust.shape[1])
         if factors is not None:
             return _interval_energy_compiled(res.flow, thrust, u,
                                              np.asarray(u_before, dtype=float).reshape(-1), *factors)
@@ -166,7 +168,7 @@ def interval_energy(res: IntervalResult, u_before, constants: en.EnergyConstants
     return jet, useful, drag
 
 
-def _energy_factors(constants: en.EnergyConstants, n: int):
+def energy_factors(constants: en.EnergyConstants, n: int):
     """(A_nz, C_f1, C_f2, rho, k (n,)): the jet's constants (physics/jet.py's power_of) and the
     drag power's k |U|^3 (W) per vehicle; None when a jet constant differs between vehicles (the
     numpy path takes those)."""
@@ -289,7 +291,8 @@ class EnvCore:
         self._electric = self.simulator.shell.loaded_speed == "motor"
         self.electrical_power = np.zeros(n)
         self.electrical_energy = np.zeros(n)
-        self.energy_constants = self._energy_constants()
+        self.energy_constants = constants = self._energy_constants()
+        self._energy_factors = energy_factors(constants, n)  # (interval_energy's, once per reset, not per step)
 
     def _make_realism(self, config: EnvConfig, n: int) -> RealismRuntime | None:
         """The realism models of the N vehicles (None without ``realism``)."""
@@ -398,7 +401,8 @@ class EnvCore:
                              motor_time_constant=draws["motor_time_constant"])
         for k in draws:
             self.coefficients[k][ids] = draws[k]
-        self.energy_constants = self._energy_constants()
+        self.energy_constants = constants = self._energy_constants()
+        self._energy_factors = energy_factors(constants, self.num_envs)
         for k in self.params:
             self.params[k][ids] = [d[k] for d in task_draws]
         self.vehicle.reset_simulator(sim, sel, ids, alpha0, u0)
@@ -473,7 +477,8 @@ class EnvCore:
         self.last_thrust = thrust[-1].copy()
         self.last_thrust_mean = thrust.sum(axis=0) / thrust.shape[0]
         self.ejected = np.array(res.end_ejected_volume, dtype=float)
-        jet, self.useful_power, self.drag_power = interval_energy(res, u_before, self.energy_constants)
+        jet, self.useful_power, self.drag_power = interval_energy(res, u_before, self.energy_constants,
+                                                                  self._energy_factors)
         step_energy = jet.sum(axis=0) * self.physics_dt
         self.jet_power = step_energy / self.control_dt
         self.jet_energy = self.jet_energy + step_energy
@@ -593,7 +598,7 @@ class EnvCore:
         self.last_thrust[0] = thrust_last
         self.last_thrust_mean[0] = thrust_mean
         self.ejected[0] = ejected
-        jet, useful, drag = interval_energy(res, u_before, self.energy_constants)
+        jet, useful, drag = interval_energy(res, u_before, self.energy_constants, self._energy_factors)
         jet = jet[:, 0]
         step_energy = jet.sum().item() * self.physics_dt
         s.jet_power = step_energy / self.control_dt
@@ -686,5 +691,5 @@ def _first(info: dict[str, np.ndarray]) -> dict[str, Any]:
     return {k: (v[0].item() if np.ndim(v[0]) == 0 else v[0].copy()) for k, v in info.items()}
 
 
-__all__ = ["TIMING_ATTRIBUTES", "EnvCore", "as_actions", "check_reset_options", "copy_timing", "finite_observation",
-           "interval_energy", "make_simulator"]
+__all__ = ["TIMING_ATTRIBUTES", "EnvCore", "as_actions", "check_reset_options", "copy_timing", "energy_factors",
+           "finite_observation", "interval_energy", "make_simulator"]
