@@ -147,11 +147,12 @@ class RealismRuntime:
         command ``command`` (N,) (rad/s, the motor's free speed). The accelerations are the
         velocity change since the last call; ``index`` keeps that memory for those vehicles only
         (a partial reset reads its vehicles at rest, the others keep their step)."""
+        if index is None:  # (the control step: every vehicle's memory moves, nothing to keep)
+            return self._truth(sim, command)
         keep_v, keep_r = self._prev_velocity.copy(), self._prev_eps_rate.copy()
         out = self._truth(sim, command)
-        if index is not None:
-            sel = np.setdiff1d(np.arange(self.n), np.asarray(index, dtype=np.int64))
-            self._prev_velocity[sel], self._prev_eps_rate[sel] = keep_v[sel], keep_r[sel]
+        sel = np.setdiff1d(np.arange(self.n), np.asarray(index, dtype=np.int64))
+        self._prev_velocity[sel], self._prev_eps_rate[sel] = keep_v[sel], keep_r[sel]
         return out
 
     def _truth(self, sim, command) -> dict[str, np.ndarray]:
