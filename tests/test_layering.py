@@ -98,6 +98,18 @@ def violations(package_dir: Path, package: str = "softjet_env") -> list[str]:
     return found
 
 
+def _planted_package(tmp_path: Path, source: str, siblings: dict[str, str] | None = None) -> Path:
+    """A throw-away softjet_env package whose physics/planted.py holds ``source`` (beside ``siblings``)."""
+    pkg = tmp_path / "softjet_env"
+    (pkg / "physics").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "physics" / "__init__.py").write_text("")
+    for name, text in (siblings or {}).items():
+        (pkg / "physics" / name).write_text(text)
+    (pkg / "physics" / "planted.py").write_text(source)
+    return pkg
+
+
 def test_every_module_of_the_package_has_a_layer():
     package_dir = Path(softjet_env.__file__).parent
     tops = {p.stem if p.is_file() else p.name for p in package_dir.iterdir()
@@ -118,11 +130,7 @@ def test_no_module_imports_a_higher_layer_or_a_private_name():
     ("from .geometry import _private\n", "imports the private name _private of softjet_env.physics.geometry"),
 ])
 def test_the_checker_catches_a_planted_upward_import(tmp_path, source, expected):
-    pkg = tmp_path / "softjet_env"
-    (pkg / "physics").mkdir(parents=True)
-    (pkg / "__init__.py").write_text("")
-    (pkg / "physics" / "__init__.py").write_text("")
-    (pkg / "physics" / "planted.py").write_text(source)
+    pkg = _planted_package(tmp_path, source)
     (pkg / "physics" / "hinted.py").write_text(
         "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from ..envs.core import EnvCore\n")
     found = violations(pkg)
@@ -219,13 +227,8 @@ def test_imports_sit_at_the_module_top_except_optional_dependencies():
     ("import numpy as np\n\n\ndef f():\n    return np.pi\n", None),
 ])
 def test_the_checker_catches_a_planted_function_level_import(tmp_path, source, flagged):
-    pkg = tmp_path / "softjet_env"
-    (pkg / "physics").mkdir(parents=True)
-    (pkg / "__init__.py").write_text("")
-    (pkg / "physics" / "__init__.py").write_text("")
-    (pkg / "physics" / "geometry.py").write_text("area = 1.0\n")
-    (pkg / "physics" / "uses_torch.py").write_text("import torch\n\nmodel = torch.nn\n")
-    (pkg / "physics" / "planted.py").write_text(source)
+    pkg = _planted_package(tmp_path, source, {"geometry.py": "area = 1.0\n",
+                                              "uses_torch.py": "import torch\n\nmodel = torch.nn\n"})
     found = function_level_imports(pkg, optional=frozenset({"torch", "matplotlib"}))
     if flagged is None:
         assert found == []
