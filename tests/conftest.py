@@ -12,6 +12,9 @@ import os
 import pytest
 from hypothesis import HealthCheck, settings
 
+from softjet_env import load_prototype
+from softjet_env.physics.motor import ShellLoad
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 settings.register_profile(
@@ -23,6 +26,18 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.too_slow],
 )
 settings.load_profile("softjet")
+
+
+@pytest.fixture(scope="module")
+def p3():
+    """Prototype 3 (the default vehicle), loaded once per test module."""
+    return load_prototype("prototype3")
+
+
+@pytest.fixture(scope="module")
+def load3(p3):
+    """Prototype 3's shell load on its crank (physics.motor.ShellLoad)."""
+    return ShellLoad(p3)
 
 
 @pytest.fixture(scope="session")

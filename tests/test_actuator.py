@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from softjet_env import ParameterError, load_prototype
+from softjet_env import ParameterError
 from softjet_env.limits import MAX_CRANK_SPEED
 from softjet_env.physics.actuator import LOADED, RELEASE, SLACK, Actuator
 from softjet_env.physics.jet import jet_thrust, nozzle_speed
@@ -23,11 +23,6 @@ RHO = 1000.0
 KEYS = ("eps", "eps_rate", "alpha", "crank_speed", "taut", "flow", "thrust", "water_volume",
         "ejected_volume")
 P3_TEST_OMEGA = 7.65
-
-
-@pytest.fixture(scope="module")
-def p3():
-    return load_prototype("prototype3")
 
 
 def run(act, omega, dt, n_steps, chunk=None):

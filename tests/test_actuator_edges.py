@@ -11,15 +11,10 @@ import math
 import numpy as np
 import pytest
 
-from softjet_env import ParameterError, load_prototype
+from softjet_env import ParameterError
 from softjet_env.physics.actuator import Actuator
 
 RHO = 1000.0
-
-
-@pytest.fixture(scope="module")
-def p3():
-    return load_prototype("prototype3")
 
 
 @pytest.mark.parametrize("bad,word", [(-0.5, "must lie in [0, "), (float("nan"), "must lie in [0, "),

@@ -21,16 +21,6 @@ from softjet_env.sim.energy_runs import account_hull, record_series
 from softjet_env.sim.free_body import FreeBodyPhysics
 
 
-@pytest.fixture(scope="module")
-def p3():
-    return load_prototype("prototype3")
-
-
-@pytest.fixture(scope="module")
-def load3(p3):
-    return mo.ShellLoad(p3)
-
-
 @pytest.mark.parametrize("loaded_speed", ["ratio", "motor"])
 @pytest.mark.parametrize("omega", [5.96, 7.65, 15.0])
 def test_cycle_account_closes_and_the_stores_return(p3, omega, loaded_speed):

@@ -21,11 +21,6 @@ from softjet_env.physics.reference import simulate_reference
 from softjet_env.prototypes import load_prototype
 
 
-@pytest.fixture(scope="module")
-def p3():
-    return load_prototype("prototype3")
-
-
 def _constant_thrust_series(force, k, mass, period, seconds, dt):
     """x(t) of M dU/dt = F - k U^2 from rest, in closed form: U* tanh(t / tau), tau = M / sqrt(F k),
     x = U* tau ln cosh(t / tau); cycle ends marked every ``period`` s by a synthetic eps rate

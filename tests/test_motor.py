@@ -12,16 +12,6 @@ from softjet_env.physics import energy as en
 from softjet_env.physics import motor as mo
 
 
-@pytest.fixture(scope="module")
-def p3():
-    return load_prototype("prototype3")
-
-
-@pytest.fixture(scope="module")
-def load3(p3):
-    return mo.ShellLoad(p3)
-
-
 # -- the motor alone ----------------------------------------------------------------------------
 def test_torque_speed_line_closed_form():
     m = mo.DCMotor(torque_constant=0.01, resistance=4.0, gear_ratio=50.0, viscous_friction=2e-7)

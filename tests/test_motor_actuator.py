@@ -13,11 +13,6 @@ from softjet_env.physics import motor as mo
 from softjet_env.physics.actuator import LOADED, Actuator
 
 
-@pytest.fixture(scope="module")
-def p3():
-    return load_prototype("prototype3")
-
-
 def _pulse_times(act: Actuator, omega: float, seconds: float, dt: float = 1e-3) -> np.ndarray:
     times, last = [], 0
     for k in range(int(round(seconds / dt))):

@@ -10,13 +10,8 @@ import numpy as np
 import pytest
 
 import softjet_env  # noqa: F401  (registers the environments)
-from softjet_env import load_prototype, simulate_reference
+from softjet_env import simulate_reference
 from softjet_env.physics import motor as mo
-
-
-@pytest.fixture(scope="module")
-def p3():
-    return load_prototype("prototype3")
 
 
 @pytest.fixture(scope="module")

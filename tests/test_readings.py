@@ -20,11 +20,6 @@ READING_SETS = [
 ]
 
 
-@pytest.fixture(scope="module")
-def p3():
-    return load_prototype("prototype3")
-
-
 def _ratchet_pulses(p, omega, duration):
     """Pulses in ``duration`` s at a constant crank speed from alpha = 0, ideal motor, ratchet.
 

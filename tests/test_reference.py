@@ -11,15 +11,10 @@ import numpy as np
 import pytest
 from two_coordinate_hull import SurgePlusIdle
 
-from softjet_env import ParameterError, load_prototype, simulate_reference
+from softjet_env import ParameterError, simulate_reference
 
 RHO = 1000.0
 P3_TEST_OMEGA = 7.65
-
-
-@pytest.fixture(scope="module")
-def p3():
-    return load_prototype("prototype3")
 
 
 def test_mean_speed_converges_with_the_step(p3):
