@@ -76,7 +76,7 @@ def test_randomization_files_go_where_they_can_be_drawn():
     assert ranges["c_d"] == pytest.approx((0.8 * p.c_d, 1.2 * p.c_d)) and ranges["motor_time_constant"] == (0.03, 0.08)
     env.reset(seed=0)
     lo, hi = ranges["c_d"]
-    assert lo <= env.unwrapped.coefficients["c_d"] <= hi
+    assert lo <= env.unwrapped.coefficients["c_d"] <= hi and env.unwrapped.coefficients["c_d"] != p.c_d  # drawn
     with pytest.raises(ParameterError, match="randomization.hull.mass_g: the environments' domain_randomization"
                                              " cannot draw it"):
         gym.make("SoftJet-v0", domain_randomization="vehicles")
@@ -86,13 +86,16 @@ def test_randomization_files_go_where_they_can_be_drawn():
     vec.reset(seed=4)
     steps = vec.unwrapped.core.realism.actuation.dead.steps
     assert steps.shape == (3,) and np.all((steps >= 0) & (steps <= 2))
+    assert len(set(steps.tolist())) > 1  # drawn vehicle by vehicle (seed 4: 2, 0, 0)
     both = gym.make("SoftJet3D-v0", realism="default", domain_randomization="robust")  # coefficients and realism
     both.reset(seed=5)
     core = both.unwrapped.core
     lo3, hi3 = both.unwrapped.randomization.ranges["c_d"]
     assert lo3 <= core.coefficients["c_d"][0] <= hi3 and lo3 < hi3
+    assert core.coefficients["c_d"][0] != both.unwrapped.prototype.c_d  # drawn, not the nominal
     tau = core.realism.current.turbulence.tau[0]
     assert np.all((tau >= 0.5) & (tau <= 5.0))  # robust.toml's turbulence_time_constant_s range
+    assert np.all(tau != 2.0)  # drawn, not default.toml's 2 s
 
 
 def test_the_imu_reads_the_intervals_acceleration_from_a_moving_start():
