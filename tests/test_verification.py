@@ -53,6 +53,9 @@ def test_verify_quick_passes_every_case_and_writes_its_json_and_plots(quick_run)
     for c in report["cases"]:
         assert set(c) == CASE_KEYS, c["name"]
         assert c["passed"] is True, c["name"]
+        # the reported error is measured - expected (over |expected| when relative), recomputed here
+        scale = abs(c["expected"]) if c["relative"] else 1.0
+        assert c["error"] == pytest.approx((c["measured"] - c["expected"]) / scale, rel=1e-9, abs=1e-15), c["name"]
         if c["bound"] == "within":
             assert abs(c["error"]) <= c["tolerance"], c["name"]
         else:  # a one-sided claim: measured below / above expected
