@@ -81,6 +81,9 @@ def test_info_reports_the_last_pulse_stroke_ratio_in_both_environments():
     for _ in range(60):
         _, _, _, _, info3 = env3.step(env3.action_space.sample() * 0.0)
     assert info3["pulses"] >= 1 and info3["stroke_ratio"] > 0.0
+    assert info3["stroke_ratio"] == pytest.approx(  # L/D = V / (A_nz sqrt(4 A_nz / pi)), as above
+        float(env3.unwrapped.simulator.shell.pulse_volume[0]) / p_area / math.sqrt(4.0 * p_area / math.pi),
+        rel=1e-12)
     env3.close()
 
 
