@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..physics.actuator import Actuator
+from ..physics.hull import SurgeHull
 from ..prototypes.prototype import Prototype
 from .mjcf import route_mujoco_warnings
 from .protocol import ShellState
@@ -164,6 +165,22 @@ class SurgeFleetSnapshot:
     """The snapshot fields of the surge backends for any N (``BatchSimulator``, ``DataSimulator``):
     their constructor's arguments and each vehicle's hull body mass (kg), which the shape law
     changes per step. A mixin before :class:`BackendBase` in their bases."""
+
+    def setup_fleet(self, prototype: Prototype, n: int, physics_dt: float, motor_time_constant,
+                    readings: dict[str, Any], added_mass_law: str, compile_model) -> None:
+        """:meth:`BackendBase.setup_vehicles` plus the fields both surge fleets have: ``model``
+        (``compile_model(prototype, physics_dt)``, sim.single's), ``hull_body``, ``hull_geom``,
+        ``hull`` (the SurgeHull) and each vehicle's body mass and armature (N, nbody) / (N, nv):
+        with ``dof_M0`` given no stage of ``mj_step`` reads them (bit for bit, tests/test_speed.py),
+        so they are kept here and written only into a rendered vehicle's model."""
+        self.setup_vehicles(prototype, n, physics_dt, motor_time_constant, readings, prototype.c_d,
+                            prototype.added_mass)
+        self.model = m = compile_model(prototype, physics_dt)
+        self.hull_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "hull")
+        self.hull_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "hull")
+        self._body_mass = np.tile(m.body_mass, (self.n, 1))
+        self._armature = np.tile(m.dof_armature, (self.n, 1))
+        self.hull = SurgeHull.from_prototype(prototype, added_mass_law=added_mass_law)
 
     def init_arguments(self) -> tuple[tuple, dict[str, Any]]:
         return ((self.prototype, self.n),

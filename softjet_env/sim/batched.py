@@ -14,7 +14,6 @@ import mujoco
 import numpy as np
 
 from ..physics.actuator import IntervalResult
-from ..physics.hull import SurgeHull
 from ..prototypes.prototype import Prototype
 from .backend_base import SurgeFleetSnapshot
 from .batch_state import BatchBackend, default_threads
@@ -31,26 +30,18 @@ class BatchSimulator(SurgeFleetSnapshot, BatchBackend):
                  motor_time_constant=0.05, nthread: int | None = None, reengagement: str | None = None,
                  refill: str | None = None, loaded_speed: str | None = None,
                  speed_drop: float | None = None, added_mass_law: str = "constant"):
-        self.setup_vehicles(prototype, n, physics_dt, motor_time_constant,
-                            dict(reengagement=reengagement, refill=refill, loaded_speed=loaded_speed,
-                                 speed_drop=speed_drop), prototype.c_d, prototype.added_mass)
-        self.model = compile_model(prototype, physics_dt)
+        self.setup_fleet(prototype, n, physics_dt, motor_time_constant,
+                         dict(reengagement=reengagement, refill=refill, loaded_speed=loaded_speed,
+                              speed_drop=speed_drop), added_mass_law, compile_model)
         b = self.bind_batch(nthread)
-        self.hull_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "hull")
-        self.hull_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "hull")
         self._m0 = b.expand("dof_M0")
         # Each expanded field costs every simulation a copy into the step's model at every call
-        # (~5 % of a step each at N = 256, docs/SCALING.md "Speed"). With dof_M0 given, a simple
-        # body's mass and its joint's armature are read by no stage of mj_step (bit for bit,
-        # tests/test_speed.py), so they are kept here per vehicle and written into a vehicle's
-        # model only where one is materialized (vehicle_data); the fluid coefficients are expanded
+        # (~5 % of a step each at N = 256, docs/SCALING.md "Speed"): the body mass and armature
+        # stay per vehicle outside the batch (setup_fleet); the fluid coefficients are expanded
         # only once a drag coefficient is set.
-        self._body_mass = np.tile(self.model.body_mass, (self.n, 1))
-        self._armature = np.tile(self.model.dof_armature, (self.n, 1))
         self._fluid_field = None
         # per-vehicle damping only for the shape law's implicit half of -U dm_a/dt
         self._damping = b.expand("dof_damping") if added_mass_law != "constant" else None
-        self.hull = SurgeHull.from_prototype(prototype, added_mass_law=added_mass_law)
 
     def apply_hull_coefficients(self, sel, *, drag: bool, added_mass: bool) -> None:
         """The drag into the per-vehicle fluid model (C_d / 2), X_AM into the per-vehicle armature."""

@@ -27,7 +27,6 @@ import numpy as np
 
 from .. import compiled
 from ..physics.actuator import IntervalResult
-from ..physics.hull import SurgeHull
 from ..prototypes.prototype import Prototype
 from .backend_base import BackendBase, SurgeFleetSnapshot
 from .batch_state import default_threads
@@ -66,21 +65,13 @@ class DataSimulator(SurgeFleetSnapshot, BackendBase):
                  motor_time_constant=0.05, nthread: int | None = None, reengagement: str | None = None,
                  refill: str | None = None, loaded_speed: str | None = None,
                  speed_drop: float | None = None, added_mass_law: str = "constant"):
-        self.setup_vehicles(prototype, n, physics_dt, motor_time_constant,
-                            dict(reengagement=reengagement, refill=refill, loaded_speed=loaded_speed,
-                                 speed_drop=speed_drop), prototype.c_d, prototype.added_mass)
-        self.model = compile_model(prototype, physics_dt)
+        self.setup_fleet(prototype, n, physics_dt, motor_time_constant,
+                         dict(reengagement=reengagement, refill=refill, loaded_speed=loaded_speed,
+                              speed_drop=speed_drop), added_mass_law, compile_model)
         self.nthread = nthread
-        self.hull_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "hull")
-        self.hull_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "hull")
-        self.hull = SurgeHull.from_prototype(prototype, added_mass_law=added_mass_law)
         self.datas = [mujoco.MjData(self.model) for _ in range(self.n)]
-        # the per-vehicle fields the batch expands: dof_M0 (written before each step), the body
-        # mass and armature (read by no stage of mj_step while dof_M0 is given: kept here and
-        # written only into a rendered vehicle's model), the blunt drag once a C_d is set
+        # the per-vehicle dof_M0 (written before each step), the blunt drag once a C_d is set
         self._m0 = np.full(self.n, float(self.model.dof_M0[0]))
-        self._body_mass = np.tile(self.model.body_mass, (self.n, 1))
-        self._armature = np.tile(self.model.dof_armature, (self.n, 1))
         self._blunt = _NO_VEHICLES
         self._bad = np.zeros(self.n, dtype=bool)
         self._counts = np.zeros((self.n, mujoco_warnings), dtype=np.int64)  # warnings at the last read
