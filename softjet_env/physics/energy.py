@@ -587,8 +587,7 @@ def crank_series(run, load) -> RunSeries:
     eps = np.asarray(run.eps, dtype=float)
     taut = np.asarray(run.taut, dtype=bool)
     s = load.crank_profile(run.alpha)[1]
-    rate = np.where(taut, s * run.crank_speed,
-                    -2.0 * np.sqrt(np.maximum(load.v_e * (load.top - eps), 0.0)) * (eps > 0.0))
+    rate = np.where(taut, s * run.crank_speed, load.refill_rate(eps) * (eps > 0.0))
     flow = load.dv(eps) * rate
     p = load.prototype
     has_motor = bool(np.any(run.electrical))

@@ -165,6 +165,11 @@ class ShellLoad:
         self._d2 = np.gradient(slopes, grid)
         self._elastic_table: tuple[np.ndarray, np.ndarray] | None = None  # built at first use
 
+    def refill_rate(self, eps):
+        """d eps/dt = -2 sqrt(V_e (eps_max - eps)) (m/s) of the free refill from full contraction
+        eps_max = C_s 2 l, eps = eps_max - V_e s^2 (eq 8c) written in eps; 0 above eps_max."""
+        return -2.0 * np.sqrt(np.maximum(self.v_e * (self.top - np.asarray(eps, dtype=float)), 0.0))
+
     # volume derivatives
     def dv(self, eps):
         """d(dV)/deps (m^2), eq 5."""
@@ -200,13 +205,13 @@ class ShellLoad:
 
         Chosen so that the shell, released from rest at full contraction eps_max = 2 C_s l with the
         cable slack, refills exactly along eps = eps_max - V_e s^2 against the water it draws in:
-        along that motion eps_rate^2 = 4 V_e (eps_max - eps) and eps_acc = -2 V_e, and the force
+        along that motion (:meth:`refill_rate`) eps_rate^2 = 4 V_e (eps_max - eps) and eps_acc = -2 V_e, and the force
         balance of the (massless) wall with a slack cable, F_e + p dV' = 0, gives
         F_e(eps) = -dV'(eps) p(eps, -2 sqrt(V_e (eps_max - eps)), -2 V_e) (docs/ENERGY.md,
         "The shell's elastic force"). Clipped at 0 where the water would pull the wall.
         """
         e = np.clip(np.asarray(eps, dtype=float), 0.0, self.top)
-        rate = -2.0 * np.sqrt(self.v_e * (self.top - e))
+        rate = self.refill_rate(e)
         f = -self.dv(e) * self.pressure(e, rate, -2.0 * self.v_e)
         return np.maximum(f, 0.0)
 
