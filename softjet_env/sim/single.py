@@ -234,7 +234,6 @@ class MujocoSimulator(SingleData):
         # the compiled loop where numba is installed and switched on, else the Python loop (the
         # reference): both write the same per-step inputs, step for step
         loop = self._compiled_loop() if self.use_compiled_loop and compiled.enabled() else None
-        # U at every step's end, for the energy accounting (tau U, k |U|^3)
         speeds = np.empty((n_steps, 1))
         if loop is not None and inputs.half is None:
             loop.constant(inputs.thrust, inputs.m0, speeds)
