@@ -104,40 +104,48 @@ class Runs:
         return "\n".join(rows) + "\n"
 
 
-def _cell(path, line: int, column: str, text: str, *, positive=False, nonneg=False) -> float:
+def number_cell(source, line: int, column: str, text: str, *, positive=False, nonneg=False) -> float:
+    """The finite number in one CSV cell; anything else raises :class:`DataError` naming the cell."""
     try:
         value = float(text)
     except ValueError:
-        raise DataError(path, line, column, f"expected a number, got {text.strip()!r}") from None
+        raise DataError(source, line, column, f"expected a number, got {text.strip()!r}") from None
     if not math.isfinite(value):
-        raise DataError(path, line, column, f"expected a finite number, got {text.strip()!r}")
+        raise DataError(source, line, column, f"expected a finite number, got {text.strip()!r}")
     if positive and not value > 0:
-        raise DataError(path, line, column, f"must be > 0, got {value!r}")
+        raise DataError(source, line, column, f"must be > 0, got {value!r}")
     if nonneg and value < 0:
-        raise DataError(path, line, column, f"must be >= 0, got {value!r}")
+        raise DataError(source, line, column, f"must be >= 0, got {value!r}")
     return value
 
 
-def read_runs_csv(path) -> Runs:
-    """Read measured runs (see the module docstring); a malformed file raises :class:`DataError`."""
+def read_csv_text(path) -> str:
+    """The text of a measured-data CSV file; an unreadable or non-UTF-8 file raises :class:`DataError`."""
     path = Path(path)
     try:
         # utf-8-sig: a spreadsheet's CSV export starts with a byte-order mark.
-        text = path.read_text(encoding="utf-8-sig")
+        return path.read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise DataError(path, None, None, f"cannot read: {exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
         raise DataError(path, None, None, f"not UTF-8 text (byte {exc.start}): save the file as"
                         " UTF-8 CSV") from None
-    return parse_runs_csv(text, source=str(path))
+
+
+def csv_rows(text: str) -> list[tuple[int, list[str]]]:
+    """(1-based line, cells) of every CSV row that is neither blank nor a ``#`` comment."""
+    rows = enumerate(csv.reader(text.removeprefix("\ufeff").splitlines()), start=1)
+    return [(n, r) for n, r in rows if any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
+
+
+def read_runs_csv(path) -> Runs:
+    """Read measured runs (see the module docstring); a malformed file raises :class:`DataError`."""
+    return parse_runs_csv(read_csv_text(path), source=str(Path(path)))
 
 
 def parse_runs_csv(text: str, source: str = "<runs>") -> Runs:
     """Parse the text of a measured-runs CSV (see :func:`read_runs_csv`)."""
-    text = text.removeprefix("\ufeff")
-    rows = [(i + 1, r) for i, r in enumerate(csv.reader(text.splitlines()))]
-    rows = [(n, r) for n, r in rows if r and not (len(r) == 1 and not r[0].strip())
-            and not r[0].lstrip().startswith("#")]
+    rows = csv_rows(text)
     if not rows:
         raise DataError(source, None, None, "empty file: expected a header line "
                         f"{','.join(MEAN_COLUMNS)} or {','.join(TRACE_COLUMNS)}")
@@ -165,13 +173,13 @@ def parse_runs_csv(text: str, source: str = "<runs>") -> Runs:
         if len(row) != len(names):
             raise DataError(source, line, None,
                             f"expected {len(names)} values ({','.join(names)}), got {len(row)}")
-        f = _cell(source, line, names[0], row[0], positive=True)
+        f = number_cell(source, line, names[0], row[0], positive=True)
         try:
             check_pulse_rate(names[0], f, shown_as=f"{row[0].strip()} pps")
         except ParameterError as exc:
             raise DataError(source, line, names[0], str(exc).split(": ", 1)[1]) from None
         if kind == "mean":
-            v = _cell(source, line, names[1], row[1])
+            v = number_cell(source, line, names[1], row[1])
             if f in seen:
                 raise DataError(source, line, names[0],
                                 f"frequency {f} pps already given on line {seen[f]}")
@@ -179,8 +187,8 @@ def parse_runs_csv(text: str, source: str = "<runs>") -> Runs:
             freqs.append(f)
             values.append(v)
         else:
-            t = _cell(source, line, names[1], row[1], nonneg=True)
-            u = _cell(source, line, names[2], row[2])
+            t = number_cell(source, line, names[1], row[1], nonneg=True)
+            u = number_cell(source, line, names[2], row[2])
             if f not in traces:
                 traces[f] = ([], [])
                 freqs.append(f)

@@ -26,7 +26,6 @@ the simulator with known coefficients plus white Gaussian sensor noise.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -38,7 +37,14 @@ from scipy.optimize import least_squares
 from . import limits
 from .atomic_files import atomic_savefig, atomic_write_json, atomic_write_text
 from .errors import ParameterError
-from .fitting import DataError, jacobian_intervals, parse_coefficient_names
+from .fitting import (
+    DataError,
+    csv_rows,
+    jacobian_intervals,
+    number_cell,
+    parse_coefficient_names,
+    read_csv_text,
+)
 from .limits import check_crank_speed
 from .prototypes.prototype import Prototype, load_prototype
 from .realism.sensors import GRAVITY, specific_force
@@ -125,19 +131,11 @@ def read_trace(path, kind: str = "surge") -> Trace:
     """Read a trace CSV (module docstring); a malformed file raises :class:`~softjet_env.fitting.DataError`
     naming the line and column."""
     kind = check_kind(kind)
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise DataError(p, None, None, f"cannot read: {exc.strerror or exc}") from None
-    except UnicodeDecodeError as exc:
-        raise DataError(p, None, None, f"not UTF-8 text (byte {exc.start}): save the file as UTF-8 CSV") from None
-    return parse_trace(text, kind, source=str(p))
+    return parse_trace(read_csv_text(path), kind, source=str(Path(path)))
 
 
 def parse_trace(text: str, kind: str = "surge", source: str = "<trace>") -> Trace:
-    rows = [(i + 1, r) for i, r in enumerate(csv.reader(text.splitlines()))]
-    rows = [(n, r) for n, r in rows if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
+    rows = csv_rows(text)
     channels = CHANNELS[kind]
     allowed = list(INPUT_COLUMNS) + (list(NOZZLE_COLUMNS) if kind == "6dof" else []) + list(channels)
     if not rows:
@@ -167,12 +165,7 @@ def parse_trace(text: str, kind: str = "surge", source: str = "<trace>") -> Trac
             if cell == "" and n in channels:
                 values[n].append(math.nan)
                 continue
-            try:
-                v = float(cell)
-            except ValueError:
-                raise DataError(source, line, n, f"expected a number, got {cell!r}") from None
-            if not math.isfinite(v):
-                raise DataError(source, line, n, f"expected a finite number, got {cell!r}")
+            v = number_cell(source, line, n, cell)
             if n == "crank_command_rad_per_s":
                 try:
                     check_crank_speed(n, v, None)
