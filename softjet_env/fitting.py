@@ -229,16 +229,11 @@ def parse_fit_names(text: str | Sequence[str]) -> tuple[str, ...]:
     return parse_coefficient_names(text)
 
 
-def _bounds(p: Prototype, name: str) -> tuple[float, float]:
-    if name == "V_e":
-        return 1e-4, 10.0
-    if name == "C_s":
-        return 1e-3, 0.999 * p.geometric_limit / (2.0 * p.crank_length)
-    if name == "C_tau":
-        return 0.2, 1.0
-    if name == "C_d":
-        return 0.01, 10.0
-    return 0.0, 5.0  # X_AM, kg
+def coefficient_bounds(p: Prototype, name: str) -> tuple[float, float]:
+    """The search range (SI) of a :data:`PARAMETERS` coefficient of ``p``: physical limits, wide
+    around any vehicle (C_s below the geometric limit of the crank's stroke)."""
+    return {"C_s": (1e-3, 0.999 * p.geometric_limit / (2.0 * p.crank_length)), "V_e": (1e-4, 10.0),
+            "C_tau": (0.2, 1.0), "C_d": (0.01, 10.0), "X_AM": (0.0, 5.0)}[name]
 
 
 def simulate_runs(p: Prototype, freqs, seconds: float, sets: dict[str, np.ndarray], *,
@@ -368,8 +363,8 @@ def fit(prototype, runs: Runs, names: Sequence[str] = DEFAULT_FIT, *, seconds: f
         seconds = max(seconds, runs.duration)
     initial = dict(initial or {})
     x0 = np.array([float(initial.get(n, getattr(p, PARAMETERS[n][0]))) for n in names])
-    lo = np.array([_bounds(p, n)[0] for n in names])
-    hi = np.array([_bounds(p, n)[1] for n in names])
+    lo = np.array([coefficient_bounds(p, n)[0] for n in names])
+    hi = np.array([coefficient_bounds(p, n)[1] for n in names])
     x0 = np.clip(x0, lo + 1e-12, hi - 1e-12)
     scale = np.where(x0 != 0.0, np.abs(x0), 1.0)
     sample_times = [runs.traces[float(f)][0] for f in runs.freqs] if runs.kind == "trace" else None

@@ -37,8 +37,10 @@ from scipy.optimize import least_squares
 from . import limits
 from .atomic_files import atomic_savefig, atomic_write_json, atomic_write_text
 from .errors import ParameterError
+from .fitting import PARAMETERS as CALIBRATION_PARAMETERS
 from .fitting import (
     DataError,
+    coefficient_bounds,
     csv_rows,
     jacobian_intervals,
     number_cell,
@@ -69,15 +71,9 @@ CHANNELS: dict[str, dict[str, str]] = {
 ANGLES = ("roll_rad", "pitch_rad", "yaw_rad")
 KINDS = tuple(CHANNELS)
 
-#: Coefficients ``softjet identify`` fits: CLI name -> (``set_coefficients`` keyword, unit).
-PARAMETERS = {
-    "C_s": ("c_s", "-"),
-    "V_e": ("v_e", "m/s^2"),
-    "C_tau": ("c_tau", "-"),
-    "C_d": ("c_d", "-"),
-    "X_AM": ("added_mass", "kg"),
-    "tau_m": ("motor_time_constant", "s"),
-}
+#: Coefficients ``softjet identify`` fits: CLI name -> (``set_coefficients`` keyword, unit);
+#: those of ``softjet calibrate`` and the motor time constant, which a trace shows and a mean speed does not.
+PARAMETERS = {**CALIBRATION_PARAMETERS, "tau_m": ("motor_time_constant", "s")}
 METHODS = ("lsq", "cma")
 
 
@@ -92,9 +88,9 @@ def nominal_value(p: Prototype, name: str, motor_time_constant: float) -> float:
 
 
 def parameter_bounds(p: Prototype, name: str) -> tuple[float, float]:
-    """The search range (SI) of a coefficient: physical limits, wide around any vehicle."""
-    return {"C_s": (1e-3, 0.999 * p.geometric_limit / (2.0 * p.crank_length)), "V_e": (1e-4, 1.0),
-            "C_tau": (0.2, 1.0), "C_d": (0.01, 10.0), "X_AM": (0.0, 5.0), "tau_m": (1e-4, 2.0)}[name]
+    """The search range (SI) of a coefficient: :func:`softjet_env.fitting.coefficient_bounds`, and
+    0.1 ms to 2 s for the motor time constant."""
+    return (1e-4, 2.0) if name == "tau_m" else coefficient_bounds(p, name)
 
 
 # -- traces ----------------------------------------------------------------------------------------
