@@ -77,9 +77,10 @@ PARAMETERS = {**CALIBRATION_PARAMETERS, "tau_m": ("motor_time_constant", "s")}
 METHODS = ("lsq", "cma")
 
 
-def parse_parameters(text: str | Sequence[str]) -> tuple[str, ...]:
-    """Coefficient names (any case, or their set_coefficients keywords) -> PARAMETERS keys."""
-    return parse_coefficient_names(text, PARAMETERS)
+def parse_parameters(text: str | Sequence[str], key: str = "--fit") -> tuple[str, ...]:
+    """Coefficient names (any case, or their set_coefficients keywords) -> PARAMETERS keys; a bad
+    name raises under ``key``."""
+    return parse_coefficient_names(text, PARAMETERS, key)
 
 
 def nominal_value(p: Prototype, name: str, motor_time_constant: float) -> float:
@@ -585,8 +586,12 @@ def synthesize_trace(prototype, command: tuple[np.ndarray, np.ndarray], *, kind:
     return Trace(time=t, command=u, measured=measured, nozzle=nozzle, source=f"synthetic(seed={seed})")
 
 
-def parse_values(values: Mapping[str, float]) -> dict[str, float]:
-    names = parse_parameters(list(values))
+def parse_values(values: Mapping[str, float], key: str = "--fit") -> dict[str, float]:
+    """{coefficient name in any spelling: value} -> {PARAMETERS key: value}; a bad or repeated name
+    raises under ``key``."""
+    if not values:
+        return {}  # no coefficient changed (parse_parameters refuses an empty list of names)
+    names = parse_parameters(list(values), key)
     return {n: float(v) for n, v in zip(names, values.values(), strict=True)}
 
 

@@ -61,6 +61,8 @@ def test_fit_names():
         ("frequency_pps,mean_speed_m_per_s\n0.5,0.01,3\n", 2, None, "expected 2 values"),
         ("frequency_pps,mean_speed_m_per_s\n0.5,nan\n", 2, "mean_speed_m_per_s", "finite"),
         ("frequency_pps,mean_speed_m_per_s\n0.5,0.01\n0.5,0.02\n", 3, "frequency_pps", "already given on line 2"),
+        # a row of empty cells (a spreadsheet's blank line) is skipped, and still counts as a line
+        ("frequency_pps,mean_speed_m_per_s\n0.5,0.01\n,\n0.5,0.02\n", 4, "frequency_pps", "already given on line 2"),
         ("frequency_pps,speed\n0.5,0.01\n", 1, "speed", "unknown column"),
         ("frequency_pps,time_s,speed_m_per_s\n0.5,0.1,0.01\n0.5,0.1,0.02\n", 3, "time_s", "must increase"),
         ("frequency_pps,time_s,speed_m_per_s\n", 1, None, "no data rows"),

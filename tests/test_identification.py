@@ -106,6 +106,8 @@ def test_cli_identify_writes_json_and_plot(tmp_path, capsys):
     assert out.with_suffix(".png").stat().st_size > 1000
     assert main(["identify", str(trace), "--fit", "C_q"]) == 2
     assert "unknown coefficient 'C_q'" in capsys.readouterr().err
+    assert main(["identify", str(trace), "--fit", "C_d", "--initial", "C_d=1,c_d=2"]) == 2
+    assert "--initial: C_d given twice" in capsys.readouterr().err
 
 
 def test_the_6dof_channels_are_the_free_bodys_state():
@@ -133,3 +135,12 @@ def test_the_6dof_channels_are_the_free_bodys_state():
         v_prev = v
     assert pred["accel_z_m_per_s2"][0, 0] == pytest.approx(9.81)  # at rest before the first step
     assert not np.allclose(pred["x_m"][0], pred["x_m"][1])  # the two drag coefficients differ
+
+
+def test_a_synthetic_trace_without_coefficients_is_the_prototypes_own():
+    cmd = staircase_command(0.6, 0.1, seed=2, hold=0.3, low=8.0, high=12.0)
+    plain = synthesize_trace("prototype3", cmd, noise={"x_m": 0.0}, physics_dt=DT)
+    nominal = synthesize_trace("prototype3", cmd, coefficients={"C_d": load_prototype("prototype3").c_d}, noise={"x_m": 0.0},
+                               physics_dt=DT)
+    assert np.abs(plain.measured["x_m"]).max() > 0.0
+    assert np.array_equal(plain.measured["x_m"], nominal.measured["x_m"])

@@ -8,7 +8,7 @@ import sys
 
 from ..atomic_files import atomic_write_text, check_output_file
 from ..fitting import fit, parse_fit_names, read_runs_csv
-from ..identification import check_kind, identify, parse_parameters, read_trace, write_result
+from ..identification import check_kind, identify, parse_parameters, parse_values, read_trace, write_result
 from ..prototypes.prototype import load_prototype, prototype_to_toml
 from . import CommandError, add_command
 from .model import PROTOTYPE_HELP
@@ -72,7 +72,7 @@ def _cmd_identify(args) -> int:
     print(f"identifying {', '.join(names)} of {p.name} ({kind} hull) from {size} measured values in"
           f" {len(traces)} trace(s) by {args.method} ...", file=sys.stderr)
     res = identify(p, traces, names, kind=kind, method=args.method, sigma=sigma,
-                   initial={parse_parameters([k])[0]: v for k, v in initial.items()},
+                   initial=parse_values(initial, "--initial"),
                    physics_dt=args.physics_dt, motor_time_constant=args.motor_time_constant, seed=args.seed,
                    max_evaluations=args.max_evaluations,
                    progress=lambda line: print(f"  {line}", file=sys.stderr))
