@@ -246,8 +246,6 @@ def simulate_runs(p: Prototype, freqs, seconds: float, sets: dict[str, np.ndarra
     there as a list (per set) of lists (per frequency), linearly interpolated from samples every
     ``sample_every`` physics steps.
     """
-    # The general batch runner lives beside the profile until softjet_env/sim/sweep.py lands.
-
     freqs = np.asarray(freqs, float)
     n_sets = max((np.size(v) for v in sets.values()), default=1)
     nf = freqs.size
