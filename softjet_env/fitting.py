@@ -104,40 +104,48 @@ class Runs:
         return "\n".join(rows) + "\n"
 
 
-def _cell(path, line: int, column: str, text: str, *, positive=False, nonneg=False) -> float:
+def number_cell(source, line: int, column: str, text: str, *, positive=False, nonneg=False) -> float:
+    """The finite number in one CSV cell; anything else raises :class:`DataError` naming the cell."""
     try:
         value = float(text)
     except ValueError:
-        raise DataError(path, line, column, f"expected a number, got {text.strip()!r}") from None
+        raise DataError(source, line, column, f"expected a number, got {text.strip()!r}") from None
     if not math.isfinite(value):
-        raise DataError(path, line, column, f"expected a finite number, got {text.strip()!r}")
+        raise DataError(source, line, column, f"expected a finite number, got {text.strip()!r}")
     if positive and not value > 0:
-        raise DataError(path, line, column, f"must be > 0, got {value!r}")
+        raise DataError(source, line, column, f"must be > 0, got {value!r}")
     if nonneg and value < 0:
-        raise DataError(path, line, column, f"must be >= 0, got {value!r}")
+        raise DataError(source, line, column, f"must be >= 0, got {value!r}")
     return value
 
 
-def read_runs_csv(path) -> Runs:
-    """Read measured runs (see the module docstring); a malformed file raises :class:`DataError`."""
+def read_csv_text(path) -> str:
+    """The text of a measured-data CSV file; an unreadable or non-UTF-8 file raises :class:`DataError`."""
     path = Path(path)
     try:
         # utf-8-sig: a spreadsheet's CSV export starts with a byte-order mark.
-        text = path.read_text(encoding="utf-8-sig")
+        return path.read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise DataError(path, None, None, f"cannot read: {exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
         raise DataError(path, None, None, f"not UTF-8 text (byte {exc.start}): save the file as"
                         " UTF-8 CSV") from None
-    return parse_runs_csv(text, source=str(path))
+
+
+def csv_rows(text: str) -> list[tuple[int, list[str]]]:
+    """(1-based line, cells) of every CSV row that is neither blank nor a ``#`` comment."""
+    rows = enumerate(csv.reader(text.removeprefix("\ufeff").splitlines()), start=1)
+    return [(n, r) for n, r in rows if any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
+
+
+def read_runs_csv(path) -> Runs:
+    """Read measured runs (see the module docstring); a malformed file raises :class:`DataError`."""
+    return parse_runs_csv(read_csv_text(path), source=str(Path(path)))
 
 
 def parse_runs_csv(text: str, source: str = "<runs>") -> Runs:
     """Parse the text of a measured-runs CSV (see :func:`read_runs_csv`)."""
-    text = text.removeprefix("\ufeff")
-    rows = [(i + 1, r) for i, r in enumerate(csv.reader(text.splitlines()))]
-    rows = [(n, r) for n, r in rows if r and not (len(r) == 1 and not r[0].strip())
-            and not r[0].lstrip().startswith("#")]
+    rows = csv_rows(text)
     if not rows:
         raise DataError(source, None, None, "empty file: expected a header line "
                         f"{','.join(MEAN_COLUMNS)} or {','.join(TRACE_COLUMNS)}")
@@ -165,13 +173,13 @@ def parse_runs_csv(text: str, source: str = "<runs>") -> Runs:
         if len(row) != len(names):
             raise DataError(source, line, None,
                             f"expected {len(names)} values ({','.join(names)}), got {len(row)}")
-        f = _cell(source, line, names[0], row[0], positive=True)
+        f = number_cell(source, line, names[0], row[0], positive=True)
         try:
             check_pulse_rate(names[0], f, shown_as=f"{row[0].strip()} pps")
         except ParameterError as exc:
             raise DataError(source, line, names[0], str(exc).split(": ", 1)[1]) from None
         if kind == "mean":
-            v = _cell(source, line, names[1], row[1])
+            v = number_cell(source, line, names[1], row[1])
             if f in seen:
                 raise DataError(source, line, names[0],
                                 f"frequency {f} pps already given on line {seen[f]}")
@@ -179,8 +187,8 @@ def parse_runs_csv(text: str, source: str = "<runs>") -> Runs:
             freqs.append(f)
             values.append(v)
         else:
-            t = _cell(source, line, names[1], row[1], nonneg=True)
-            u = _cell(source, line, names[2], row[2])
+            t = number_cell(source, line, names[1], row[1], nonneg=True)
+            u = number_cell(source, line, names[2], row[2])
             if f not in traces:
                 traces[f] = ([], [])
                 freqs.append(f)
@@ -221,16 +229,11 @@ def parse_fit_names(text: str | Sequence[str]) -> tuple[str, ...]:
     return parse_coefficient_names(text)
 
 
-def _bounds(p: Prototype, name: str) -> tuple[float, float]:
-    if name == "V_e":
-        return 1e-4, 10.0
-    if name == "C_s":
-        return 1e-3, 0.999 * p.geometric_limit / (2.0 * p.crank_length)
-    if name == "C_tau":
-        return 0.2, 1.0
-    if name == "C_d":
-        return 0.01, 10.0
-    return 0.0, 5.0  # X_AM, kg
+def coefficient_bounds(p: Prototype, name: str) -> tuple[float, float]:
+    """The search range (SI) of a :data:`PARAMETERS` coefficient of ``p``: physical limits, wide
+    around any vehicle (C_s below the geometric limit of the crank's stroke)."""
+    return {"C_s": (1e-3, 0.999 * p.geometric_limit / (2.0 * p.crank_length)), "V_e": (1e-4, 10.0),
+            "C_tau": (0.2, 1.0), "C_d": (0.01, 10.0), "X_AM": (0.0, 5.0)}[name]
 
 
 def simulate_runs(p: Prototype, freqs, seconds: float, sets: dict[str, np.ndarray], *,
@@ -243,8 +246,6 @@ def simulate_runs(p: Prototype, freqs, seconds: float, sets: dict[str, np.ndarra
     there as a list (per set) of lists (per frequency), linearly interpolated from samples every
     ``sample_every`` physics steps.
     """
-    # The general batch runner lives beside the profile until softjet_env/sim/sweep.py lands.
-
     freqs = np.asarray(freqs, float)
     n_sets = max((np.size(v) for v in sets.values()), default=1)
     nf = freqs.size
@@ -360,8 +361,8 @@ def fit(prototype, runs: Runs, names: Sequence[str] = DEFAULT_FIT, *, seconds: f
         seconds = max(seconds, runs.duration)
     initial = dict(initial or {})
     x0 = np.array([float(initial.get(n, getattr(p, PARAMETERS[n][0]))) for n in names])
-    lo = np.array([_bounds(p, n)[0] for n in names])
-    hi = np.array([_bounds(p, n)[1] for n in names])
+    lo = np.array([coefficient_bounds(p, n)[0] for n in names])
+    hi = np.array([coefficient_bounds(p, n)[1] for n in names])
     x0 = np.clip(x0, lo + 1e-12, hi - 1e-12)
     scale = np.where(x0 != 0.0, np.abs(x0), 1.0)
     sample_times = [runs.traces[float(f)][0] for f in runs.freqs] if runs.kind == "trace" else None

@@ -26,7 +26,6 @@ the simulator with known coefficients plus white Gaussian sensor noise.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -38,7 +37,16 @@ from scipy.optimize import least_squares
 from . import limits
 from .atomic_files import atomic_savefig, atomic_write_json, atomic_write_text
 from .errors import ParameterError
-from .fitting import DataError, jacobian_intervals, parse_coefficient_names
+from .fitting import PARAMETERS as CALIBRATION_PARAMETERS
+from .fitting import (
+    DataError,
+    coefficient_bounds,
+    csv_rows,
+    jacobian_intervals,
+    number_cell,
+    parse_coefficient_names,
+    read_csv_text,
+)
 from .limits import check_crank_speed
 from .prototypes.prototype import Prototype, load_prototype
 from .realism.sensors import GRAVITY, specific_force
@@ -63,21 +71,16 @@ CHANNELS: dict[str, dict[str, str]] = {
 ANGLES = ("roll_rad", "pitch_rad", "yaw_rad")
 KINDS = tuple(CHANNELS)
 
-#: Coefficients ``softjet identify`` fits: CLI name -> (``set_coefficients`` keyword, unit).
-PARAMETERS = {
-    "C_s": ("c_s", "-"),
-    "V_e": ("v_e", "m/s^2"),
-    "C_tau": ("c_tau", "-"),
-    "C_d": ("c_d", "-"),
-    "X_AM": ("added_mass", "kg"),
-    "tau_m": ("motor_time_constant", "s"),
-}
+#: Coefficients ``softjet identify`` fits: CLI name -> (``set_coefficients`` keyword, unit);
+#: those of ``softjet calibrate`` and the motor time constant, which a trace shows and a mean speed does not.
+PARAMETERS = {**CALIBRATION_PARAMETERS, "tau_m": ("motor_time_constant", "s")}
 METHODS = ("lsq", "cma")
 
 
-def parse_parameters(text: str | Sequence[str]) -> tuple[str, ...]:
-    """Coefficient names (any case, or their set_coefficients keywords) -> PARAMETERS keys."""
-    return parse_coefficient_names(text, PARAMETERS)
+def parse_parameters(text: str | Sequence[str], key: str = "--fit") -> tuple[str, ...]:
+    """Coefficient names (any case, or their set_coefficients keywords) -> PARAMETERS keys; a bad
+    name raises under ``key``."""
+    return parse_coefficient_names(text, PARAMETERS, key)
 
 
 def nominal_value(p: Prototype, name: str, motor_time_constant: float) -> float:
@@ -86,9 +89,9 @@ def nominal_value(p: Prototype, name: str, motor_time_constant: float) -> float:
 
 
 def parameter_bounds(p: Prototype, name: str) -> tuple[float, float]:
-    """The search range (SI) of a coefficient: physical limits, wide around any vehicle."""
-    return {"C_s": (1e-3, 0.999 * p.geometric_limit / (2.0 * p.crank_length)), "V_e": (1e-4, 1.0),
-            "C_tau": (0.2, 1.0), "C_d": (0.01, 10.0), "X_AM": (0.0, 5.0), "tau_m": (1e-4, 2.0)}[name]
+    """The search range (SI) of a coefficient: :func:`softjet_env.fitting.coefficient_bounds`, and
+    0.1 ms to 2 s for the motor time constant."""
+    return (1e-4, 2.0) if name == "tau_m" else coefficient_bounds(p, name)
 
 
 # -- traces ----------------------------------------------------------------------------------------
@@ -125,19 +128,11 @@ def read_trace(path, kind: str = "surge") -> Trace:
     """Read a trace CSV (module docstring); a malformed file raises :class:`~softjet_env.fitting.DataError`
     naming the line and column."""
     kind = check_kind(kind)
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except OSError as exc:
-        raise DataError(p, None, None, f"cannot read: {exc.strerror or exc}") from None
-    except UnicodeDecodeError as exc:
-        raise DataError(p, None, None, f"not UTF-8 text (byte {exc.start}): save the file as UTF-8 CSV") from None
-    return parse_trace(text, kind, source=str(p))
+    return parse_trace(read_csv_text(path), kind, source=str(Path(path)))
 
 
 def parse_trace(text: str, kind: str = "surge", source: str = "<trace>") -> Trace:
-    rows = [(i + 1, r) for i, r in enumerate(csv.reader(text.splitlines()))]
-    rows = [(n, r) for n, r in rows if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
+    rows = csv_rows(text)
     channels = CHANNELS[kind]
     allowed = list(INPUT_COLUMNS) + (list(NOZZLE_COLUMNS) if kind == "6dof" else []) + list(channels)
     if not rows:
@@ -167,12 +162,7 @@ def parse_trace(text: str, kind: str = "surge", source: str = "<trace>") -> Trac
             if cell == "" and n in channels:
                 values[n].append(math.nan)
                 continue
-            try:
-                v = float(cell)
-            except ValueError:
-                raise DataError(source, line, n, f"expected a number, got {cell!r}") from None
-            if not math.isfinite(v):
-                raise DataError(source, line, n, f"expected a finite number, got {cell!r}")
+            v = number_cell(source, line, n, cell)
             if n == "crank_command_rad_per_s":
                 try:
                     check_crank_speed(n, v, None)
@@ -596,8 +586,12 @@ def synthesize_trace(prototype, command: tuple[np.ndarray, np.ndarray], *, kind:
     return Trace(time=t, command=u, measured=measured, nozzle=nozzle, source=f"synthetic(seed={seed})")
 
 
-def parse_values(values: Mapping[str, float]) -> dict[str, float]:
-    names = parse_parameters(list(values))
+def parse_values(values: Mapping[str, float], key: str = "--fit") -> dict[str, float]:
+    """{coefficient name in any spelling: value} -> {PARAMETERS key: value}; a bad or repeated name
+    raises under ``key``."""
+    if not values:
+        return {}  # no coefficient changed (parse_parameters refuses an empty list of names)
+    names = parse_parameters(list(values), key)
     return {n: float(v) for n, v in zip(names, values.values(), strict=True)}
 
 
